@@ -1,0 +1,39 @@
+# Two commands do everything on a fresh machine: `make run` and `make test` (both create .venv if missing).
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+PINE   := $(VENV)/bin/pine
+STAMP  := $(VENV)/.pine-installed
+export MLFLOW_DISABLE_TELEMETRY := true
+export OMP_NUM_THREADS := 1
+
+.PHONY: install run test test-fast bench ui clean
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[dev]"
+	@touch $(STAMP)
+
+install: $(STAMP)
+
+## run: the paper's simulation study (sec. 3) with the default config
+run: $(STAMP)
+	$(PINE) simulation
+
+## test: the whole suite (slow tests included; < 10 min on 2 cores)
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+## bench: every benchmark in benchmarks/ (figures printed; no test asserts wall time)
+bench: $(STAMP)
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+## ui: the MLflow UI on the local store
+ui: $(STAMP)
+	$(VENV)/bin/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlruns/mlflow.db --default-artifact-root $(CURDIR)/mlruns/artifacts --host 127.0.0.1 --port 5000
+
+clean:
+	rm -rf outputs multirun .pytest_cache

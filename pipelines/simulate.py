@@ -1,0 +1,34 @@
+"""pine simulate: one MMG maneuver -> contract dataset with exact forces, zigzag figures, Fig. 3."""
+
+from __future__ import annotations
+
+import hydra
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from pipelines import CONF_DIR
+from pine import plots, tracking
+from pine.data import write_dataset
+from pine.runtime import log, run_dir
+from pine.simulator import simulate_dataset
+
+
+@hydra.main(config_path=CONF_DIR, config_name="simulate", version_base="1.3")
+def main(cfg: DictConfig) -> dict:
+    out = run_dir()
+    ship, maneuver, sensors = instantiate(cfg.ship), instantiate(cfg.maneuver), instantiate(cfg.sensors)
+    with tracking.stage_run(cfg, "simulate", run_name=f"{ship.name}-{maneuver.name}-{sensors.name}"):
+        table, meta, metrics, _ = simulate_dataset(ship, maneuver, sensors, OmegaConf.to_container(cfg.simulator, resolve=True))
+        path = write_dataset(table, out / cfg.output, meta)
+        tracking.write_metrics_json(metrics, out)
+        import mlflow
+
+        mlflow.log_artifact(str(path), "data")
+        if cfg.figure:
+            tracking.log_figure(plots.states_figure({maneuver.name: table}, f"{meta['ship_label']} {maneuver.name} ({sensors.name})"), "fig3_states.png")
+        log.info("wrote %s (%d samples); %s", path, len(table), {k: round(v, 3) for k, v in metrics.items() if "overshoot" in k and "time" not in k})
+    return metrics
+
+
+if __name__ == "__main__":
+    main()

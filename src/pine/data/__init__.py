@@ -1,0 +1,23 @@
+"""The dataset contract: the interface between every stage (see README, "Dataset contract")."""
+
+from pine.data.dataset import (
+    FORCE_COLUMNS,
+    OPTIONAL_COLUMNS,
+    STATE_COLUMNS,
+    DatasetError,
+    chronological_split,
+    read_dataset,
+    validate_dataset,
+    write_dataset,
+)
+
+__all__ = [
+    "STATE_COLUMNS",
+    "FORCE_COLUMNS",
+    "OPTIONAL_COLUMNS",
+    "DatasetError",
+    "read_dataset",
+    "write_dataset",
+    "validate_dataset",
+    "chronological_split",
+]

@@ -1,0 +1,45 @@
+"""Evaluation metrics used by every stage.
+
+R^2 = 1 - SS_res / SS_tot and NRMSE = RMSE / std(truth) (population std), so NRMSE = sqrt(1 - R^2)
+for the same data; this is how the paper's Table 3 is computed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+FORCES = ("X", "Y", "N")
+
+
+def r2_score(truth, estimate) -> float:
+    """Coefficient of determination of ``estimate`` against ``truth`` (arrays (n,))."""
+    truth = np.asarray(truth, dtype=float)
+    estimate = np.asarray(estimate, dtype=float)
+    ss_res = float(np.sum((truth - estimate) ** 2))
+    ss_tot = float(np.sum((truth - truth.mean()) ** 2))
+    if ss_tot == 0.0:
+        return float("nan")
+    return 1.0 - ss_res / ss_tot
+
+
+def rmse(truth, estimate) -> float:
+    truth = np.asarray(truth, dtype=float)
+    estimate = np.asarray(estimate, dtype=float)
+    return float(np.sqrt(np.mean((truth - estimate) ** 2)))
+
+
+def nrmse(truth, estimate) -> float:
+    """RMSE divided by the (population) standard deviation of the truth."""
+    std = float(np.std(np.asarray(truth, dtype=float)))
+    if std == 0.0:
+        return float("nan")
+    return rmse(truth, estimate) / std
+
+
+def force_metrics(truth: dict, estimate: dict, prefix: str) -> dict[str, float]:
+    """``{prefix}/{X,Y,N}/{r2,nrmse}`` for mappings force name -> array (n,)."""
+    out = {}
+    for f in FORCES:
+        out[f"{prefix}/{f}/r2"] = r2_score(truth[f], estimate[f])
+        out[f"{prefix}/{f}/nrmse"] = nrmse(truth[f], estimate[f])
+    return out

@@ -1,0 +1,43 @@
+"""Sensor models applied to the measured states only (never to the ground truth)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+
+@dataclass
+class SensorModel:
+    """White Gaussian noise per measured channel, seeded. Standard deviations in config units:
+    position [m], speed [m/s], heading [deg], rate of turn [deg/s]. All zero = ideal sensors."""
+
+    name: str = "ideal"
+    position_m: float = 0.0
+    speed_m_s: float = 0.0
+    heading_deg: float = 0.0
+    rot_deg_s: float = 0.0
+    seed: int = 0
+
+    def sigmas(self) -> dict[str, float]:
+        """Noise standard deviation per dataset column, SI units."""
+        return {
+            "u": self.speed_m_s,
+            "v": self.speed_m_s,
+            "r": math.radians(self.rot_deg_s),
+            "x": self.position_m,
+            "y": self.position_m,
+            "psi": math.radians(self.heading_deg),
+        }
+
+    def apply(self, table: pd.DataFrame) -> pd.DataFrame:
+        """Measured table: noisy u, v, r, x, y, psi; the exact states kept as ``<col>_true``."""
+        out = table.copy()
+        rng = np.random.default_rng(self.seed)
+        for col, sigma in self.sigmas().items():
+            out[f"{col}_true"] = table[col]
+            if sigma > 0:
+                out[col] = table[col].to_numpy() + rng.normal(0.0, sigma, len(table))
+        return out
