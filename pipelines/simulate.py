@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import hydra
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
@@ -13,13 +15,12 @@ from pine.runtime import log, run_dir
 from pine.simulator import simulate_dataset
 
 
-@hydra.main(config_path=CONF_DIR, config_name="simulate", version_base="1.3")
-def main(cfg: DictConfig) -> dict:
-    out = run_dir()
+def run(cfg: DictConfig, out: Path) -> dict:
+    """The stage on a composed config, writing into ``out``. Returns the metrics."""
     ship, maneuver, sensors = instantiate(cfg.ship), instantiate(cfg.maneuver), instantiate(cfg.sensors)
     with tracking.stage_run(cfg, "simulate", run_name=f"{ship.name}-{maneuver.name}-{sensors.name}"):
         table, meta, metrics, _ = simulate_dataset(ship, maneuver, sensors, OmegaConf.to_container(cfg.simulator, resolve=True))
-        path = write_dataset(table, out / cfg.output, meta)
+        path = write_dataset(table, Path(out) / cfg.output, meta)
         tracking.write_metrics_json(metrics, out)
         import mlflow
 
@@ -28,6 +29,11 @@ def main(cfg: DictConfig) -> dict:
             tracking.log_figure(plots.states_figure({maneuver.name: table}, f"{meta['ship_label']} {maneuver.name} ({sensors.name})"), "fig3_states.png")
         log.info("wrote %s (%d samples); %s", path, len(table), {k: round(v, 3) for k, v in metrics.items() if "overshoot" in k and "time" not in k})
     return metrics
+
+
+@hydra.main(config_path=CONF_DIR, config_name="simulate", version_base="1.3")
+def main(cfg: DictConfig) -> dict:
+    return run(cfg, run_dir())
 
 
 if __name__ == "__main__":

@@ -1,0 +1,78 @@
+"""Shared fixtures: tests compose the real Hydra config and shrink it; MLflow goes to tmp_path."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF_DIR = ROOT / "conf"
+SHARED_VOYAGE = ROOT.parent / "shared" / "data" / "voyage"
+
+
+def _one_thread():
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover
+        pass
+
+
+_one_thread()
+
+
+@pytest.fixture
+def compose():
+    """compose(config_name, overrides) -> DictConfig of the real conf/ tree."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    def _compose(config_name: str, overrides: list[str] | None = None):
+        GlobalHydra.instance().clear()
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            return hydra_compose(config_name=config_name, overrides=list(overrides or []))
+
+    yield _compose
+    GlobalHydra.instance().clear()
+
+
+@pytest.fixture
+def mlflow_uri(tmp_path) -> str:
+    """A fresh SQLite MLflow store in tmp_path; pass as the override tracking.uri=<this>."""
+    return f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"
+
+
+@pytest.fixture
+def tracking_overrides(mlflow_uri) -> list[str]:
+    return [f"tracking.uri={mlflow_uri}"]
+
+
+@pytest.fixture(scope="session")
+def shared_voyage() -> Path:
+    """The real voyage logs in ../shared/data/voyage (read-only); skip with a reason when absent."""
+    if not SHARED_VOYAGE.is_dir():
+        pytest.skip(f"real voyage logs not found at {SHARED_VOYAGE} (the ../shared folder is absent)")
+    return SHARED_VOYAGE
+
+
+@pytest.fixture(scope="session")
+def kass():
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    return instantiate(OmegaConf.load(CONF_DIR / "ship" / "kass.yaml"))
+
+
+@pytest.fixture(scope="session")
+def kvlcc2():
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    return instantiate(OmegaConf.load(CONF_DIR / "ship" / "kvlcc2.yaml"))
