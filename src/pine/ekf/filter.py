@@ -1,0 +1,210 @@
+"""run_ekf: a contract table in, filtered (and smoothed) forces, covariances and innovation statistics out."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+
+from pine.data import STATE_COLUMNS, DatasetError, validate_dataset
+from pine.ekf import model
+from pine.ekf.kernel import STATUS_NONFINITE_STATE, STATUS_NOT_PD, STATUS_OK, STATUS_S_NOT_PD
+
+FORCES = model.FORCES
+
+
+class EKFDivergedError(RuntimeError):
+    """The filter produced a non-finite state or lost positive definiteness (the message names the step)."""
+
+
+@dataclass
+class EKFResult:
+    """Output of :func:`run_ekf` for T samples and n = 6 + 3 order states.
+
+    ``forces``: "X", "Y" [N], "N" [N m] -> (T,) filtered estimates; ``smoothed_forces``: same from the RTS
+    smoother or None; ``x``, ``P_diag``: (T, n) filtered state and covariance diagonal (``state_names``
+    orders the columns); ``x_smooth``, ``P_diag_smooth`` likewise or None; ``innovations`` (T, 6)
+    (NaN where the update was skipped), ``nis`` (T,); ``metrics``: innovation statistics and counts.
+    """
+
+    forces: dict[str, np.ndarray]
+    smoothed_forces: dict[str, np.ndarray] | None
+    x: np.ndarray
+    P_diag: np.ndarray
+    state_names: list[str]
+    innovations: np.ndarray
+    nis: np.ndarray
+    nll: np.ndarray
+    metrics: dict[str, float]
+    x_smooth: np.ndarray | None = None
+    P_diag_smooth: np.ndarray | None = None
+    r_sigma: np.ndarray | None = None
+    q_density: np.ndarray | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def label(self, table: pd.DataFrame) -> pd.DataFrame:
+        """Copy of ``table`` with pseudo-label columns X_ekf, Y_ekf, N_ekf (+ X_rts, Y_rts, N_rts)."""
+        if len(table) != len(self.x):
+            raise ValueError(f"table has {len(table)} rows, the EKF ran on {len(self.x)}")
+        out = table.copy()
+        for f in FORCES:
+            out[f"{f}_ekf"] = self.forces[f]
+        if self.smoothed_forces is not None:
+            for f in FORCES:
+                out[f"{f}_rts"] = self.smoothed_forces[f]
+        return out
+
+
+def _measurements(table: pd.DataFrame, source: str) -> tuple[np.ndarray, np.ndarray, int]:
+    """(t, z, n_missing_rows). NaN in a state column means "no measurement" (counted, update skipped);
+    anything else non-finite or a broken time axis is a DatasetError."""
+    if not isinstance(table, pd.DataFrame):
+        raise DatasetError(source, f"expected a pandas DataFrame, got {type(table).__name__}")
+    for col in ["t", *STATE_COLUMNS]:
+        if col not in table.columns:
+            raise DatasetError(source, f"required column is missing (have {list(table.columns)})", column=col)
+    z = np.empty((len(table), 6))
+    for i, col in enumerate(STATE_COLUMNS):
+        vals = pd.to_numeric(table[col], errors="coerce").to_numpy(dtype=float)
+        raw_nan = table[col].isna().to_numpy()
+        bad = ~np.isfinite(vals) & ~raw_nan
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise DatasetError(source, f"value {table[col].iloc[row]!r} is not a number (NaN marks a missing measurement)", column=col, row=row)
+        z[:, i] = vals
+    missing = ~np.isfinite(z).all(axis=1)
+    if missing.any():
+        # the contract check (angle units, time axis) on the rows that have measurements
+        validate_dataset(table.loc[~missing].reset_index(drop=True), source)
+        t = pd.to_numeric(table["t"], errors="coerce").to_numpy(dtype=float)
+        if not np.isfinite(t).all() or (np.diff(t) <= 0).any():
+            row = int(np.flatnonzero(~np.isfinite(t))[0]) if not np.isfinite(t).all() else int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
+            raise DatasetError(source, "'t' must be finite and increase strictly", column="t", row=row)
+    else:
+        validate_dataset(table, source)
+        t = table["t"].to_numpy(dtype=float)
+    if missing[0]:
+        raise DatasetError(source, "the first row must have all measurements (the EKF starts from it)", row=0)
+    return t, z, int(missing.sum())
+
+
+def run_ekf(table: pd.DataFrame, mass: Mapping, cfg: Any, dt: float | None = None, sensor_sigmas: Mapping | None = None, source: str = "<table>") -> EKFResult:
+    """Estimate X, Y, N along a contract table with the EKF of paper sec. 2.3 (+ RTS smoother if configured).
+
+    Args:
+        table: contract DataFrame, columns t [s], u, v [m/s], r [rad/s], x, y [m], psi [rad] (T rows);
+            NaN in a state column = missing measurement (update skipped and counted).
+        mass: {"m" [kg], "I_zz" [kg m^2], "x_G" [m]} (``Ship.mass_properties()``).
+        cfg: the ``ekf`` config node (dict or DictConfig), see ``conf/ekf/default.yaml``.
+        dt: constant step [s]; None = the steps of ``t``.
+        sensor_sigmas: dataset metadata ``sensor_sigmas`` (per channel, SI) for ``R.source=sensors``.
+    """
+    c = model.settings(cfg)
+    m, I_zz, x_G = model.check_mass(mass)
+    order = model.get_order(c)
+    n = model.n_states(order)
+    t, z, n_missing = _measurements(table, source)
+    T = len(t)
+    if dt is None:
+        dts = np.concatenate([[0.0], np.diff(t)])
+    else:
+        dt = model._positive(dt, "dt")
+        dts = np.full(T, dt)
+    q = model.q_density(c)
+    rs, r_source = model.r_sigma(c, sensor_sigmas, z)
+    x0 = model.initial_state(z, t, (m, I_zz, x_G), c)
+    P0 = np.diag(model.p0_sigma(c, rs) ** 2)
+    smooth = c["smoother"] == "rts"
+    check_pd = bool(c.get("check_pd", True))
+
+    xs = np.empty((T, n))
+    Pd = np.empty((T, n))
+    shape_full = (T, n, n) if smooth else (1, n, n)
+    Ps = np.empty(shape_full)
+    Fs = np.empty(shape_full)
+    xps = np.empty((T, n) if smooth else (1, n))
+    innov = np.empty((T, 6))
+    nis = np.empty(T)
+    nll = np.empty(T)
+    updated = np.zeros(T, dtype=np.int64)
+    args = (z, dts, x0, P0, q, rs, m, I_zz, x_G, order, check_pd, smooth, xs, Pd, Ps, Fs, xps, innov, nis, nll, updated)
+    if c["engine"] == "fast":
+        from pine.ekf.kernel import ekf_filter
+
+        status, step = ekf_filter(*args)
+    else:
+        from pine.ekf.reference import filterpy_filter
+
+        status, step = filterpy_filter(*args)
+    _raise_on(status, step, t, "EKF")
+
+    x_sm = Pd_sm = None
+    smoothed = None
+    if smooth:
+        from pine.ekf.kernel import rts_smoother
+
+        x_sm = np.empty((T, n))
+        Pd_sm = np.empty((T, n))
+        status, step = rts_smoother(xs, Ps, Fs, xps, dts, q, x_sm, Pd_sm)
+        _raise_on(status, step, t, "RTS smoother")
+        smoothed = {f: x_sm[:, 6 + i].copy() for i, f in enumerate(FORCES)}
+
+    metrics = innovation_metrics(innov, nis, nll, updated, rs, prefix="ekf")
+    metrics["ekf/steps"] = float(T)
+    metrics["ekf/missing_updates"] = float(n_missing)
+    return EKFResult(
+        forces={f: xs[:, 6 + i].copy() for i, f in enumerate(FORCES)},
+        smoothed_forces=smoothed,
+        x=xs,
+        P_diag=Pd,
+        state_names=model.state_names(order),
+        innovations=innov,
+        nis=nis,
+        nll=nll,
+        metrics=metrics,
+        x_smooth=x_sm,
+        P_diag_smooth=Pd_sm,
+        r_sigma=rs,
+        q_density=q,
+        info={"R_source": r_source, "engine": c["engine"], "order": order, "x0": x0},
+    )
+
+
+def _raise_on(status: int, step: int, t: np.ndarray, what: str) -> None:
+    if status == STATUS_OK:
+        return
+    when = f"step {step} (t = {t[step]:g} s)" if 0 <= step < len(t) else f"step {step}"
+    reason = {
+        STATUS_NONFINITE_STATE: "the state became non-finite",
+        STATUS_NOT_PD: "the state covariance P lost positive definiteness",
+        STATUS_S_NOT_PD: "the innovation covariance S = H P H^T + R is not positive definite",
+    }.get(status, f"status {status}")
+    raise EKFDivergedError(f"{what} diverged at {when}: {reason}; check ekf.Q / ekf.R (scale per channel) and the data there")
+
+
+def innovation_metrics(innov: np.ndarray, nis: np.ndarray, nll: np.ndarray, updated: np.ndarray, rs: np.ndarray, prefix: str = "ekf") -> dict[str, float]:
+    """Innovation statistics over the updated steps after the first (step 0's innovation is 0 by construction).
+
+    ``{prefix}/innovation/nll``: mean negative log-likelihood per update (the tuning objective);
+    ``/nis``: mean normalised innovation squared (6 for a consistent filter); per channel ``/{ch}/rms``
+    [SI] and ``/{ch}/rms_over_sigma`` (RMS / R sigma). Counts ``{prefix}/updates``, ``{prefix}/skipped_updates``.
+    """
+    sel = updated.astype(bool).copy()
+    sel[0] = False
+    out: dict[str, float] = {
+        f"{prefix}/updates": float(updated.sum()),
+        f"{prefix}/skipped_updates": float(len(updated) - updated.sum()),
+    }
+    if not sel.any():
+        out[f"{prefix}/innovation/nll"] = math.nan
+        return out
+    out[f"{prefix}/innovation/nll"] = float(np.mean(nll[sel]))
+    out[f"{prefix}/innovation/nis"] = float(np.mean(nis[sel]))
+    for i, ch in enumerate(model.MEAS):
+        rms = float(np.sqrt(np.mean(innov[sel, i] ** 2)))
+        out[f"{prefix}/innovation/{ch}/rms"] = rms
+        out[f"{prefix}/innovation/{ch}/rms_over_sigma"] = rms / float(rs[i])
+    return out

@@ -1,0 +1,428 @@
+"""The ``fast`` engine: the whole EKF (and RTS smoother) in numba-compiled loops.
+
+State layout (n = 6 + 3 * order), SI units::
+
+    x = [u, v, r, x, y, psi,  X, Y, N,  X', Y', N',  X'', Y'', N'', ...]
+         m/s m/s rad/s m m rad  N N Nm  N/s ...
+
+force level j (0 = the force, j = its j-th time derivative) of component c (0 X, 1 Y, 2 N) sits at
+index ``6 + 3 j + c``; the highest level is driven by white noise (eq. 7 for order 3).
+
+The dynamics rows (du, dv, dr) come from :func:`pine.physics.motion_from_forces` (eq. 1-3, compiled
+here with ``numba.njit``); their partial derivatives are taken by complex-step differentiation of that
+same function, which is exact to round-off for this polynomial (no subtraction, step 1e-30), so eq. 1-3
+exist only in ``pine.physics``.  The discrete transition is one classical RK4 step over dt; its
+Jacobian F is propagated analytically through the four RK4 stages (chain rule), so F is the exact
+derivative of the discrete map.  RK4 is exact for the nilpotent force chain up to order 4.
+
+Errors are returned as status codes (numba cannot build messages); :mod:`pine.ekf.filter` raises.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from pine.physics import motion_from_forces
+
+_mff = numba.njit(cache=True, inline="always")(motion_from_forces)
+
+CS_STEP = 1e-30  # complex-step size: the imaginary part carries the derivative, exact to round-off
+
+STATUS_OK = 0
+STATUS_NONFINITE_STATE = 1
+STATUS_NOT_PD = 2
+STATUS_S_NOT_PD = 3
+
+
+@numba.njit(cache=True)
+def wrap_angle(a):
+    """Angle wrapped to (-pi, pi]."""
+    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
+
+
+@numba.njit(cache=True)
+def f_cont(x, m, I_zz, x_G, order, out):
+    """Continuous-time process model dx/dt (no noise) into ``out`` (n,)."""
+    du, dv, dr = _mff(m, I_zz, x_G, x[0], x[1], x[2], x[6], x[7], x[8])
+    c = math.cos(x[5])
+    s = math.sin(x[5])
+    out[0] = du
+    out[1] = dv
+    out[2] = dr
+    out[3] = x[0] * c - x[1] * s  # North
+    out[4] = x[0] * s + x[1] * c  # East
+    out[5] = x[2]
+    for j in range(order - 1):
+        for k in range(3):
+            out[6 + 3 * j + k] = x[6 + 3 * (j + 1) + k]
+    for k in range(3):
+        out[6 + 3 * (order - 1) + k] = 0.0
+
+
+@numba.njit(cache=True)
+def jac_cont(x, m, I_zz, x_G, order, A):
+    """Continuous-time Jacobian A = df/dx (n, n) into ``A`` (zeroed here)."""
+    A[:, :] = 0.0
+    h = CS_STEP
+    # complex-step columns of eq. 1-3 w.r.t. (u, v, r, X, Y, N): columns 0, 1, 2, 6, 7, 8
+    args = np.empty(6, dtype=np.complex128)
+    cols = (0, 1, 2, 6, 7, 8)
+    for a in range(6):
+        for b in range(6):
+            args[b] = x[cols[b]] + 0j
+        args[a] += 1j * h
+        du, dv, dr = _mff(m, I_zz, x_G, args[0], args[1], args[2], args[3], args[4], args[5])
+        A[0, cols[a]] = du.imag / h
+        A[1, cols[a]] = dv.imag / h
+        A[2, cols[a]] = dr.imag / h
+    c = math.cos(x[5])
+    s = math.sin(x[5])
+    A[3, 0] = c
+    A[3, 1] = -s
+    A[3, 5] = -x[0] * s - x[1] * c
+    A[4, 0] = s
+    A[4, 1] = c
+    A[4, 5] = x[0] * c - x[1] * s
+    A[5, 2] = 1.0
+    for j in range(order - 1):
+        for k in range(3):
+            A[6 + 3 * j + k, 6 + 3 * (j + 1) + k] = 1.0
+
+
+@numba.njit(cache=True)
+def _sparse_left(A, B, out):
+    """out = A @ B for a sparse A (most entries exactly zero)."""
+    n = A.shape[0]
+    out[:, :] = 0.0
+    for i in range(n):
+        for k in range(n):
+            a = A[i, k]
+            if a != 0.0:
+                for j in range(n):
+                    out[i, j] += a * B[k, j]
+
+
+@numba.njit(cache=True)
+def rk4_step(x, dt, m, I_zz, x_G, order, x_new, F, work):
+    """One RK4 step x_new = phi(x, dt) and its exact Jacobian F = d phi / d x (n, n).
+
+    ``work`` is scratch (8, n, n). Stage Jacobians: J_i = A(x_i) (I + c_i dt J_{i-1}).
+    """
+    n = x.shape[0]
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    xs = np.empty(n)
+    A = work[0]
+    J1 = work[1]
+    J2 = work[2]
+    J3 = work[3]
+    J4 = work[4]
+    M = work[5]
+
+    f_cont(x, m, I_zz, x_G, order, k1)
+    jac_cont(x, m, I_zz, x_G, order, J1)
+
+    for i in range(n):
+        xs[i] = x[i] + 0.5 * dt * k1[i]
+    f_cont(xs, m, I_zz, x_G, order, k2)
+    jac_cont(xs, m, I_zz, x_G, order, A)
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = 0.5 * dt * J1[i, j]
+        M[i, i] += 1.0
+    _sparse_left(A, M, J2)
+
+    for i in range(n):
+        xs[i] = x[i] + 0.5 * dt * k2[i]
+    f_cont(xs, m, I_zz, x_G, order, k3)
+    jac_cont(xs, m, I_zz, x_G, order, A)
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = 0.5 * dt * J2[i, j]
+        M[i, i] += 1.0
+    _sparse_left(A, M, J3)
+
+    for i in range(n):
+        xs[i] = x[i] + dt * k3[i]
+    f_cont(xs, m, I_zz, x_G, order, k4)
+    jac_cont(xs, m, I_zz, x_G, order, A)
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = dt * J3[i, j]
+        M[i, i] += 1.0
+    _sparse_left(A, M, J4)
+
+    for i in range(n):
+        x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        for j in range(n):
+            F[i, j] = dt / 6.0 * (J1[i, j] + 2.0 * J2[i, j] + 2.0 * J3[i, j] + J4[i, j])
+        F[i, i] += 1.0
+
+
+@numba.njit(cache=True)
+def _predict_cov(F, P, q_density, dt, FP, out):
+    """out = F P F^T + diag(q^2) dt, symmetric by construction (upper triangle mirrored)."""
+    n = P.shape[0]
+    _sparse_left(F, P, FP)
+    for i in range(n):
+        for j in range(i, n):
+            acc = 0.0
+            for k in range(n):
+                f = F[j, k]
+                if f != 0.0:
+                    acc += FP[i, k] * f
+            out[i, j] = acc
+            out[j, i] = acc
+        out[i, i] += q_density[i] * q_density[i] * dt
+
+
+@numba.njit(cache=True)
+def _cholesky(S, Lc):
+    """Lower Cholesky factor of S into Lc; False when S is not positive definite."""
+    n = S.shape[0]
+    Lc[:, :] = 0.0
+    for j in range(n):
+        d = S[j, j]
+        for k in range(j):
+            d -= Lc[j, k] * Lc[j, k]
+        if not d > 0.0:
+            return False
+        Lc[j, j] = math.sqrt(d)
+        for i in range(j + 1, n):
+            acc = S[i, j]
+            for k in range(j):
+                acc -= Lc[i, k] * Lc[j, k]
+            Lc[i, j] = acc / Lc[j, j]
+    return True
+
+
+@numba.njit(cache=True)
+def _is_pd(P, C, Lc):
+    """Positive definiteness of P, judged on its correlation matrix so that the states' scales
+    (1e-2 rad/s next to 1e7 N m) do not matter."""
+    n = P.shape[0]
+    for i in range(n):
+        if not (P[i, i] > 0.0) or not math.isfinite(P[i, i]):
+            return False
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = P[i, j] / math.sqrt(P[i, i] * P[j, j])
+    return _cholesky(C, Lc)
+
+
+@numba.njit(cache=True)
+def ekf_filter(z, dts, x0, P0, q_density, r_sigma, m, I_zz, x_G, order, check_pd, store_full, xs, Pd, Ps, Fs, xps, innov, nis, nll, updated):
+    """Run the EKF over all steps.
+
+    Args:
+        z: measurements (T, 6) [u, v, r, x, y, psi]; a row with any NaN skips the update.
+        dts: (T,) step lengths, dts[k] = t_k - t_{k-1} (dts[0] unused).
+        x0, P0: prior at step 0 (n,), (n, n). q_density: (n,) Q = diag(q^2) dt. r_sigma: (6,) R = diag(sigma^2).
+        store_full: keep P_k|k (Ps) and F_k (Fs), (T, n, n), and x_k|k-1 (xps, (T, n)) for the smoother.
+    Outputs (filled): xs (T, n) filtered states, Pd (T, n) covariance diagonals, innov (T, 6),
+        nis (T,), nll (T,) per step (NaN where skipped), updated (T,) 1 where updated.
+    Returns:
+        (status, step): status 0 ok, 1 non-finite state, 2 P not positive definite, 3 S not positive definite.
+    """
+    T = z.shape[0]
+    n = x0.shape[0]
+    nz = 6
+    x = x0.copy()
+    P = P0.copy()
+    x_pred = np.empty(n)
+    F = np.eye(n)
+    work = np.empty((8, n, n))
+    Pp = np.empty((n, n))
+    S = np.empty((nz, nz))
+    Lc = np.empty((nz, nz))
+    K = np.empty((n, nz))
+    y = np.empty(nz)
+    w = np.empty(nz)
+    LP = np.empty((n, n))
+    C = np.empty((n, n))
+    LcP = np.empty((n, n))
+    log2pi = math.log(2.0 * math.pi)
+    for step in range(T):
+        if step > 0:
+            rk4_step(x, dts[step], m, I_zz, x_G, order, x_pred, F, work)
+            x[:] = x_pred
+            _predict_cov(F, P, q_density, dts[step], work[6], Pp)
+            P[:, :] = Pp
+        if store_full:
+            Fs[step] = F
+            xps[step] = x
+        missing = False
+        for i in range(nz):
+            if not math.isfinite(z[step, i]):
+                missing = True
+        if missing:
+            updated[step] = 0
+            nis[step] = np.nan
+            nll[step] = np.nan
+            for i in range(nz):
+                innov[step, i] = np.nan
+        else:
+            updated[step] = 1
+            for i in range(nz):
+                y[i] = z[step, i] - x[i]
+            y[5] = wrap_angle(y[5])
+            for i in range(nz):
+                innov[step, i] = y[i]
+                for j in range(nz):
+                    S[i, j] = P[i, j]
+                S[i, i] += r_sigma[i] * r_sigma[i]
+            if not _cholesky(S, Lc):
+                return STATUS_S_NOT_PD, step
+            # K = P H^T S^-1 with H = [I_6 0]: solve S K^T = H P row by row via the Cholesky factor
+            for r in range(n):
+                for i in range(nz):  # forward substitution Lc w = P[r, :6]
+                    acc = P[r, i]
+                    for k in range(i):
+                        acc -= Lc[i, k] * w[k]
+                    w[i] = acc / Lc[i, i]
+                for i in range(nz - 1, -1, -1):  # back substitution Lc^T K[r] = w
+                    acc = w[i]
+                    for k in range(i + 1, nz):
+                        acc -= Lc[k, i] * K[r, k]
+                    K[r, i] = acc / Lc[i, i]
+            # innovation likelihood: y^T S^-1 y = |Lc^-1 y|^2, log det S = 2 sum log diag(Lc)
+            maha = 0.0
+            logdet = 0.0
+            for i in range(nz):
+                acc = y[i]
+                for k in range(i):
+                    acc -= Lc[i, k] * w[k]
+                w[i] = acc / Lc[i, i]
+                maha += w[i] * w[i]
+                logdet += 2.0 * math.log(Lc[i, i])
+            nis[step] = maha
+            nll[step] = 0.5 * (maha + logdet + nz * log2pi)
+            for r in range(n):
+                acc = 0.0
+                for i in range(nz):
+                    acc += K[r, i] * y[i]
+                x[r] += acc
+            # Joseph form: P = (I - K H) P (I - K H)^T + K R K^T
+            for r in range(n):
+                for c in range(n):
+                    acc = P[r, c]
+                    for i in range(nz):
+                        acc -= K[r, i] * P[i, c]
+                    LP[r, c] = acc
+            for r in range(n):
+                for c in range(r, n):
+                    acc = LP[r, c]
+                    for i in range(nz):
+                        acc -= LP[r, i] * K[c, i]
+                    for i in range(nz):
+                        acc += K[r, i] * r_sigma[i] * r_sigma[i] * K[c, i]
+                    P[r, c] = acc
+                    P[c, r] = acc
+        for i in range(n):
+            if not math.isfinite(x[i]):
+                return STATUS_NONFINITE_STATE, step
+        if check_pd and not _is_pd(P, C, LcP):
+            return STATUS_NOT_PD, step
+        xs[step] = x
+        for i in range(n):
+            Pd[step, i] = P[i, i]
+        if store_full:
+            Ps[step] = P
+    return STATUS_OK, T
+
+
+@numba.njit(cache=True)
+def _solve_spd(A, B, out):
+    """out = B A^-1 for symmetric positive definite A (n, n) and B (n, n); False if A is not PD."""
+    n = A.shape[0]
+    Lc = np.empty((n, n))
+    if not _cholesky(A, Lc):
+        return False
+    w = np.empty(n)
+    for r in range(B.shape[0]):
+        for i in range(n):
+            acc = B[r, i]
+            for k in range(i):
+                acc -= Lc[i, k] * w[k]
+            w[i] = acc / Lc[i, i]
+        for i in range(n - 1, -1, -1):
+            acc = w[i]
+            for k in range(i + 1, n):
+                acc -= Lc[k, i] * out[r, k]
+            out[r, i] = acc / Lc[i, i]
+    return True
+
+
+@numba.njit(cache=True)
+def rts_smoother(xs, Ps, Fs, xps, dts, q_density, xsm, Pdsm):
+    """Extended Rauch-Tung-Striebel smoother over a filtered run.
+
+    The predictions x_{k+1|k} (``xps``) are the forward pass's nonlinear RK4 steps of x_{k|k};
+    P_{k+1|k} = F P F^T + Q is rebuilt from the stored Jacobians F (memory: two (T, n, n) arrays). Outputs xsm (T, n), Pdsm (T, n). Returns (status, step).
+    """
+    T, n = xs.shape
+    x_s = xs[T - 1].copy()
+    P_s = Ps[T - 1].copy()
+    xsm[T - 1] = x_s
+    for i in range(n):
+        Pdsm[T - 1, i] = P_s[i, i]
+    work = np.empty((n, n))
+    Pp = np.empty((n, n))
+    PFt = np.empty((n, n))
+    Cg = np.empty((n, n))
+    D = np.empty((n, n))
+    dx = np.empty(n)
+    for k in range(T - 2, -1, -1):
+        F = Fs[k + 1]
+        P = Ps[k]
+        x_pred = xps[k + 1]
+        _predict_cov(F, P, q_density, dts[k + 1], work, Pp)
+        # gain C = P F^T Pp^-1 (Pp symmetric): C = (P F^T) Pp^-1
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for l in range(n):
+                    acc += P[i, l] * F[j, l]
+                PFt[i, j] = acc
+        if not _solve_spd(Pp, PFt, Cg):
+            return STATUS_NOT_PD, k + 1
+        for i in range(n):
+            dx[i] = x_s[i] - x_pred[i]
+        x_new = xs[k].copy()
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += Cg[i, j] * dx[j]
+            x_new[i] += acc
+        # P_s,k = P + C (P_s,k+1 - Pp) C^T
+        for i in range(n):
+            for j in range(n):
+                D[i, j] = P_s[i, j] - Pp[i, j]
+        Pn = P.copy()
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for l in range(n):
+                    acc += Cg[i, l] * D[l, j]
+                PFt[i, j] = acc
+        for i in range(n):
+            for j in range(i, n):
+                acc = 0.0
+                for l in range(n):
+                    acc += PFt[i, l] * Cg[j, l]
+                Pn[i, j] = P[i, j] + acc
+                Pn[j, i] = Pn[i, j]
+        for i in range(n):
+            if not math.isfinite(x_new[i]):
+                return STATUS_NONFINITE_STATE, k
+        x_s = x_new
+        P_s = Pn
+        xsm[k] = x_s
+        for i in range(n):
+            Pdsm[k, i] = P_s[i, i]
+    return STATUS_OK, T

@@ -1,0 +1,227 @@
+"""EKF configuration -> the numbers of the filter: state layout, Q, R, P0, initial state.
+
+Config node ``ekf`` (``conf/ekf/default.yaml``)::
+
+    Q:  process-noise densities q per state, Q = diag(q^2) dt  [signal unit / sqrt(s)]
+        u, v, r, x, y, psi: scalars; X, Y, N: lists of ``order`` values, one per level
+        (the force, its 1st, ..., (order-1)-th time derivative).
+    R:  source: sensors | config | data; sigma: per channel (u, v, r, x, y, psi) [SI];
+        floor: per channel, the smallest sigma used (ideal sensors have sigma 0).
+    P0: sigma of the prior: X, Y, N lists like Q; the kinematic states take their R sigma.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from pine.ship import ShipConfigError
+
+MEAS = ("u", "v", "r", "x", "y", "psi")
+FORCES = ("X", "Y", "N")
+
+
+class EKFConfigError(ValueError):
+    """An ``ekf`` config entry is missing or impossible (the message names the entry)."""
+
+
+def state_names(order: int) -> list[str]:
+    """Names of the n = 6 + 3 order states: u ... psi, X, Y, N, dX, dY, dN, ddX, ..."""
+    names = list(MEAS)
+    for j in range(order):
+        names += [("d" * j) + f for f in FORCES]
+    return names
+
+
+def n_states(order: int) -> int:
+    return 6 + 3 * order
+
+
+def as_dict(cfg) -> dict:
+    if cfg is None:
+        return {}
+    if isinstance(cfg, Mapping) and not hasattr(cfg, "_metadata"):
+        return dict(cfg)
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+def get_order(cfg: Mapping) -> int:
+    order = cfg.get("order", 3)
+    if not isinstance(order, int) or isinstance(order, bool) or not 1 <= order <= 4:
+        raise EKFConfigError(f"ekf.order must be an integer 1-4 (RK4 is exact for the force chain up to 4), got {order!r}")
+    return order
+
+
+def _positive(value, name: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise EKFConfigError(f"{name} must be a positive number, got {value!r}") from None
+    if not (v > 0.0 and math.isfinite(v)):
+        raise EKFConfigError(f"{name} must be positive and finite, got {value!r}")
+    return v
+
+
+def _levels(node: Mapping, group: str, f: str, order: int) -> list[float]:
+    if f not in node:
+        raise EKFConfigError(f"{group}.{f} is missing: give {order} values (the force and its derivatives)")
+    vals = node[f]
+    if not isinstance(vals, (list, tuple)):
+        vals = [vals]
+    if len(vals) < order:
+        raise EKFConfigError(f"{group}.{f} has {len(vals)} value(s); ekf.order={order} needs {order} (force, then each derivative)")
+    return [_positive(v, f"{group}.{f}[{j}]") for j, v in enumerate(vals[:order])]
+
+
+def q_density(cfg: Mapping) -> np.ndarray:
+    """(n,) process-noise densities from ``ekf.Q``; Q_k = diag(q^2) dt_k."""
+    order = get_order(cfg)
+    Q = cfg.get("Q")
+    if not isinstance(Q, Mapping):
+        raise EKFConfigError("ekf.Q is missing: give a density per state (u, v, r, x, y, psi, X, Y, N)")
+    q = np.empty(n_states(order))
+    for i, ch in enumerate(MEAS):
+        if ch not in Q:
+            raise EKFConfigError(f"ekf.Q.{ch} is missing")
+        q[i] = _positive(Q[ch], f"ekf.Q.{ch}")
+    for c, f in enumerate(FORCES):
+        for j, v in enumerate(_levels(Q, "ekf.Q", f, order)):
+            q[6 + 3 * j + c] = v
+    return q
+
+
+def estimate_sigmas(z: np.ndarray) -> dict[str, float]:
+    """Measurement noise per channel estimated from the data (no model needed).
+
+    The third difference of a smooth signal sampled fast is ~0, while of white noise of variance
+    sigma^2 it has variance 20 sigma^2: sigma = 1.4826 MAD(diff3) / sqrt(20) (robust to manoeuvres).
+    """
+    out = {}
+    for i, ch in enumerate(MEAS):
+        col = z[:, i]
+        col = col[np.isfinite(col)]
+        if len(col) < 8:
+            out[ch] = 0.0
+            continue
+        d3 = np.diff(col, 3)
+        out[ch] = float(1.4826 * np.median(np.abs(d3 - np.median(d3))) / math.sqrt(20.0))
+    return out
+
+
+def r_sigma(cfg: Mapping, sensor_sigmas: Mapping | None, z: np.ndarray | None = None) -> tuple[np.ndarray, str]:
+    """(6,) measurement sigmas [SI] and a word on where they came from.
+
+    ``R.source``: ``sensors`` = the dataset's sensor sigmas (falling back to ``R.sigma`` for channels it
+    lacks), ``config`` = ``R.sigma``, ``data`` = estimated from ``z``; every channel then floored at
+    ``R.floor`` (ideal sensors give 0, and a zero R makes the filter a differentiator of round-off).
+    """
+    R = cfg.get("R") or {}
+    source = R.get("source", "sensors")
+    sigma_cfg = R.get("sigma") or {}
+    floor = R.get("floor") or {}
+    out = np.empty(6)
+    if source == "data":
+        if z is None:
+            raise EKFConfigError("ekf.R.source=data needs the measurements")
+        base = estimate_sigmas(z)
+    elif source == "sensors":
+        base = dict(sigma_cfg)
+        if sensor_sigmas:
+            base.update({k: v for k, v in sensor_sigmas.items() if k in MEAS and v is not None})
+        else:
+            source = "config (no sensor sigmas in the dataset)"
+    elif source == "config":
+        base = dict(sigma_cfg)
+    else:
+        raise EKFConfigError(f"ekf.R.source must be sensors, config or data, got {source!r}")
+    for i, ch in enumerate(MEAS):
+        if ch not in floor:
+            raise EKFConfigError(f"ekf.R.floor.{ch} is missing")
+        fl = _positive(floor[ch], f"ekf.R.floor.{ch}")
+        if ch not in base:
+            raise EKFConfigError(f"ekf.R.sigma.{ch} is missing (needed with R.source={source})")
+        try:
+            b = float(base[ch])
+        except (TypeError, ValueError):
+            raise EKFConfigError(f"ekf.R.sigma.{ch} must be a number, got {base[ch]!r}") from None
+        if b < 0 or not math.isfinite(b):
+            raise EKFConfigError(f"ekf.R.sigma.{ch} must be non-negative (it is floored at R.floor.{ch}), got {base[ch]!r}")
+        out[i] = max(b, fl)
+    return out, source
+
+
+def check_mass(mass: Mapping) -> tuple[float, float, float]:
+    """(m, I_zz, x_G) from a mass-properties mapping, with a ShipConfigError naming a missing key."""
+    if mass is None or not isinstance(mass, Mapping):
+        raise ShipConfigError(f"mass properties must be a mapping with 'm', 'I_zz', 'x_G' (Ship.mass_properties()), got {mass!r}")
+    vals = {}
+    for key in ("m", "I_zz"):
+        if mass.get(key) is None:
+            raise ShipConfigError(f"mass properties: '{key}' is missing (the EKF's eq. 1-3 need m [kg] and I_zz [kg m^2])")
+        try:
+            vals[key] = float(mass[key])
+        except (TypeError, ValueError):
+            raise ShipConfigError(f"mass properties: '{key}' must be a number, got {mass[key]!r}") from None
+        if not (vals[key] > 0 and math.isfinite(vals[key])):
+            raise ShipConfigError(f"mass properties: '{key}' must be positive, got {mass[key]!r}")
+    x_G = float(mass.get("x_G") or 0.0)
+    if vals["m"] * vals["I_zz"] - (vals["m"] * x_G) ** 2 <= 0:
+        raise ShipConfigError(f"mass properties: I_zz={vals['I_zz']:g} is too small for x_G={x_G:g} (I_zz must exceed m x_G^2)")
+    return vals["m"], vals["I_zz"], x_G
+
+
+def p0_sigma(cfg: Mapping, rs: np.ndarray) -> np.ndarray:
+    order = get_order(cfg)
+    P0 = cfg.get("P0")
+    if not isinstance(P0, Mapping):
+        raise EKFConfigError("ekf.P0 is missing: give the prior sigma of X, Y, N and their derivatives")
+    s = np.empty(n_states(order))
+    s[:6] = rs
+    for c, f in enumerate(FORCES):
+        for j, v in enumerate(_levels(P0, "ekf.P0", f, order)):
+            s[6 + 3 * j + c] = v
+    return s
+
+
+def initial_state(z: np.ndarray, t: np.ndarray, mass: tuple[float, float, float], cfg: Mapping) -> np.ndarray:
+    """x0: kinematics from the first measurement, forces from eq. 1-3 on the first samples.
+
+    ``ekf.init``: ``samples`` (how many leading samples), ``method`` (central | savgol) and ``window``;
+    the force is the mean of ``physics_targets`` over those samples (the runs start near steady
+    motion, so the mean beats the noisy end-point derivative); its derivatives start at 0.
+    """
+    from pine.physics import physics_targets
+
+    order = get_order(cfg)
+    init = cfg.get("init") or {}
+    k = int(init.get("samples", 21))
+    method = init.get("method", "savgol")
+    window = int(init.get("window", 21))
+    x0 = np.zeros(n_states(order))
+    x0[:6] = z[0]
+    head = z[:k]
+    head = head[np.isfinite(head).all(axis=1)]
+    if len(head) >= max(3, window if method == "savgol" else 3):
+        dt = float(np.median(np.diff(t[: k + 1]))) if len(t) > 1 else 1.0
+        m, I_zz, x_G = mass
+        X, Y, N = physics_targets(m, I_zz, x_G, head[:, 0], head[:, 1], head[:, 2], dt, method=method, window=window, order=int(init.get("order", 2)))
+        x0[6:9] = [float(np.mean(X)), float(np.mean(Y)), float(np.mean(N))]
+    return x0
+
+
+def settings(cfg: Any) -> dict:
+    """The plain-dict config with defaults filled (engine, smoother, order, check_pd)."""
+    c = as_dict(cfg)
+    engine = c.get("engine", "fast")
+    if engine not in ("fast", "filterpy"):
+        raise EKFConfigError(f"ekf.engine must be 'fast' or 'filterpy', got {engine!r}")
+    smoother = c.get("smoother", "none") or "none"
+    if smoother not in ("none", "rts"):
+        raise EKFConfigError(f"ekf.smoother must be 'none' or 'rts', got {smoother!r}")
+    c["engine"], c["smoother"] = engine, smoother
+    get_order(c)
+    return c
