@@ -1,0 +1,84 @@
+"""Search spaces from config: one entry per hyperparameter, the config key a trial overrides, and its range.
+
+A space is a list of mappings (``conf/search/*.yaml`` -> ``search.space``)::
+
+    - {name: layers, key: model.hidden_layers, grid: [1, 2, 3, 4, 5]}       # grid / categorical
+    - {name: lr, key: trainer.lr, low: 1.0e-4, high: 1.0e-1, log: true}      # float range (TPE)
+    - {name: layers, key: model.hidden_layers, low: 1, high: 5, type: int}   # int range (TPE)
+
+``grid`` (or ``choices``) makes a categorical parameter; the GridSampler needs every parameter to have one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping, Sequence
+
+
+@dataclass(frozen=True)
+class Param:
+    """One searched hyperparameter: ``name`` (Optuna/results column), ``key`` (dotted config key)."""
+
+    name: str
+    key: str
+    choices: tuple | None = None
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    type: str = "float"  # float | int (ranges only)
+
+    def suggest(self, trial) -> Any:
+        if self.choices is not None:
+            return trial.suggest_categorical(self.name, list(self.choices))
+        if self.type == "int":
+            return trial.suggest_int(self.name, int(self.low), int(self.high), log=self.log)
+        return trial.suggest_float(self.name, float(self.low), float(self.high), log=self.log)
+
+
+def parse_space(space: Iterable[Mapping]) -> list[Param]:
+    """``search.space`` -> [Param]; raises ValueError naming the entry when it is malformed."""
+    out = []
+    for i, entry in enumerate(space):
+        entry = dict(entry)
+        name, key = entry.get("name"), entry.get("key")
+        if not name or not key:
+            raise ValueError(f"search.space[{i}] needs 'name' and 'key', got {entry}")
+        choices = entry.get("grid", entry.get("choices"))
+        if choices is not None:
+            out.append(Param(name, key, choices=tuple(choices)))
+        elif entry.get("low") is not None and entry.get("high") is not None:
+            out.append(Param(name, key, low=entry["low"], high=entry["high"], log=bool(entry.get("log", False)), type=str(entry.get("type", "float"))))
+        else:
+            raise ValueError(f"search.space[{i}] ({name}) needs 'grid'/'choices' or 'low' and 'high', got {entry}")
+    names = [p.name for p in out]
+    if len(set(names)) != len(names):
+        raise ValueError(f"search.space has duplicate names: {names}")
+    return out
+
+
+def grid_space(params: Sequence[Param]) -> dict[str, list]:
+    """The ``GridSampler`` search space {name: [values]}; every parameter must have a grid."""
+    missing = [p.name for p in params if p.choices is None]
+    if missing:
+        raise ValueError(f"sampler 'grid' needs a 'grid' list for every parameter; missing for {missing}")
+    return {p.name: list(p.choices) for p in params}
+
+
+def n_cells(params: Sequence[Param]) -> int:
+    n = 1
+    for p in params:
+        n *= len(p.choices) if p.choices is not None else 0
+    return n
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def overrides_for(params: Sequence[Param], values: Mapping[str, Any]) -> list[str]:
+    """Hydra overrides ``key=value`` for a trial's parameter values."""
+    return [f"{p.key}={_format(values[p.name])}" for p in params if p.name in values]
