@@ -1,0 +1,11 @@
+"""Deployment of a trained PINE (issue 7): registry export, ONNX, real-time NMEA estimation, fine-tuning.
+
+- :mod:`pine.deploy.registry`: ``fetch_model``, ``register_model``, ``load_registered`` (MLflow registry, alias);
+- :mod:`pine.deploy.pyfunc`: ``PinePyfunc`` (the pyfunc model, logged as models from code), ``predict_frame``;
+- :mod:`pine.deploy.onnx_export`: ``export_onnx``, ``OnnxForces``;
+- :mod:`pine.deploy.nmea`: ``NmeaAssembler`` (incremental NMEA 0183 -> fixes, bad sentences counted);
+- :mod:`pine.deploy.frame`: ``FrameSpec``, ``states_from_log``, ``StreamFrame`` (around ``pine.voyage.frames``);
+- :mod:`pine.deploy.streaming`: ``StreamingEstimator``, ``stream_estimates``;
+- :mod:`pine.deploy.sources` / :mod:`pine.deploy.writers`: stdin/file/UDP lines, CSV/JSON-lines output;
+- :mod:`pine.deploy.finetune`: ``finetune`` (transfer to another ship, with an equal-budget scratch baseline).
+"""

@@ -1,0 +1,145 @@
+"""Raw voyage fields -> body-frame states for a deployed model, batch (pyfunc) or one fix at a time (stream).
+
+The transform itself is the voyage stage's (``pine.voyage.frames``: UTM projection, paper eq. 4-5); this
+module only holds the little state a stream needs around it: the projection (CRS) fixed at the first fix,
+the heading unwrapped across fixes, the previous fix for the yaw rate when no ROT sentence arrives, and the
+position origin.
+
+``origin``: ``absolute`` keeps the projected coordinates (a model trained on a voyage log: its x, y are
+UTM metres); ``first`` subtracts the first fix's position (a model trained on simulations, whose x, y start
+at 0). ``crs``: the projection of the training log (so x, y mean the same metres), None = the UTM zone of the
+first fix.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+import pandas as pd
+
+from pine.ship import KNOT
+
+VOYAGE_FIELDS = ["time", "lat", "lon", "sog", "cog", "hdg", "rot"]
+STATE_FIELDS = ["t", "u", "v", "r", "x", "y", "psi"]
+
+
+def _frames():
+    from pine.voyage import frames
+
+    return frames
+
+
+def _posix_seconds(time: pd.Series) -> np.ndarray:
+    """POSIX seconds from numbers (already seconds), datetimes or ISO strings."""
+    if pd.api.types.is_numeric_dtype(time):
+        return time.to_numpy(dtype=float)
+    stamps = pd.to_datetime(time, utc=True)
+    return (stamps - pd.Timestamp("1970-01-01", tz="UTC")).dt.total_seconds().to_numpy(dtype=float)
+
+
+@dataclass
+class FrameSpec:
+    """How raw fields become states for one deployed model (JSON round trip via to_dict)."""
+
+    origin: str = "absolute"  # absolute | first
+    crs: str | None = None
+    psi0_deg: float | None = None  # heading of the training log's first fix: unwrap into the same turn as training
+
+    def __post_init__(self):
+        if self.origin not in ("absolute", "first"):
+            raise ValueError(f"frame.origin={self.origin!r}: choose absolute or first")
+
+    def to_dict(self) -> dict:
+        return {"origin": self.origin, "crs": self.crs, "psi0_deg": self.psi0_deg}
+
+    @classmethod
+    def from_dict(cls, d: Mapping | None) -> "FrameSpec":
+        d = dict(d or {})
+        return cls(origin=d.get("origin", "absolute"), crs=d.get("crs"), psi0_deg=d.get("psi0_deg"))
+
+
+def _unwrap_start(psi0: float, ref_deg: float | None) -> float:
+    """The first heading [rad] moved by whole turns to lie within half a turn of the reference heading."""
+    if ref_deg is None:
+        return psi0
+    ref = math.radians(ref_deg)
+    return psi0 - 2 * math.pi * round((psi0 - ref) / (2 * math.pi))
+
+
+def states_from_log(log: pd.DataFrame, spec: FrameSpec, source: str = "<request>") -> pd.DataFrame:
+    """Voyage-log rows (time, lat, lon, sog [kn], cog, hdg [deg], rot [deg/min] or NaN) -> states
+    t [s], u, v [m/s], r [rad/s], x, y [m], psi [rad, unwrapped], one row per input row (same order)."""
+    missing = [c for c in VOYAGE_FIELDS[:-1] if c not in log.columns]
+    if missing:
+        raise ValueError(f"{source}: column {missing[0]!r} is missing (voyage schema: {VOYAGE_FIELDS})")
+    frames = _frames()
+    t = _posix_seconds(log["time"])
+    lat, lon = (log[c].to_numpy(dtype=float) for c in ("lat", "lon"))
+    for name, arr in (("time", t), ("lat", lat), ("lon", lon), ("sog", log["sog"].to_numpy(float)), ("cog", log["cog"].to_numpy(float)), ("hdg", log["hdg"].to_numpy(float))):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise ValueError(f"{source}: column {name!r} row {int(bad[0])}: not a finite number")
+    x, y, _ = frames.project(lat, lon, crs=spec.crs)
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if spec.origin == "first":
+        x, y = x - x[0], y - y[0]
+    hdg = log["hdg"].to_numpy(dtype=float)
+    u, v = frames.body_velocities(log["sog"].to_numpy(dtype=float) * KNOT, np.radians(log["cog"].to_numpy(dtype=float)), np.radians(hdg))
+    psi = frames.heading_to_psi(hdg)
+    psi = psi + (_unwrap_start(psi[0], spec.psi0_deg) - psi[0])
+    rot = log["rot"].to_numpy(dtype=float) if "rot" in log.columns else np.full(len(log), np.nan)
+    r = frames.rot_to_r(rot)
+    gap = ~np.isfinite(r)
+    if gap.any():  # yaw rate from the heading where no ROT was logged (as the voyage stage fills it)
+        if len(t) > 1 and np.all(np.diff(t) > 0):
+            r_hdg = np.gradient(psi, t, edge_order=2 if len(t) > 2 else 1)
+        else:
+            raise ValueError(f"{source}: column 'rot' is missing and 'time' does not increase: the yaw rate cannot come from the heading")
+        r = np.where(gap, r_hdg, r)
+    return pd.DataFrame({"t": t, "u": np.asarray(u, float), "v": np.asarray(v, float), "r": r, "x": x, "y": y, "psi": psi})
+
+
+class StreamFrame:
+    """One fix at a time: :meth:`push` (Fix) -> state dict (t, u, v, r, x, y, psi), or None for the first fix
+    when the yaw rate must come from the heading (it needs two fixes)."""
+
+    def __init__(self, spec: FrameSpec):
+        self.spec = spec
+        self._frames = _frames()
+        self._crs = spec.crs
+        self._origin: tuple[float, float] | None = None
+        self._prev: tuple[float, float] | None = None  # (t, psi) of the previous fix
+        self._psi: float | None = None  # last unwrapped heading [rad]
+
+    def reset(self) -> None:
+        """Forget the previous fix (after a gap): the heading unwrap and the origin stay."""
+        self._prev = None
+
+    def push(self, fix) -> dict | None:
+        x, y, crs = self._frames.project(np.array([fix.lat]), np.array([fix.lon]), crs=self._crs)
+        self._crs = crs
+        x, y = float(np.asarray(x)[0]), float(np.asarray(y)[0])
+        if self.spec.origin == "first":
+            if self._origin is None:
+                self._origin = (x, y)
+            x, y = x - self._origin[0], y - self._origin[1]
+        hdg = math.radians(fix.hdg)
+        u, v = self._frames.body_velocities(np.array([fix.sog * KNOT]), np.array([math.radians(fix.cog)]), np.array([hdg]))
+        if self._psi is None:
+            psi = _unwrap_start(hdg, self.spec.psi0_deg)
+        else:  # the shortest turn from the last heading, as np.unwrap does along a log
+            psi = self._psi + ((hdg - self._psi + math.pi) % (2 * math.pi) - math.pi)
+        self._psi = psi
+        if fix.rot is not None and math.isfinite(fix.rot):
+            r = float(self._frames.rot_to_r(fix.rot))
+        elif self._prev is not None and fix.time > self._prev[0]:
+            r = (psi - self._prev[1]) / (fix.time - self._prev[0])
+        else:
+            r = None
+        self._prev = (fix.time, psi)
+        if r is None:
+            return None
+        return {"t": float(fix.time), "u": float(np.asarray(u)[0]), "v": float(np.asarray(v)[0]), "r": float(r), "x": x, "y": y, "psi": float(psi)}

@@ -1,0 +1,90 @@
+"""Line sources for ``pine estimate``: standard input, a file (at its own pace or as fast as possible), UDP.
+
+Every source yields ``str`` lines (no trailing newline) and stops on end of input (file, stdin) or after
+``idle_timeout`` seconds without a datagram (UDP; None waits for ever, Ctrl-C ends it).
+"""
+
+from __future__ import annotations
+
+import socket
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Iterator
+
+from pine.deploy.nmea import NmeaAssembler
+
+
+def stdin_lines() -> Iterator[str]:
+    """Lines of standard input as they arrive (line-buffered: each line is handled before the next is read)."""
+    while True:
+        line = sys.stdin.readline()
+        if not line:
+            return
+        yield line.rstrip("\r\n")
+
+
+def file_lines(path: str | Path, pace: str = "fast", speed: float = 1.0, clock: Callable[[], float] = time.monotonic,
+               sleep: Callable[[float], None] = time.sleep) -> Iterator[str]:
+    """Lines of an NMEA file. ``pace="fast"``: as fast as they can be read. ``pace="realtime"``: each line is
+    released when its stream time (logger prefix or NMEA time, see :class:`NmeaAssembler`) is due, divided by
+    ``speed`` (2.0 plays twice as fast), so the file replays the ship's own timing."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"NMEA file {path} does not exist")
+    if pace not in ("fast", "realtime"):
+        raise ValueError(f"source.pace={pace!r}: choose 'fast' or 'realtime'")
+    if speed <= 0:
+        raise ValueError(f"source.speed must be > 0, got {speed}")
+    clocker = NmeaAssembler(require_checksum=False)  # only to read the stream time of each line
+    t0_stream = t0_wall = None
+    with open(path, "r", encoding="ascii", errors="replace") as fh:
+        for line in fh:
+            line = line.rstrip("\r\n")
+            if pace == "realtime":
+                clocker.feed(line)
+                t = clocker._now()
+                if t is not None:
+                    if t0_stream is None:
+                        t0_stream, t0_wall = t, clock()
+                    wait = t0_wall + (t - t0_stream) / speed - clock()
+                    if wait > 0:
+                        sleep(wait)
+            yield line
+
+
+def udp_lines(port: int, host: str = "127.0.0.1", idle_timeout: float | None = None, bufsize: int = 65535,
+              ready: Callable[[int], None] | None = None) -> Iterator[str]:
+    """NMEA lines broadcast over UDP (one or more sentences per datagram, the IEC 61162-450 / common
+    onboard practice). Binds ``host:port`` (port 0 picks a free port, passed to ``ready``)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host, int(port)))
+        sock.settimeout(idle_timeout)
+        if ready is not None:
+            ready(sock.getsockname()[1])
+        while True:
+            try:
+                data, _ = sock.recvfrom(bufsize)
+            except socket.timeout:
+                return
+            for line in data.decode("ascii", errors="replace").splitlines():
+                if line.strip():
+                    yield line
+    finally:
+        sock.close()
+
+
+def open_source(kind: str, path: str | None = None, pace: str = "fast", speed: float = 1.0, port: int = 10110,
+                host: str = "127.0.0.1", idle_timeout: float | None = None) -> Iterator[str]:
+    """The source named by ``source.kind``: ``stdin``, ``file`` (``path``, ``pace``, ``speed``) or ``udp``."""
+    if kind == "stdin":
+        return stdin_lines()
+    if kind == "file":
+        if not path:
+            raise ValueError("source.kind=file needs source.path=<NMEA file>")
+        return file_lines(path, pace=pace, speed=speed)
+    if kind == "udp":
+        return udp_lines(port, host=host, idle_timeout=idle_timeout)
+    raise ValueError(f"source.kind={kind!r}: choose stdin, file or udp")

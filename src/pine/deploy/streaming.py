@@ -1,0 +1,152 @@
+"""Real-time estimation: NMEA lines in, one (time, X, Y, N) per model time step out, as soon as possible.
+
+Pipeline per line: :class:`~pine.deploy.nmea.NmeaAssembler` (fix when position, velocity and heading are
+fresh) -> :class:`~pine.deploy.frame.StreamFrame` (body-frame state) -> resampling onto the model's time grid
+(linear interpolation between the last two states; a gap longer than ``max_gap_s`` restarts the grid) ->
+the model's own ``features`` on the short window it needs (its history) -> forces.
+
+State kept: the assembler's latest fields, the previous state, and the last ``history * stride + 1`` grid
+states. The estimate for grid time t_k is written when the first fix at or after t_k arrives.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+import pandas as pd
+
+from pine.deploy.frame import STATE_FIELDS, FrameSpec, StreamFrame
+from pine.deploy.nmea import NmeaAssembler
+
+
+@dataclass
+class StreamStats:
+    estimates: int = 0
+    fixes: int = 0
+    gaps: int = 0
+    step_s: list = field(default_factory=list)  # wall time of each model step [s] (latency of the model)
+
+    def summary(self) -> dict:
+        out = {"estimates": self.estimates, "fixes": self.fixes, "gaps": self.gaps}
+        if self.step_s:
+            s = np.asarray(self.step_s) * 1e3
+            out.update({"step_ms_median": float(np.median(s)), "step_ms_p99": float(np.percentile(s, 99)), "step_ms_max": float(s.max())})
+        return out
+
+
+class ForceStep:
+    """features (n, k) float32 -> forces (n, 3) float64 with torch (``PineModel.export_module``) or onnxruntime."""
+
+    def __init__(self, model, backend: str = "torch", onnx_path: str | None = None):
+        self.backend = backend
+        if backend == "onnx":
+            from pine.deploy.onnx_export import OnnxForces, export_onnx
+
+            if onnx_path is None:
+                import tempfile
+
+                onnx_path = export_onnx(model, tempfile.mkdtemp(prefix="pine-onnx-") + "/model.onnx")
+            self._run = OnnxForces(onnx_path)
+        elif backend == "torch":
+            import torch
+
+            module = model.export_module()
+            def run(feats):
+                with torch.no_grad():
+                    return module(torch.from_numpy(np.ascontiguousarray(feats, dtype=np.float32))).numpy()
+            self._run = run
+        else:
+            raise ValueError(f"backend={backend!r}: choose torch or onnx")
+
+    def __call__(self, feats: np.ndarray) -> np.ndarray:
+        return np.asarray(self._run(feats), dtype=np.float64)
+
+
+class StreamingEstimator:
+    """Fixes -> estimates on the model's grid. ``dt``: grid step [s] (None: one estimate per fix).
+
+    ``on_estimate(t, X, Y, N)`` is called for every estimate the moment it exists.
+    """
+
+    def __init__(self, model, frame: FrameSpec, dt: float | None = 1.0, max_gap_s: float | None = None, backend: str = "torch",
+                 onnx_path: str | None = None, on_estimate: Callable[[float, float, float, float], None] | None = None):
+        missing = [c for c in model.feature_columns if c not in STATE_FIELDS]
+        if missing:
+            raise ValueError(f"the model needs column(s) {missing} (e.g. the rudder angle), which an NMEA stream of "
+                             "position, velocity and heading does not carry")
+        self.model = model
+        self.frame = StreamFrame(frame)
+        self.dt = None if dt in (None, 0) else float(dt)
+        self.max_gap_s = float(max_gap_s) if max_gap_s else (10.0 * self.dt if self.dt else None)
+        self.step = ForceStep(model, backend, onnx_path)
+        spec = getattr(model, "spec", None)
+        self.window = (spec.history * spec.history_stride + 1) if spec is not None else 1
+        self._grid: deque = deque(maxlen=self.window)
+        self._prev: dict | None = None
+        self._next_t: float | None = None
+        self.on_estimate = on_estimate
+        self.stats = StreamStats()
+
+    def _restart(self) -> None:
+        self._grid.clear()
+        self._next_t = None
+
+    def push_fix(self, fix) -> list[tuple[float, float, float, float]]:
+        """Consume one fix; return the estimates (t, X, Y, N) it completes (0, 1 or a few)."""
+        self.stats.fixes += 1
+        state = self.frame.push(fix)
+        if state is None:
+            return []
+        prev, self._prev = self._prev, state
+        if prev is not None and self.max_gap_s is not None and state["t"] - prev["t"] > self.max_gap_s:
+            self.stats.gaps += 1
+            self._restart()
+            prev = None
+        if self.dt is None:
+            return [self._estimate(state)]
+        if self._next_t is None:
+            self._next_t = state["t"]
+            return [self._estimate_at(state["t"], prev, state)]
+        out = []
+        while self._next_t + self.dt <= state["t"] + 1e-9:
+            self._next_t += self.dt
+            out.append(self._estimate_at(self._next_t, prev, state))
+        return out
+
+    def _estimate_at(self, t: float, a: dict | None, b: dict) -> tuple:
+        if a is None or b["t"] <= a["t"]:
+            row = dict(b, t=t)
+        else:
+            w = (t - a["t"]) / (b["t"] - a["t"])
+            row = {k: a[k] + w * (b[k] - a[k]) for k in STATE_FIELDS}
+            row["t"] = t
+        return self._estimate(row)
+
+    def _estimate(self, row: dict) -> tuple:
+        t0 = time.perf_counter()
+        self._grid.append(row)
+        window = pd.DataFrame(list(self._grid), columns=STATE_FIELDS)
+        feats = self.model.features(window)[-1:]
+        X, Y, N = self.step(feats)[0]
+        self.stats.step_s.append(time.perf_counter() - t0)
+        self.stats.estimates += 1
+        est = (float(row["t"]), float(X), float(Y), float(N))
+        if self.on_estimate is not None:
+            self.on_estimate(*est)
+        return est
+
+
+def stream_estimates(lines: Iterable[str], model, frame: FrameSpec, dt: float | None = 1.0, assembler: NmeaAssembler | None = None,
+                     **kwargs) -> Iterator[tuple[float, float, float, float]]:
+    """Generator over (t, X, Y, N) for an iterable of NMEA lines (bad lines are counted in ``assembler``)."""
+    assembler = assembler or NmeaAssembler()
+    est = StreamingEstimator(model, frame, dt=dt, **kwargs)
+    for line in lines:
+        fix = assembler.feed(line)
+        if fix is not None:
+            yield from est.push_fix(fix)

@@ -1,0 +1,132 @@
+"""``pine export``: a trained PINE model -> MLflow registry (pyfunc + alias) and an ONNX file.
+
+Steps: find the model (conf ``source``: a run dir path, a run id, or the latest run of a stage), write the
+ONNX graph and check onnxruntime against torch, log the pyfunc (models from code, state dict + JSON
+artifacts, signature accepting both input schemas, input example, explicit pip requirements), register it
+under ``name`` and point ``alias`` at the new version, then load it back through
+``mlflow.pyfunc.load_model("models:/<name>@<alias>")`` and compare its answer with the model's own.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+from omegaconf import DictConfig, OmegaConf
+
+from pine import tracking
+
+log = logging.getLogger("pine.export")
+
+
+def _plain(node) -> dict:
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node or {})
+
+
+def unflatten(params: dict) -> dict:
+    """``a.b.c: v`` MLflow params back to a nested mapping (for config.yaml)."""
+    out: dict = {}
+    for key, value in sorted(params.items()):
+        node = out
+        parts = key.split(".")
+        for p in parts[:-1]:
+            nxt = node.setdefault(p, {})
+            if not isinstance(nxt, dict):
+                nxt = node[p] = {"_value": nxt}
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
+def onnx_check(model, onnx_path: Path, tables) -> dict:
+    """onnxruntime vs torch on the given states tables: max error relative to each force's largest magnitude."""
+    import torch
+
+    from pine.deploy.onnx_export import OnnxForces
+
+    session = OnnxForces(onnx_path)
+    feats = np.concatenate([model.features(t) for t in tables])
+    with torch.no_grad():
+        ref = model.export_module()(torch.from_numpy(feats)).double().numpy()
+    got = session(feats).astype(np.float64)
+    scale = np.maximum(np.abs(ref).max(0), np.finfo(np.float32).tiny)
+    rel = np.abs(got - ref).max(0) / scale
+    return {"onnx/max_rel_err": float(rel.max()), **{f"onnx/{f}/max_rel_err": float(rel[i]) for i, f in enumerate("XYN")}, "onnx/n_checked": int(len(feats))}
+
+
+def probe_states(model, n: int = 2000, seed: int = 0):
+    """States spread over +-3 training std around the training mean (the ONNX check's input)."""
+    import pandas as pd
+
+    rng = np.random.default_rng(seed)
+    names, mean, std = model.feature_names, np.asarray(model.norm.in_mean), np.asarray(model.norm.in_std)
+    cols = {}
+    for c in ("u", "v", "r", "x", "y", "psi"):
+        if c in names:
+            i = names.index(c)
+            cols[c] = mean[i] + std[i] * rng.uniform(-3, 3, n)
+        else:
+            cols[c] = rng.uniform(-1, 1, n) + (6.0 if c == "u" else 0.0)
+    tab = pd.DataFrame(cols)
+    tab["t"] = np.arange(n, dtype=float)
+    return tab
+
+
+def run(cfg: DictConfig, out: Path) -> dict:
+    import mlflow
+
+    from pine.deploy import registry
+    from pine.deploy.onnx_export import export_onnx
+    from pine.model import PineModel
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    source = _plain(cfg.source)
+    # find the model first (in the tracking store), then open the export run
+    tracking.configure(cfg.get("tracking"), (cfg.tracking.get("experiment") if cfg.get("tracking") else None) or "pine-export")
+    model_dir, prov = registry.fetch_model(source, out / "pine_model")
+    params = registry.source_config(prov)
+    model = PineModel.load(model_dir)
+    name = cfg.get("name") or f"pine-{model.ship.get('name') or 'model'}"
+    deploy = {"frame": registry.frame_for(model, _plain(cfg.get("frame")), params), "dt": registry.dt_for(model, params, cfg.get("dt")),
+              "provenance": prov, "ship": model.ship, "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    config_text = yaml.safe_dump(unflatten(params), sort_keys=True) if params else None
+    tags = {"pine.source": prov.get("source", ""), "pine.source_run_id": prov.get("run_id", ""), "pine.source_stage": prov.get("stage") or "",
+            "pine.ship": model.ship.get("name", "")}
+    metrics: dict = {}
+    with tracking.stage_run(cfg, "export", run_name=f"export-{name}", tags={k: v for k, v in tags.items() if v}) as run:
+        onnx_path = None
+        if cfg.onnx.enabled:
+            onnx_path = export_onnx(model, out / "model.onnx", opset=int(cfg.onnx.opset))
+            metrics.update(onnx_check(model, onnx_path, [probe_states(model)]))
+            if metrics["onnx/max_rel_err"] > float(cfg.onnx.rtol):
+                raise RuntimeError(f"ONNX check failed: onnxruntime differs from torch by {metrics['onnx/max_rel_err']:.3g} (relative) > onnx.rtol={cfg.onnx.rtol}")
+            mlflow.log_artifact(str(onnx_path), "onnx")
+        reg = registry.register_model(model_dir, name, cfg.get("alias"), deploy, config_text, onnx_path, tags={k: v for k, v in tags.items() if v})
+        metrics["registry/version"] = int(reg["version"])
+        if cfg.get("verify", True):
+            t1 = time.perf_counter()
+            loaded = mlflow.pyfunc.load_model(reg["alias_uri"] or reg["registered_uri"])
+            metrics["time/pyfunc_load_s"] = time.perf_counter() - t1
+            probe = probe_states(model, 200, seed=1)
+            got = loaded.predict(probe)
+            want = model.predict(probe)
+            metrics["pyfunc/max_abs_diff"] = float(max(np.max(np.abs(got[f].to_numpy() - want[f])) for f in ("X", "Y", "N")))
+        metrics["time/total_s"] = time.perf_counter() - t0
+        result = {**reg, "onnx": str(onnx_path) if onnx_path else None, "frame": deploy["frame"], "dt": deploy["dt"], "provenance": prov,
+                  "export_run_id": run.info.run_id, "tracking_uri": mlflow.get_tracking_uri()}
+        (out / "export.json").write_text(json.dumps(result, indent=2, default=str))
+        mlflow.log_artifact(str(out / "export.json"))
+        mlflow.set_tag("pine.run_dir", str(out.resolve()))
+        mlflow.set_tag("pine.registered_model", f"{name}/{reg['version']}")
+        tracking.write_metrics_json(metrics, out)
+    print(f"registered {name} version {reg['version']}" + (f" as {reg['alias_uri']}" if reg["alias_uri"] else "") + f" (from {prov.get('run_id') or prov.get('path')})")
+    if onnx_path:
+        print(f"ONNX: {onnx_path}  (onnxruntime vs torch: max relative error {metrics['onnx/max_rel_err']:.2e})")
+    print(f"serve it:  MLFLOW_TRACKING_URI={mlflow.get_tracking_uri()} mlflow models serve -m {reg['alias_uri'] or reg['registered_uri']} --env-manager local -h 127.0.0.1 -p 5001")
+    return {**metrics, "model_uri": reg["alias_uri"] or reg["registered_uri"]}
