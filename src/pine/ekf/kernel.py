@@ -62,22 +62,28 @@ def f_cont(x, m, I_zz, x_G, order, out):
         out[6 + 3 * (order - 1) + k] = 0.0
 
 
+@numba.njit(cache=True, inline="always")
+def _cs_column(m, I_zz, x_G, u, v, r, X, Y, N, h, col, A):
+    du, dv, dr = _mff(m, I_zz, x_G, u, v, r, X, Y, N)
+    A[0, col] = du.imag / h
+    A[1, col] = dv.imag / h
+    A[2, col] = dr.imag / h
+
+
 @numba.njit(cache=True)
 def jac_cont(x, m, I_zz, x_G, order, A):
     """Continuous-time Jacobian A = df/dx (n, n) into ``A`` (zeroed here)."""
     A[:, :] = 0.0
     h = CS_STEP
     # complex-step columns of eq. 1-3 w.r.t. (u, v, r, X, Y, N): columns 0, 1, 2, 6, 7, 8
-    args = np.empty(6, dtype=np.complex128)
-    cols = (0, 1, 2, 6, 7, 8)
-    for a in range(6):
-        for b in range(6):
-            args[b] = x[cols[b]] + 0j
-        args[a] += 1j * h
-        du, dv, dr = _mff(m, I_zz, x_G, args[0], args[1], args[2], args[3], args[4], args[5])
-        A[0, cols[a]] = du.imag / h
-        A[1, cols[a]] = dv.imag / h
-        A[2, cols[a]] = dr.imag / h
+    u, v, r, X, Y, N = x[0] + 0j, x[1] + 0j, x[2] + 0j, x[6] + 0j, x[7] + 0j, x[8] + 0j
+    e = 1j * h
+    _cs_column(m, I_zz, x_G, u + e, v, r, X, Y, N, h, 0, A)
+    _cs_column(m, I_zz, x_G, u, v + e, r, X, Y, N, h, 1, A)
+    _cs_column(m, I_zz, x_G, u, v, r + e, X, Y, N, h, 2, A)
+    _cs_column(m, I_zz, x_G, u, v, r, X + e, Y, N, h, 6, A)
+    _cs_column(m, I_zz, x_G, u, v, r, X, Y + e, N, h, 7, A)
+    _cs_column(m, I_zz, x_G, u, v, r, X, Y, N + e, h, 8, A)
     c = math.cos(x[5])
     s = math.sin(x[5])
     A[3, 0] = c
@@ -106,17 +112,17 @@ def _sparse_left(A, B, out):
 
 
 @numba.njit(cache=True)
-def rk4_step(x, dt, m, I_zz, x_G, order, x_new, F, work):
+def rk4_step(x, dt, m, I_zz, x_G, order, x_new, F, work, vwork):
     """One RK4 step x_new = phi(x, dt) and its exact Jacobian F = d phi / d x (n, n).
 
-    ``work`` is scratch (8, n, n). Stage Jacobians: J_i = A(x_i) (I + c_i dt J_{i-1}).
+    ``work`` (8, n, n) and ``vwork`` (5, n) are scratch. Stage Jacobians: J_i = A(x_i) (I + c_i dt J_{i-1}).
     """
     n = x.shape[0]
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    xs = np.empty(n)
+    k1 = vwork[0]
+    k2 = vwork[1]
+    k3 = vwork[2]
+    k4 = vwork[3]
+    xs = vwork[4]
     A = work[0]
     J1 = work[1]
     J2 = work[2]
@@ -202,17 +208,13 @@ def _cholesky(S, Lc):
 
 
 @numba.njit(cache=True)
-def _is_pd(P, C, Lc):
-    """Positive definiteness of P, judged on its correlation matrix so that the states' scales
-    (1e-2 rad/s next to 1e7 N m) do not matter."""
-    n = P.shape[0]
-    for i in range(n):
-        if not (P[i, i] > 0.0) or not math.isfinite(P[i, i]):
+def _is_pd(P, Lc):
+    """Positive definiteness of P by Cholesky. Cholesky is invariant to diagonal scaling (also in
+    rounding), so the states' scales (1e-2 rad/s next to 1e7 N m) do not matter."""
+    for i in range(P.shape[0]):
+        if not math.isfinite(P[i, i]):
             return False
-    for i in range(n):
-        for j in range(n):
-            C[i, j] = P[i, j] / math.sqrt(P[i, i] * P[j, j])
-    return _cholesky(C, Lc)
+    return _cholesky(P, Lc)
 
 
 @numba.njit(cache=True)
@@ -237,6 +239,7 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, m, I_zz, x_G, order, check_pd
     x_pred = np.empty(n)
     F = np.eye(n)
     work = np.empty((8, n, n))
+    vwork = np.empty((5, n))
     Pp = np.empty((n, n))
     S = np.empty((nz, nz))
     Lc = np.empty((nz, nz))
@@ -244,12 +247,11 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, m, I_zz, x_G, order, check_pd
     y = np.empty(nz)
     w = np.empty(nz)
     LP = np.empty((n, n))
-    C = np.empty((n, n))
     LcP = np.empty((n, n))
     log2pi = math.log(2.0 * math.pi)
     for step in range(T):
         if step > 0:
-            rk4_step(x, dts[step], m, I_zz, x_G, order, x_pred, F, work)
+            rk4_step(x, dts[step], m, I_zz, x_G, order, x_pred, F, work, vwork)
             x[:] = x_pred
             _predict_cov(F, P, q_density, dts[step], work[6], Pp)
             P[:, :] = Pp
@@ -326,7 +328,7 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, m, I_zz, x_G, order, check_pd
         for i in range(n):
             if not math.isfinite(x[i]):
                 return STATUS_NONFINITE_STATE, step
-        if check_pd and not _is_pd(P, C, LcP):
+        if check_pd and not _is_pd(P, LcP):
             return STATUS_NOT_PD, step
         xs[step] = x
         for i in range(n):

@@ -1,0 +1,81 @@
+"""EKF throughput: fast (numba) vs filterpy engine on a 237,600-step run (66 h at 1 Hz, the paper's voyage).
+
+The measurements are one continuous 20/20 zigzag of the default ship (conf/ship/kass.yaml) with realistic
+sensors, simulated for 237,600 s at dt = 1 s (about a minute of MMG simulation, not timed).
+The fast engine runs all 237,600 steps (after one warm-up call that loads the numba cache); the filterpy
+engine is timed on the first ``--filterpy-steps`` steps (default 5,000) and its rate extrapolated,
+which is printed as such. Usage: python benchmarks/bench_ekf.py [--steps N] [--filterpy-steps N].
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from hydra.utils import instantiate
+from omegaconf import OmegaConf
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def measurements(steps: int) -> tuple[pd.DataFrame, dict]:
+    from pine.simulator import simulate_dataset
+
+    conf = ROOT / "conf"
+    ship = instantiate(OmegaConf.load(conf / "ship" / "kass.yaml"))
+    maneuver = instantiate(OmegaConf.load(conf / "maneuver" / "zigzag_20_20.yaml"))
+    sensors = instantiate(OmegaConf.load(conf / "sensors" / "realistic.yaml"))
+    sim = OmegaConf.to_container(OmegaConf.load(conf / "simulator" / "mmg.yaml"))
+    sim["dt"] = 1.0
+    maneuver.duration = float(steps - 1)
+    table, meta, _, _ = simulate_dataset(ship, maneuver, sensors, sim)
+    return table[["t", "u", "v", "r", "x", "y", "psi"]].iloc[:steps].reset_index(drop=True), meta
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=237_600)
+    ap.add_argument("--filterpy-steps", type=int, default=5_000)
+    args = ap.parse_args()
+    from pine.ekf import run_ekf
+
+    t0 = time.perf_counter()
+    table, meta = measurements(args.steps)
+    print(f"simulated {len(table)} samples in {time.perf_counter() - t0:.1f} s (not part of the timing)")
+    cfg = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "ekf" / "default.yaml"))
+    cfg["check_pd"] = True
+    mass, sig = meta["mass_properties"], meta["sensor_sigmas"]
+
+    run_ekf(table.iloc[:200], mass, {**cfg, "engine": "fast"}, sensor_sigmas=sig)  # compile / load cache
+    t0 = time.perf_counter()
+    res_fast = run_ekf(table, mass, {**cfg, "engine": "fast"}, sensor_sigmas=sig)
+    wall_fast = time.perf_counter() - t0
+    rate_fast = len(table) / wall_fast
+
+    n_fp = min(args.filterpy_steps, len(table))
+    t0 = time.perf_counter()
+    res_fp = run_ekf(table.iloc[:n_fp], mass, {**cfg, "engine": "filterpy"}, sensor_sigmas=sig)
+    wall_fp = time.perf_counter() - t0
+    rate_fp = n_fp / wall_fp
+    diff = max(float(np.max(np.abs(res_fp.forces[f] - res_fast.forces[f][:n_fp])) / np.max(np.abs(res_fast.forces[f][:n_fp]))) for f in "XYN")
+
+    print(f"steps: {len(table)} (dt = 1 s, order {cfg['order']}, check_pd on, smoother off)")
+    print(f"fast engine (numba):   {rate_fast:12,.0f} steps/s  ({wall_fast:.2f} s for {len(table)} steps, incl. run_ekf setup)")
+    print(f"filterpy engine:       {rate_fp:12,.0f} steps/s  (timed on the first {n_fp} steps: {wall_fp:.2f} s; "
+          f"extrapolated {len(table) / rate_fp:.0f} s for {len(table)} steps)")
+    print(f"ratio fast / filterpy: {rate_fast / rate_fp:12,.1f} x")
+    print(f"max relative force difference on the common {n_fp} steps: {diff:.2e}")
+
+    cfg_s = {**cfg, "engine": "fast", "smoother": "rts"}
+    n_s = min(len(table), 100_000)
+    t0 = time.perf_counter()
+    run_ekf(table.iloc[:n_s], mass, cfg_s, sensor_sigmas=sig)
+    wall_s = time.perf_counter() - t0
+    print(f"fast EKF + RTS smoother: {n_s / wall_s:10,.0f} steps/s ({n_s} steps; stores two (T, 15, 15) arrays)")
+
+
+if __name__ == "__main__":
+    main()

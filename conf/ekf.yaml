@@ -1,0 +1,15 @@
+# pine ekf: EKF (+ RTS smoother) force estimates and pseudo-labels X_ekf, Y_ekf, N_ekf on a dataset.
+# With data=null the stage simulates ship/maneuver/sensors itself (pine.simulator.simulate_dataset).
+defaults:
+  - ship: kass
+  - simulator: mmg
+  - maneuver: zigzag_10_10
+  - sensors: ideal
+  - ekf: default
+  - tracking: mlflow
+  - hydra: default
+  - _self_
+
+data: null                    # contract dataset (.parquet/.csv); null = simulate the maneuver above
+output: dataset_ekf.parquet   # labelled dataset in the run dir (.parquet or .csv)
+figure: true                  # Fig. 4-like X, Y, N against the truth, logged to MLflow
