@@ -1,0 +1,82 @@
+"""One 3000-epoch PINE training (5 x 15 tanh, full batch, the 10/10 training split) through Lightning
+(fit_pine) against a plain torch loop doing the same steps. Target: Lightning <= 1.5 x plain.
+
+Usage: .venv/bin/python benchmarks/bench_train.py [epochs]
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(epochs: int = 3000) -> None:
+    torch.set_num_threads(1)
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    from pine.data import chronological_split
+    from pine.model import build_network, fit_pine, physics_forces, total_loss
+    from pine.model.features import FeatureSpec, Normalization, force_scale, speed
+    from pine.simulator import simulate_dataset
+
+    ship = instantiate(OmegaConf.load(ROOT / "conf/ship/kass.yaml"))
+    man = instantiate(OmegaConf.load(ROOT / "conf/maneuver/zigzag_10_10.yaml"))
+    sens = instantiate(OmegaConf.load(ROOT / "conf/sensors/ideal.yaml"))
+    table, *_ = simulate_dataset(ship, man, sens, OmegaConf.to_container(OmegaConf.load(ROOT / "conf/simulator/mmg.yaml")))
+    rng = np.random.default_rng(0)
+    for f in "XYN":  # stand-in labels: this measures speed, not accuracy
+        table[f"{f}_ekf"] = table[f] + 0.05 * table[f].std() * rng.normal(size=len(table))
+    train, val = chronological_split(table, 0.75)
+    mc = OmegaConf.load(ROOT / "conf/model/pine.yaml")
+    lc = OmegaConf.load(ROOT / "conf/loss/pine.yaml")
+    tc = OmegaConf.load(ROOT / "conf/trainer/default.yaml")
+    tc.epochs = epochs
+
+    t0 = time.perf_counter()
+    fit = fit_pine(train, val, ship, mc, lc, tc, log_to_mlflow=False)
+    t_lightning = time.perf_counter() - t0
+
+    # the same steps in plain torch: same tensors, network, optimizer, loss, validation cadence
+    t0 = time.perf_counter()
+    spec = FeatureSpec(inputs=mc.inputs, L=ship.L)
+    sd = {**ship.mass_properties(), "L": ship.L, "d": ship.d, "rho": ship.rho}
+    f_tr = spec.features(train)
+    s_tr = force_scale(mc.outputs, sd, speed(train), mc.U_floor)
+    p_tr = physics_forces(train, ship) / s_tr
+    e_tr = np.column_stack([train[f"{f}_ekf"] for f in "XYN"]) / s_tr
+    norm = Normalization.fit(f_tr, p_tr, mc.outputs, mc.U_floor)
+    x = torch.tensor((f_tr - norm.in_mean) / norm.in_std, dtype=torch.float32)
+    zp = torch.tensor((p_tr - norm.out_mean) / norm.out_std, dtype=torch.float32)
+    ze = torch.tensor((e_tr - norm.out_mean) / norm.out_std, dtype=torch.float32)
+    f_va = spec.features(val)
+    s_va = force_scale(mc.outputs, sd, speed(val), mc.U_floor)
+    xv = torch.tensor((f_va - norm.in_mean) / norm.in_std, dtype=torch.float32)
+    zpv = torch.tensor((physics_forces(val, ship) / s_va - norm.out_mean) / norm.out_std, dtype=torch.float32)
+    torch.manual_seed(0)
+    net = build_network(x.shape[1], mc.hidden_layers, mc.width, mc.activation)
+    opt = torch.optim.Adam(net.parameters(), lr=tc.optimizer.lr)
+    for epoch in range(1, epochs + 1):
+        opt.zero_grad()
+        loss, _, _ = total_loss(net(x), zp, ze, lc.lambda_d, lc.lambda_p)
+        loss.backward()
+        opt.step()
+        if epoch % tc.val_every == 0 or epoch == epochs:
+            with torch.no_grad():
+                float(((net(xv) - zpv) ** 2).sum(1).mean())
+    t_plain = time.perf_counter() - t0
+    print(f"bench_train: {epochs} epochs, {len(train)} training samples, 5 x 15 tanh, 1 thread")
+    print(f"  lightning (fit_pine): {t_lightning:7.2f} s   ({1e3 * t_lightning / epochs:.2f} ms/epoch, includes setup)")
+    print(f"  plain torch loop:     {t_plain:7.2f} s   ({1e3 * t_plain / epochs:.2f} ms/epoch, includes setup)")
+    print(f"  ratio lightning/plain: {t_lightning / t_plain:.2f}  (target <= 1.5)")
+    print(f"  final train/loss lightning {fit.metrics['train/loss']:.5f}, plain {float(loss):.5f}")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000)

@@ -1,0 +1,27 @@
+# @package _global_
+# DMA AIS CSV: the passenger ferry ANE LAESOE, Laeso -> Frederikshavn, 2022-10-15 (../shared/data/voyage/README.md).
+# 10 s AIS: resampled at 10 s; its ROT column is constant 0.0, so voyage.rot=auto takes r from the heading.
+# 1.78 h in all: the first half of the underway time trains, the second half tests; epochs shortened.
+defaults:
+  - override /ship: ane_laesoe
+data:
+  name: ferry_ais
+  reader: dma_ais
+  path: ../shared/data/voyage/dma_ais_ferry_ANE_LAESOE_2022-10-15.csv
+  mmsi: 219000734
+  truth: null
+voyage:
+  dt: 10.0
+  max_gap: 30.0          # AIS interval 2-22 s
+  min_segment: 120.0
+  min_speed_kn: 2.0
+  heading_rate: {method: savgol, window: 5, order: 2}
+  train: {start: "2022-10-15T11:16:00Z", end: "2022-10-15T12:10:00Z"}
+  test: {start: "2022-10-15T12:10:00Z", end: "2022-10-15T13:03:00Z"}
+  min_train_samples: 100
+ekf:
+  R: {source: data}
+physics:
+  window: 5              # savgol over 50 s at 10 s
+trainer:
+  epochs: 1500

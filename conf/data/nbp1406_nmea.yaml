@@ -1,0 +1,25 @@
+# @package _global_
+# NMEA 0183 (Seapath 330 with logger time stamps): R/V Nathaniel B. Palmer, 2014-08-01, 10.4 min at 1 Hz.
+# No ROT sentence: r from the heading rate. Steady transit with yaw in waves: a short, low-excitation log.
+defaults:
+  - override /ship: nb_palmer
+data:
+  name: nbp1406_nmea
+  reader: nmea
+  path: ../shared/data/voyage/openrvdas_NBP1406_s330-2014-08-01.nmea
+  max_age_s: 1.5         # HDT/VTG within 1.5 s of the RMC fix
+  truth: null
+voyage:
+  dt: 1.0
+  max_gap: 5.0
+  min_segment: 60.0
+  heading_rate: {method: savgol, window: 11, order: 2}
+  train: {start: "2014-08-01T00:00:00Z", end: "2014-08-01T00:06:00Z"}
+  test: {start: "2014-08-01T00:06:00Z", end: "2014-08-01T00:10:30Z"}
+  min_train_samples: 200
+ekf:
+  R: {source: data}
+physics:
+  window: 11
+trainer:
+  epochs: 1500

@@ -1,0 +1,21 @@
+# @package _global_
+# The synthetic 66 h voyage of `pine simulate-voyage` (conf/synthetic/korea.yaml), with a truth file.
+# Missing files are simulated first (about 10 s). Train/test ranges as the paper's KASS voyage (sec. 4).
+data:
+  name: synthetic_voyage
+  reader: table
+  path: data/synthetic_voyage/voyage_log.parquet      # relative to the project root
+  truth: data/synthetic_voyage/voyage_truth.parquet   # time, X, Y, N (+ exact states)
+  generate_if_missing: true
+  synthetic: korea                                    # conf/synthetic/<name>.yaml, used when generating
+  synthetic_overrides: {}
+  columns: {time: time, lat: lat, lon: lon, sog: sog, cog: cog, hdg: hdg, rot: rot}
+  units: {sog: kn, cog: deg, hdg: deg, rot: deg/min}
+  time_format: null                                   # ISO 8601 / datetime column
+voyage:
+  train: {start: "2025-05-17T22:30:00Z", end: "2025-05-18T10:50:00Z"}
+  test: {start: "2025-05-18T13:23:00Z", end: "2025-05-19T04:10:00Z"}
+ekf:
+  R: {source: data}       # R from the variance of the measured data (paper sec. 2.3)
+physics:
+  window: 21              # savgol derivative over 21 s at 1 Hz

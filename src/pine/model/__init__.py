@@ -1,0 +1,14 @@
+"""PINE: the physics-informed neural estimator (paper sec. 2.4-2.5; config groups model, loss, trainer, physics).
+
+``fit_pine(train, val, ship, model_cfg, loss_cfg, trainer_cfg, physics_cfg)`` -> ``FitResult``;
+``PineModel.predict(table)`` -> SI forces; ``PineModel.save/load``; ``export_module()`` for ONNX.
+"""
+
+from pine.model.features import INPUTS, OUTPUTS, FeatureError, FeatureSpec, Normalization
+from pine.model.fit import FitResult, fit_pine, physics_forces
+from pine.model.loss import data_loss, physics_loss, total_loss
+from pine.model.network import ForceExport, build_network
+from pine.model.pine_model import PineModel
+
+__all__ = ["fit_pine", "FitResult", "PineModel", "FeatureSpec", "Normalization", "FeatureError", "INPUTS", "OUTPUTS",
+           "physics_forces", "data_loss", "physics_loss", "total_loss", "build_network", "ForceExport"]

@@ -1,0 +1,181 @@
+"""fit_pine: contract tables in, trained PineModel out (Lightning, full batch, deterministic)."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+import torch
+
+from pine import physics
+from pine.model.features import FORCES, FeatureSpec, Normalization, force_scale, speed, stack_forces
+from pine.model.module import PineLightning, RepeatBatch
+from pine.model.network import build_network
+from pine.model.pine_model import PineModel
+
+log = logging.getLogger("pine.model")
+
+EKF_COLUMNS = ("X_ekf", "Y_ekf", "N_ekf")
+
+
+@dataclass
+class FitResult:
+    """model: the trained PineModel; history: name -> [(epoch, value)]; metrics: final val metrics (+ wall time)."""
+
+    model: PineModel
+    history: dict[str, list[tuple[int, float]]]
+    metrics: dict[str, float]
+    wall_s: float = 0.0
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def _plain(node) -> dict:
+    if node is None:
+        return {}
+    try:
+        from omegaconf import DictConfig, OmegaConf
+
+        if isinstance(node, DictConfig):
+            return OmegaConf.to_container(node, resolve=True)
+    except ImportError:  # pragma: no cover
+        pass
+    return dict(node)
+
+
+def sample_time(table: pd.DataFrame, source: str = "<table>") -> float:
+    """The dataset's sample time dt [s] (median step of ``t``)."""
+    t = table["t"].to_numpy(dtype=float)
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise ValueError(f"{source}: column 't' does not increase (median step {dt})")
+    return dt
+
+
+def physics_forces(table: pd.DataFrame, ship, physics_cfg: Mapping | None = None) -> np.ndarray:
+    """X_k, Y_k, N_k of eq. 1-3 (pine.physics.physics_targets) from the table's u, v, r; array (n, 3) SI."""
+    pc = _plain(physics_cfg)
+    mp = ship.mass_properties()
+    X, Y, N = physics.physics_targets(mp["m"], mp["I_zz"], mp["x_G"], table["u"].to_numpy(float), table["v"].to_numpy(float), table["r"].to_numpy(float),
+                                      sample_time(table), method=pc.get("derivative", "central"), window=int(pc.get("window", 11)), order=int(pc.get("order", 3)))
+    return np.column_stack([X, Y, N])
+
+
+def ship_dict(ship) -> dict:
+    mp = ship.mass_properties()
+    if ship.d is None:
+        raise ValueError(f"ship {ship.name!r}: the draft 'd' is needed by the model's prime-system normalization")
+    return {**mp, "L": float(ship.L), "d": float(ship.d), "rho": float(ship.rho), "name": ship.name}
+
+
+def _optimizer_factory(trainer_cfg: Mapping) -> Callable:
+    opt = trainer_cfg.get("optimizer") or {"_target_": "torch.optim.Adam", "_partial_": True, "lr": 1e-3}
+    from hydra.utils import instantiate
+
+    return instantiate(opt)
+
+
+def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, trainer_cfg, physics_cfg=None, seed: int = 0,
+             callbacks: Sequence[Callable[[int, dict], None]] = (), log_to_mlflow: bool = True) -> FitResult:
+    """Train PINE on ``train``, validating on ``val`` (contract tables).
+
+    X_ekf, Y_ekf, N_ekf are required when ``loss.lambda_d`` > 0; truth X, Y, N in ``val`` (optional) adds
+    val NRMSE/R^2. The learning rate is constant (nothing depends on the total number of epochs, so the
+    state at epoch e of a long run is the state of an e-epoch run). With ``log_to_mlflow`` and an active
+    MLflow run, the per-epoch history and the final metrics are logged to it.
+    """
+    import lightning as L
+
+    mc, lc, tc = _plain(model_cfg), _plain(loss_cfg), _plain(trainer_cfg)
+    lambda_d, lambda_p = float(lc.get("lambda_d", 1.0)), float(lc.get("lambda_p", 1.0))
+    epochs, val_every = int(tc.get("epochs", 3000)), int(tc.get("val_every", 50))
+    if epochs < 1:
+        raise ValueError(f"trainer.epochs must be >= 1, got {epochs}")
+    sd = ship_dict(ship)
+    spec = FeatureSpec(inputs=mc.get("inputs", "paper"), rudder=bool(mc.get("rudder", False)), history=int(mc.get("history", 0)),
+                       history_stride=int(mc.get("history_stride", 1)), L=sd["L"])
+    outputs, U_floor = mc.get("outputs", "prime"), float(mc.get("U_floor", 0.5))
+    if lambda_d > 0:
+        for name, tab in (("train", train), ("val", val)):
+            missing = [c for c in EKF_COLUMNS if c not in tab.columns]
+            if missing:
+                raise ValueError(f"{name} table: column {missing[0]!r} (EKF pseudo-label) is needed when loss.lambda_d > 0; run the EKF first or set loss.lambda_d=0")
+
+    def prepare(tab: pd.DataFrame, name: str):
+        feats = spec.features(tab, f"{name} table")
+        scale = force_scale(outputs, sd, speed(tab), U_floor)
+        F_phys = physics_forces(tab, ship, physics_cfg) / scale
+        F_ekf = stack_forces(tab, EKF_COLUMNS) / scale if lambda_d > 0 else None
+        truth = stack_forces(tab, FORCES) if all(f in tab.columns for f in FORCES) else None
+        return feats, scale, F_phys, F_ekf, truth
+
+    f_tr, s_tr, p_tr, e_tr, _ = prepare(train, "train")
+    f_va, s_va, p_va, e_va, truth_va = prepare(val, "val")
+    norm = Normalization.fit(f_tr, p_tr, outputs, U_floor)  # output statistics of the physics targets (always present)
+    t32 = lambda a: None if a is None else torch.as_tensor(np.asarray(a, dtype=np.float32))  # noqa: E731
+    zf = lambda F: None if F is None else (F - norm.out_mean) / norm.out_std  # noqa: E731
+    x_tr = t32((f_tr - norm.in_mean) / norm.in_std)
+    batch = (x_tr, t32(zf(p_tr)), t32(zf(e_tr)) if lambda_d > 0 else None)
+
+    def to_si(z: np.ndarray) -> np.ndarray:
+        return (z * norm.out_std + norm.out_mean) * s_va
+
+    val_data = {"x": t32((f_va - norm.in_mean) / norm.in_std), "F_phys": t32(zf(p_va)), "F_ekf": t32(zf(e_va)) if lambda_d > 0 else None,
+                "truth": truth_va, "to_si": to_si}
+
+    torch.manual_seed(int(seed))
+    np.random.seed(int(seed) % 2**32)
+    net = build_network(len(spec.names), int(mc.get("hidden_layers", 5)), int(mc.get("width", 15)), mc.get("activation", "tanh"))
+    module = PineLightning(net, _optimizer_factory(tc), lambda_d, lambda_p, epochs, val_every, val_data, callbacks, int(tc.get("history_every", 1)))
+    loader = torch.utils.data.DataLoader(RepeatBatch(batch), batch_size=None, collate_fn=lambda b: b)
+    trainer = L.Trainer(
+        accelerator="cpu", devices=1, max_epochs=1, max_steps=epochs, logger=False, enable_checkpointing=False,
+        enable_progress_bar=bool(tc.get("progress_bar", False)), enable_model_summary=False, num_sanity_val_steps=0,
+        limit_val_batches=0, inference_mode=False, deterministic=False, log_every_n_steps=max(epochs, 1),
+    )
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger).*")
+        _quiet_lightning()
+        trainer.fit(module, train_dataloaders=loader)
+    wall = time.perf_counter() - t0
+    net.eval()
+    metrics = dict(module.last_val)
+    metrics["train/loss"] = module.history["train/loss"][-1][1]
+    metrics["train/wall_s"] = wall
+    info = {"epochs": epochs, "lambda_d": lambda_d, "lambda_p": lambda_p, "seed": int(seed), "n_train": len(train), "n_val": len(val),
+            "physics": _plain(physics_cfg) or {"derivative": "central"}}
+    model = PineModel(spec, norm, {"hidden_layers": int(mc.get("hidden_layers", 5)), "width": int(mc.get("width", 15)), "activation": mc.get("activation", "tanh")},
+                      sd, net=net, info=info)
+    result = FitResult(model, module.history, metrics, wall, info)
+    if log_to_mlflow:
+        log_history(result)
+    log.info("trained PINE (lambda_d=%g) %d epochs in %.1f s: %s", lambda_d, epochs, wall,
+             {k: round(v, 4) for k, v in metrics.items() if k.startswith("val/") and ("nrmse" in k or k == "val/loss")})
+    return result
+
+
+def _quiet_lightning():
+    for name in ("lightning.pytorch.utilities.rank_zero", "lightning.pytorch.accelerators.cuda", "lightning.fabric.utilities.seed"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+
+
+def log_history(result: FitResult) -> None:
+    """Per-epoch history and final metrics to the active MLflow run (batched: one request per 1000 points)."""
+    import mlflow
+    from mlflow.entities import Metric
+
+    run = mlflow.active_run()
+    if run is None:
+        return
+    now = int(time.time() * 1000)
+    points = [Metric(k, float(v), now, int(e)) for k, pts in result.history.items() for e, v in pts if math.isfinite(float(v))]
+    client = mlflow.MlflowClient()
+    for i in range(0, len(points), 1000):
+        client.log_batch(run.info.run_id, metrics=points[i : i + 1000], synchronous=True)
+    mlflow.log_metrics({f"final/{k}": float(v) for k, v in result.metrics.items() if math.isfinite(float(v))})

@@ -1,0 +1,59 @@
+"""The fully connected network of paper sec. 2.4 and the self-contained export module."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+ACTIVATIONS = {"linear": nn.Identity, "tanh": nn.Tanh, "relu": nn.ReLU, "sigmoid": nn.Sigmoid}
+
+
+def build_network(n_in: int, hidden_layers: int, width: int, activation: str, n_out: int = 3) -> nn.Sequential:
+    """MLP n_in -> hidden_layers x width (activation) -> n_out (linear output)."""
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"model.activation={activation!r}: choose one of {list(ACTIVATIONS)}")
+    layers: list[nn.Module] = []
+    prev = n_in
+    for _ in range(int(hidden_layers)):
+        layers += [nn.Linear(prev, int(width)), ACTIVATIONS[activation]()]
+        prev = int(width)
+    layers.append(nn.Linear(prev, n_out))
+    return nn.Sequential(*layers)
+
+
+class ForceExport(nn.Module):
+    """Raw features (n, k) float32 -> SI forces (n, 3) [N, N, N m], normalization baked in (ONNX-ready).
+
+    U for the prime system is read from the features: column ``U`` (nondim inputs) or sqrt(u^2 + v^2).
+    """
+
+    def __init__(self, net: nn.Module, norm, ship: dict, speed_index: tuple[str, tuple[int, ...]]):
+        super().__init__()
+        self.net = net
+        f32 = lambda a: torch.as_tensor(np.asarray(a, dtype=np.float32))  # noqa: E731
+        self.register_buffer("in_mean", f32(norm.in_mean))
+        self.register_buffer("in_std", f32(norm.in_std))
+        self.register_buffer("out_mean", f32(norm.out_mean))
+        self.register_buffer("out_std", f32(norm.out_std))
+        prime = norm.outputs == "prime"
+        q = 0.5 * ship["rho"] * ship["L"] * ship["d"] if prime else 1.0
+        self.register_buffer("q", f32([q, q, q * (ship["L"] if prime else 1.0)]))
+        self.prime = prime
+        self.U_floor = float(norm.U_floor)
+        self.speed_kind, idx = speed_index
+        self.i0 = int(idx[0])
+        self.i1 = int(idx[-1])
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        z = self.net((features - self.in_mean) / self.in_std)
+        F = z * self.out_std + self.out_mean
+        if self.prime:
+            if self.speed_kind == "U":
+                U = features[:, self.i0 : self.i0 + 1]
+            else:
+                u, v = features[:, self.i0 : self.i0 + 1], features[:, self.i1 : self.i1 + 1]
+                U = torch.sqrt(u * u + v * v)
+            U = torch.clamp(U, min=self.U_floor)
+            return F * self.q * U * U
+        return F * self.q

@@ -1,0 +1,1 @@
+"""Stage logic (library side of ``pipelines/<stage>.py``): each stage module exposes ``run(cfg, out)``."""
