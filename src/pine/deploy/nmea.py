@@ -325,3 +325,44 @@ class NmeaAssembler:
         self.counts["fixes"] += 1
         (lat, lon), (sog, cog) = self._pos, self._vel
         return Fix(t, lat, lon, sog, cog, self._hdg, self._rot)
+
+
+# -- writing ---------------------------------------------------------------------------------------------
+def _ddmm(value: float, pos: str, neg: str, width: int) -> tuple[str, str]:
+    a = abs(float(value))
+    deg = int(a)
+    minutes = (a - deg) * 60.0
+    if minutes >= 59.9999995:  # rounding would print 60.000000
+        deg, minutes = deg + 1, 0.0
+    return f"{deg:0{width}d}{minutes:09.6f}", (pos if value >= 0 else neg)
+
+
+def log_to_nmea(log, talker: str = "GP", heading_talker: str = "HE") -> list[str]:
+    """NMEA 0183 lines (RMC, HDT and, where ``rot`` is finite, ROT per fix) of a voyage log
+    (time UTC, lat, lon [deg], sog [kn], cog, hdg [deg], rot [deg/min]), checksums included."""
+    import pandas as pd
+
+    times = pd.to_datetime(log["time"], utc=True)
+    lines = []
+    rot = log["rot"].to_numpy(float) if "rot" in log.columns else [math.nan] * len(log)
+    for ts, lat, lon, sog, cog, hdg, r in zip(times, log["lat"].to_numpy(float), log["lon"].to_numpy(float), log["sog"].to_numpy(float),
+                                            log["cog"].to_numpy(float), log["hdg"].to_numpy(float), rot):
+        hms = f"{ts.hour:02d}{ts.minute:02d}{ts.second:02d}.{ts.microsecond // 10000:02d}"
+        dmy = f"{ts.day:02d}{ts.month:02d}{ts.year % 100:02d}"
+        la, ns = _ddmm(lat, "N", "S", 2)
+        lo, ew = _ddmm(lon, "E", "W", 3)
+        lines.append(with_checksum(f"{talker}RMC,{hms},A,{la},{ns},{lo},{ew},{sog:.2f},{cog % 360.0:.2f},{dmy},,,A"))
+        if math.isfinite(r):
+            lines.append(with_checksum(f"{heading_talker}ROT,{r:.2f},A"))
+        lines.append(with_checksum(f"{heading_talker}HDT,{hdg % 360.0:.2f},T"))
+    return lines
+
+
+def write_nmea(log, path) -> int:
+    """Write :func:`log_to_nmea` lines to ``path``; returns the number of lines."""
+    from pathlib import Path
+
+    lines = log_to_nmea(log)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text("\n".join(lines) + "\n", encoding="ascii")
+    return len(lines)

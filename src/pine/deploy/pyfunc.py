@@ -76,7 +76,7 @@ class PinePyfunc(PythonModel):
         torch.set_num_threads(1)  # a small MLP: one thread is the fastest (and does not fight the server's workers)
         self.model, self.deploy = load_deployed(context.artifacts[ARTIFACT])
 
-    def predict(self, context, model_input, params=None):
+    def predict(self, context, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
         return predict_frame(self.model, self.deploy, model_input)
 
 

@@ -29,7 +29,7 @@ class StreamStats:
     estimates: int = 0
     fixes: int = 0
     gaps: int = 0
-    step_s: list = field(default_factory=list)  # wall time of each model step [s] (latency of the model)
+    step_s: deque = field(default_factory=lambda: deque(maxlen=100_000))  # wall time of the latest model steps [s]
 
     def summary(self) -> dict:
         out = {"estimates": self.estimates, "fixes": self.fixes, "gaps": self.gaps}
@@ -37,6 +37,33 @@ class StreamStats:
             s = np.asarray(self.step_s) * 1e3
             out.update({"step_ms_median": float(np.median(s)), "step_ms_p99": float(np.percentile(s, 99)), "step_ms_max": float(s.max())})
         return out
+
+
+class _Column:
+    __slots__ = ("a",)
+
+    def __init__(self, a):
+        self.a = a
+
+    def to_numpy(self, dtype=None):
+        return self.a if dtype is None else self.a.astype(dtype, copy=False)
+
+
+class _Window:
+    """The few grid states of the window as the read-only table ``model.features`` reads (columns,
+    ``table[c].to_numpy()``): building a pandas DataFrame per step cost more than the model itself."""
+
+    columns = STATE_FIELDS
+    _index = {c: i for i, c in enumerate(STATE_FIELDS)}
+
+    def __init__(self, values: np.ndarray):
+        self.values = values
+
+    def __getitem__(self, column: str) -> _Column:
+        return _Column(self.values[:, self._index[column]])
+
+    def __len__(self) -> int:
+        return len(self.values)
 
 
 class ForceStep:
@@ -129,9 +156,12 @@ class StreamingEstimator:
 
     def _estimate(self, row: dict) -> tuple:
         t0 = time.perf_counter()
-        self._grid.append(row)
-        window = pd.DataFrame(list(self._grid), columns=STATE_FIELDS)
-        feats = self.model.features(window)[-1:]
+        self._grid.append([row[k] for k in STATE_FIELDS])
+        window = np.asarray(self._grid, dtype=np.float64)
+        try:
+            feats = self.model.features(_Window(window))[-1:]
+        except (AttributeError, TypeError):  # a feature code that needs a real DataFrame
+            feats = self.model.features(pd.DataFrame(window, columns=STATE_FIELDS))[-1:]
         X, Y, N = self.step(feats)[0]
         self.stats.step_s.append(time.perf_counter() - t0)
         self.stats.estimates += 1

@@ -1,0 +1,25 @@
+# pine finetune: a registered PINE model trained further on another ship (paper sec. 2.5), compared with an
+# equal-budget scratch run of the same architecture. Data as in pine simulation (simulated maneuvers or datasets).
+defaults:
+  - ship: kvlcc2                          # the TARGET ship
+  - simulator: mmg
+  - maneuver@train_maneuver: zigzag_10_10
+  - maneuver@test_maneuver: zigzag_20_20
+  - sensors: ideal
+  - data: simulated                       # data.train / data.test: contract datasets instead of simulating
+  - ekf: default
+  - physics: central
+  - model: pine                           # only non-architecture keys matter: the architecture is the base model's
+  - loss: pine
+  - trainer: default
+  - tracking: mlflow
+  - hydra: default
+  - _self_
+
+base_model: models:/pine-kass@champion    # registered model URI (pine export) or a saved model directory
+seed: 0
+trainer:
+  epochs: 300                             # the budget, for the fine-tuning and the scratch run alike
+register:
+  name: null                              # e.g. pine-kvlcc2: register the fine-tuned model (pyfunc) under this name
+  alias: champion

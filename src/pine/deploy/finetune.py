@@ -1,0 +1,99 @@
+"""Transfer of a trained PINE to another ship (paper sec. 2.5, "fine-tuned for other ships").
+
+The fine-tuned model starts from the base model's weights *and* its normalization: the network is a
+function of standardized inputs to standardized prime-system forces, and keeping those statistics keeps that
+function (it is the thing being transferred). The new ship enters through its particulars: eq. 1-3 targets
+(m, I_zz, x_G), the prime-system scale 0.5 rho L d U^2 of the output (and L in non-dimensional inputs).
+Training is the same loss, optimizer and full-batch loop as :func:`pine.model.fit_pine` (its Lightning module),
+so "equal budget" against a scratch run means the same epochs, optimizer, data and seed.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import time
+import warnings
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+import torch
+
+from pine.model import FitResult, PineModel
+from pine.model import fit as fitmod
+from pine.model.features import FORCES, FeatureSpec, force_scale, speed, stack_forces
+from pine.model.module import PineLightning, RepeatBatch
+
+log = logging.getLogger("pine.finetune")
+
+
+def finetune_pine(base: PineModel, train: pd.DataFrame, val: pd.DataFrame, ship, loss_cfg, trainer_cfg, physics_cfg=None, seed: int = 0,
+                  callbacks: Sequence[Callable[[int, dict], None]] = (), log_to_mlflow: bool = True) -> FitResult:
+    """Continue training ``base`` on another ship's ``train`` table (``val`` for validation), contract tables
+    with EKF labels when ``loss.lambda_d`` > 0. Returns a FitResult whose model carries the new ship."""
+    import lightning as L
+
+    lc, tc = fitmod._plain(loss_cfg), fitmod._plain(trainer_cfg)
+    lambda_d, lambda_p = float(lc.get("lambda_d", 1.0)), float(lc.get("lambda_p", 1.0))
+    epochs, val_every = int(tc.get("epochs", 300)), int(tc.get("val_every", 50))
+    if epochs < 1:
+        raise ValueError(f"trainer.epochs must be >= 1, got {epochs}")
+    sd = fitmod.ship_dict(ship)
+    spec = FeatureSpec(**{**base.spec.to_dict(), "L": sd["L"]})
+    norm = copy.deepcopy(base.norm)
+    if lambda_d > 0:
+        for name, tab in (("train", train), ("val", val)):
+            missing = [c for c in fitmod.EKF_COLUMNS if c not in tab.columns]
+            if missing:
+                raise ValueError(f"{name} table: column {missing[0]!r} (EKF pseudo-label) is needed when loss.lambda_d > 0")
+    t32 = lambda a: None if a is None else torch.as_tensor(np.asarray(a, dtype=np.float32))  # noqa: E731
+
+    def prepare(tab: pd.DataFrame, name: str):
+        feats = spec.features(tab, f"{name} table")
+        scale = force_scale(norm.outputs, sd, speed(tab), norm.U_floor)
+        zf = lambda F: (F / scale - norm.out_mean) / norm.out_std  # noqa: E731
+        x = t32((feats - norm.in_mean) / norm.in_std)
+        F_phys = t32(zf(fitmod.physics_forces(tab, ship, physics_cfg)))
+        F_ekf = t32(zf(stack_forces(tab, fitmod.EKF_COLUMNS))) if lambda_d > 0 else None
+        truth = stack_forces(tab, FORCES) if all(f in tab.columns for f in FORCES) else None
+        return x, F_phys, F_ekf, truth, scale
+
+    x_tr, p_tr, e_tr, _, _ = prepare(train, "train")
+    x_va, p_va, e_va, truth_va, s_va = prepare(val, "val")
+    val_data = {"x": x_va, "F_phys": p_va, "F_ekf": e_va, "truth": truth_va,
+                "to_si": lambda z: (z * norm.out_std + norm.out_mean) * s_va}
+    torch.manual_seed(int(seed))
+    net = copy.deepcopy(base.net)
+    net.train()
+    module = PineLightning(net, fitmod._optimizer_factory(tc), lambda_d, lambda_p, epochs, val_every, val_data, callbacks, int(tc.get("history_every", 1)))
+    loader = torch.utils.data.DataLoader(RepeatBatch((x_tr, p_tr, e_tr)), batch_size=None, collate_fn=lambda b: b)
+    trainer = L.Trainer(accelerator="cpu", devices=1, max_epochs=1, max_steps=epochs, logger=False, enable_checkpointing=False,
+                        enable_progress_bar=bool(tc.get("progress_bar", False)), enable_model_summary=False, num_sanity_val_steps=0,
+                        limit_val_batches=0, inference_mode=False, deterministic=False, log_every_n_steps=max(epochs, 1))
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger).*")
+        fitmod._quiet_lightning()
+        trainer.fit(module, train_dataloaders=loader)
+    wall = time.perf_counter() - t0
+    net.eval()
+    metrics = dict(module.last_val)
+    metrics["train/loss"] = module.history["train/loss"][-1][1]
+    metrics["train/wall_s"] = wall
+    info = {**base.info, "epochs": epochs, "lambda_d": lambda_d, "lambda_p": lambda_p, "seed": int(seed), "n_train": len(train), "n_val": len(val),
+            "finetuned_from": {"ship": base.ship.get("name"), "info": base.info}}
+    model = PineModel(spec, norm, base.net_cfg, sd, net=net, info=info)
+    result = FitResult(model, module.history, metrics, wall, info)
+    if log_to_mlflow:
+        fitmod.log_history(result)
+    return result
+
+
+def scratch_config(base: PineModel, model_cfg: Mapping | None = None) -> dict:
+    """The model config of an equal-architecture scratch run: the base's network and inputs."""
+    mc = dict(fitmod._plain(model_cfg))
+    mc.update(base.net_cfg)
+    mc.update({k: v for k, v in base.spec.to_dict().items() if k != "L"})
+    mc["outputs"], mc["U_floor"] = base.norm.outputs, base.norm.U_floor
+    return mc

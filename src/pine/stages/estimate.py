@@ -1,0 +1,109 @@
+"""``pine estimate``: real-time force estimates from an NMEA 0183 stream (stdin, file, UDP on localhost).
+
+The model comes from the registry (``model=models:/pine-kass@champion``, read as state dict + JSON, no pickle)
+or a saved model directory. Each estimate is written (CSV or JSON lines: time, X, Y, N) and flushed the
+moment the fix that completes it has arrived. Bad sentences are counted per reason and reported at the end
+(stderr, ``metrics.json`` and, with ``log_run``, an MLflow run); they never stop the stream.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from pine import tracking
+
+log = logging.getLogger("pine.estimate")
+
+
+def _logs_to_stderr() -> None:
+    """Estimates own stdout; Hydra's console log handler moves to stderr."""
+    for logger in (logging.getLogger(), logging.getLogger("pine")):
+        for h in logger.handlers:
+            if isinstance(h, logging.StreamHandler) and getattr(h, "stream", None) is sys.stdout:
+                h.setStream(sys.stderr)
+
+
+def load_model(spec: str, cfg_tracking=None):
+    """(PineModel, deploy dict, onnx path or None) from a models:/ URI, runs:/ URI or a model directory."""
+    from pine.deploy.pyfunc import load_deployed
+    from pine.deploy.registry import load_registered
+
+    path = Path(str(spec)).expanduser()
+    if path.is_dir():
+        if (path / "model.json").exists():
+            model, deploy = load_deployed(path)
+            onnx = path.parent / "model.onnx"
+            return model, deploy, onnx if onnx.exists() else None
+        hits = list(path.rglob("model.json"))
+        if hits:
+            model, deploy = load_deployed(hits[0].parent)
+            onnx = list(path.rglob("model.onnx"))
+            return model, deploy, onnx[0] if onnx else None
+        raise FileNotFoundError(f"model={path}: no model.json inside")
+    tracking.configure(cfg_tracking, "pine-estimate")
+    model, deploy, local = load_registered(str(spec))
+    onnx = list(local.parents[1].rglob("model.onnx")) if len(local.parents) > 1 else []
+    return model, deploy, onnx[0] if onnx else None
+
+
+def run(cfg: DictConfig, out: Path) -> dict:
+    from pine.deploy.frame import FrameSpec
+    from pine.deploy.nmea import NmeaAssembler
+    from pine.deploy.sources import open_source
+    from pine.deploy.streaming import StreamingEstimator
+    from pine.deploy.writers import EstimateWriter
+
+    out = Path(out)
+    oc = cfg.output
+    to_stdout = oc.get("path") in (None, "", "-")
+    if to_stdout:
+        _logs_to_stderr()
+    t0 = time.perf_counter()
+    model, deploy, onnx_path = load_model(cfg.model, cfg.get("tracking"))
+    frame = FrameSpec.from_dict({**(deploy.get("frame") or {}), **{k: v for k, v in OmegaConf.to_container(cfg.frame, resolve=True).items() if v is not None}})
+    dt = cfg.get("dt") if cfg.get("dt") is not None else deploy.get("dt")
+    if not cfg.get("resample", True):
+        dt = None
+    backend = str(cfg.backend)
+    assembler = NmeaAssembler(require_checksum=bool(cfg.nmea.require_checksum), max_sog_kn=float(cfg.nmea.max_sog_kn),
+                              max_rot_deg_min=float(cfg.nmea.max_rot_deg_min))
+    sc = cfg.source
+    lines = open_source(sc.kind, path=sc.get("path"), pace=sc.get("pace", "fast"), speed=float(sc.get("speed", 1.0)), port=int(sc.get("port", 10110)),
+                        host=str(sc.get("host", "127.0.0.1")), idle_timeout=sc.get("idle_timeout"))
+    writer = EstimateWriter(oc.format, None if to_stdout else (out / oc.path if not Path(str(oc.path)).is_absolute() else oc.path), oc.time_format)
+    est = StreamingEstimator(model, frame, dt=dt, max_gap_s=cfg.get("max_gap_s"), backend=backend, onnx_path=str(onnx_path) if onnx_path else None,
+                             on_estimate=writer.write)
+    t_load = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    try:
+        for line in lines:
+            fix = assembler.feed(line)
+            if fix is not None:
+                est.push_fix(fix)
+    except KeyboardInterrupt:
+        log.info("stopped by the user")
+    finally:
+        writer.close()
+    wall = time.perf_counter() - t1
+    report = assembler.report()
+    metrics = {f"nmea/{k}": v for k, v in report.items()}
+    metrics.update({f"stream/{k}": v for k, v in est.stats.summary().items()})
+    metrics.update({"time/load_s": t_load, "time/stream_s": wall, "stream/backend": backend, "stream/dt": dt if dt else 0.0})
+    summary = (f"pine estimate: {report['lines']} lines, {report['fixes']} fixes, {est.stats.estimates} estimates, "
+               f"{report['bad_total']} bad sentences ({', '.join(f'{k[4:]} {v}' for k, v in report.items() if k.startswith('bad_') and k != 'bad_total' and v) or 'none'}), "
+               f"model step median {metrics.get('stream/step_ms_median', float('nan')):.3f} ms ({backend})")
+    print(summary, file=sys.stderr)
+    for reason, line in assembler.examples.items():
+        print(f"  first {reason}: {line}", file=sys.stderr)
+    out.mkdir(parents=True, exist_ok=True)
+    if cfg.get("log_run", True):
+        with tracking.stage_run(cfg, "estimate", run_name=f"estimate-{model.ship.get('name', '')}"):
+            tracking.write_metrics_json(metrics, out)
+    else:
+        tracking.write_metrics_json(metrics, out, log_to_mlflow=False)
+    return metrics
