@@ -20,7 +20,9 @@ voyage:
   test: {start: "2022-10-15T12:10:00Z", end: "2022-10-15T13:03:00Z"}
   min_train_samples: 100
 ekf:
-  R: {source: data}
+  R:                      # measurement sigmas [SI] (AIS: SOG 0.1 kn, integer heading (0.29 deg rms), GNSS ~3 m); R.source=data underestimates
+    source: config        # the position noise of resampled (interpolated) fixes and made the EKF diverge on this log
+    sigma: {u: 0.05, v: 0.05, r: 8.7e-4, x: 3.0, y: 3.0, psi: 5.0e-3}
 physics:
   window: 5              # savgol over 50 s at 10 s
 trainer:

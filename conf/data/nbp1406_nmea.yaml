@@ -18,7 +18,9 @@ voyage:
   test: {start: "2014-08-01T00:06:00Z", end: "2014-08-01T00:10:30Z"}
   min_train_samples: 200
 ekf:
-  R: {source: data}
+  R:                      # measurement sigmas [SI] (Seapath: SOG 0.1 kn resolution; r from the heading rate); R.source=data underestimates
+    source: config        # the position noise of resampled (interpolated) fixes and made the EKF diverge on this log
+    sigma: {u: 0.05, v: 0.05, r: 8.7e-4, x: 1.5, y: 1.5, psi: 3.5e-3}
 physics:
   window: 11
 trainer:

@@ -107,11 +107,24 @@ class Ship:
     label: str | None = None
     mmg: MMGCoefficients | None = None
     notes: dict = field(default_factory=dict)
+    C_b: float | None = None  # block coefficient: with B and d, estimates m (and I_zz) when they are not given
+    k_zz_over_L: float | None = None  # radius of gyration / L for the estimate (default 0.25)
 
     def __post_init__(self):
         src = f"ship config {self.name!r}"
         if self.L is None or not self.L > 0:
             raise ShipConfigError(f"{src}: 'L' must be a positive length in m, got {self.L!r}")
+        if self.C_b is not None and (self.m is None and self.displacement is None or self.I_zz is None and self.k_zz is None):
+            # a ship known by its main dimensions only (e.g. AIS static data): estimate, and say so
+            est = estimate_mass_properties(self.L, self.B, self.d, self.C_b, self.rho, self.k_zz_over_L or 0.25, self.x_G)
+            if self.m is None and self.displacement is None:
+                self.m = est["m"]
+            if self.I_zz is None and self.k_zz is None:
+                self.k_zz = (self.k_zz_over_L or 0.25) * self.L
+            self.notes = {**dict(self.notes or {}), "mass_assumption": f"ESTIMATED from main dimensions: {est['assumption']}"}
+            import logging
+
+            logging.getLogger("pine.ship").warning("%s: mass properties estimated from main dimensions: %s", src, est["assumption"])
         if self.m is None:
             if self.displacement is None:
                 raise ShipConfigError(f"{src}: give 'm' [kg] or 'displacement' [m^3] (the mass is required)")

@@ -1,0 +1,18 @@
+# pine voyage: paper sec. 4. Voyage log in (data group), body-frame states (voyage group), EKF pseudo-labels,
+# PINE(L_p+L_d) trained on the train stretch (25 % validation), applied to the test stretch.
+# The data config comes last among the groups so it can adapt ship, voyage, trainer to its log.
+defaults:
+  - ship: kass
+  - voyage: default
+  - ekf: default
+  - physics: savgol
+  - model: voyage
+  - loss: pine
+  - trainer: default
+  - data: synthetic_voyage
+  - tracking: mlflow
+  - hydra: default
+  - _self_
+
+seed: 0
+figures: true            # Fig. 7 (states), Fig. 8 (loss), Fig. 9 (test forces) and parity (with truth)

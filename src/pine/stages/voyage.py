@@ -1,0 +1,307 @@
+"""Paper sec. 4 as stages: ``pine voyage`` (log in, forces out) and ``pine simulate-voyage`` (a log with truth).
+
+``pine voyage``: read the log (``data`` group), transform it to body-frame states (``voyage`` group), run
+the EKF on the train and test stretches, train PINE(L_p+L_d) on the train stretch (last 25 % chronologically
+for validation), apply it to the test stretch. Reports ingestion counts, segment lengths, val L_d + L_p,
+agreement of PINE with the physics targets (eq. 1-3 from the measured states) and with the EKF on the test
+stretch, and R^2/NRMSE of EKF and PINE against the truth when the data config names a truth file.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from pine import plots, tracking
+from pine.metrics import FORCES, force_metrics
+from pine.voyage import segments as seg
+from pine.voyage.frames import log_to_states
+from pine.voyage.readers import VoyageInputError, read_log, resolve_path
+
+log = logging.getLogger("pine.voyage")
+
+CONF = Path(__file__).resolve().parents[3] / "conf"
+STATE_COLS = ["t", "u", "v", "r", "x", "y", "psi"]
+
+
+def _plain(node) -> dict:
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node or {})
+
+
+def load_ship(cfg):
+    """The ship of the stage; a ship config without m/I_zz is estimated from L, B, d, C_b (assumption logged)."""
+    return instantiate(cfg.ship)  # pine.ship.Ship logs the estimate and its assumption
+
+
+# --- synthetic voyage ----------------------------------------------------------------------------------
+def synthetic_voyage(ship, syn: Mapping[str, Any]):
+    """Run the synthetic scenario ``syn`` (conf/synthetic/*.yaml): (log, truth, info)."""
+    from pine.voyage.synthetic import KOREA_ROUTE, simulate_voyage
+
+    return simulate_voyage(
+        ship,
+        waypoints=syn.get("waypoints") or KOREA_ROUTE,
+        duration_s=float(syn["duration_h"]) * 3600.0,
+        dt=float(syn.get("dt", 1.0)),
+        start_time=str(syn["start"]),
+        speed_kn=syn.get("speed_kn", "auto"),
+        leg_speed_factors=syn.get("leg_speed_factors") or (1.0,),
+        autopilot=syn.get("autopilot"),
+        current=syn.get("current"),
+        sensors=syn.get("sensors"),
+        gaps=syn.get("gaps") or (),
+        rps_rate=float(syn.get("rps_rate", 0.005)),
+    )
+
+
+def write_synthetic(log_df: pd.DataFrame, truth: pd.DataFrame, info: dict, log_path: Path, truth_path: Path) -> None:
+    import json
+
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    truth_path.parent.mkdir(parents=True, exist_ok=True)
+    for df, path in ((log_df, log_path), (truth, truth_path)):
+        if path.suffix.lower() == ".csv":
+            df.assign(time=df["time"].dt.strftime("%Y-%m-%dT%H:%M:%S.%fZ")).to_csv(path, index=False)
+        else:
+            df.to_parquet(path, index=False)
+    log_path.with_name(log_path.stem + "_info.json").write_text(json.dumps(info, indent=2, default=str))
+
+
+def run_simulate_voyage(cfg: DictConfig, out: Path) -> dict:
+    """``pine simulate-voyage``: the synthetic voyage log (+ truth file) into the run dir (and ``export_dir``)."""
+    ship = load_ship(cfg)
+    syn = _plain(cfg.synthetic)
+    with tracking.stage_run(cfg, "simulate_voyage", run_name=f"{ship.name}-{syn.get('name', 'synthetic')}"):
+        t0 = time.perf_counter()
+        log_df, truth, info = synthetic_voyage(ship, syn)
+        wall = time.perf_counter() - t0
+        out = Path(out)
+        paths = [(out / cfg.output.log, out / cfg.output.truth)]
+        if cfg.get("export_dir"):
+            exp = resolve_path(cfg.export_dir)
+            paths.append((exp / Path(cfg.output.log).name, exp / Path(cfg.output.truth).name))
+        for lp, tp in paths:
+            write_synthetic(log_df, truth, info, lp, tp)
+        import mlflow
+
+        mlflow.log_artifact(str(paths[0][0]), "data")
+        mlflow.log_artifact(str(paths[0][1]), "data")
+        metrics = {
+            "simulate_voyage/samples": float(info["samples"]), "simulate_voyage/wall_s": wall, "simulate_voyage/rk4_wall_s": info["simulate_wall_s"],
+            "simulate_voyage/route_km": info["route_km"], "simulate_voyage/mean_speed_kn": info["mean_speed_kn"],
+            "simulate_voyage/legs_reached": float(info["legs_reached"]), "simulate_voyage/distance_to_last_waypoint_km": info["distance_to_last_waypoint_km"],
+            "simulate_voyage/max_drift_deg": info["max_drift_deg"], "simulate_voyage/max_rudder_used_deg": info["max_rudder_used_deg"],
+            **{f"simulate_voyage/truth_std/{f}": float(truth[f].std()) for f in FORCES},
+        }
+        tracking.write_metrics_json(metrics, out)
+        if cfg.get("figure", True):
+            import matplotlib.pyplot as plt
+
+            fig, ax = plt.subplots(figsize=(6, 6))
+            ax.plot(log_df["lon"], log_df["lat"], lw=0.8)
+            ax.set_xlabel("lon [deg]")
+            ax.set_ylabel("lat [deg]")
+            ax.set_title(f"{info['ship_label']}: synthetic voyage, {syn['duration_h']:g} h")
+            ax.grid(alpha=0.3)
+            tracking.log_figure(fig, "track.png")
+        log.info("wrote %s and %s (%d samples, %.1f s)", *paths[-1], info["samples"], wall)
+    return metrics
+
+
+# --- pine voyage ---------------------------------------------------------------------------------------
+def ingest(cfg: DictConfig, ship=None) -> tuple[pd.DataFrame, Any, pd.DataFrame | None, dict]:
+    """(log, read report, truth table or None, metrics). Generates the synthetic voyage first when the data
+    config asks for it (``data.generate_if_missing``) and the file is not there."""
+    data = _plain(cfg.data)
+    path = resolve_path(data["path"])
+    truth_path = resolve_path(data["truth"]) if data.get("truth") else None
+    metrics: dict[str, float] = {}
+    if not path.exists() and data.get("generate_if_missing"):
+        syn = _plain(OmegaConf.load(CONF / "synthetic" / f"{data.get('synthetic', 'korea')}.yaml"))
+        syn.update(data.get("synthetic_overrides") or {})
+        log.warning("%s does not exist: simulating the synthetic voyage %r first (pine simulate-voyage)", path, data.get("synthetic", "korea"))
+        t0 = time.perf_counter()
+        log_df, truth, info = synthetic_voyage(ship if ship is not None else load_ship(cfg), syn)
+        write_synthetic(log_df, truth, info, path, truth_path or path.with_name("voyage_truth.parquet"))
+        metrics["simulate_voyage/wall_s"] = time.perf_counter() - t0
+    if not path.exists():
+        hint = " (run `pine simulate-voyage` first)" if "synthetic" in str(data.get("name", "")) else ""
+        raise VoyageInputError(str(path), f"no such file{hint}")
+    t0 = time.perf_counter()
+    log_df, report = read_log({**data, "path": str(path)})
+    metrics["time/read_s"] = time.perf_counter() - t0
+    metrics.update(report.metrics("ingest"))
+    truth = None
+    if truth_path is not None:
+        if not truth_path.exists():
+            raise VoyageInputError(str(truth_path), "the truth file named by data.truth does not exist")
+        truth = pd.read_parquet(truth_path) if truth_path.suffix.lower() == ".parquet" else pd.read_csv(truth_path, parse_dates=["time"])
+        truth["time"] = pd.to_datetime(truth["time"], utc=True).astype("datetime64[ns, UTC]")
+    return log_df, report, truth, metrics
+
+
+def attach_truth(table: pd.DataFrame, truth: pd.DataFrame | None, tol_s: float = 0.01) -> pd.DataFrame:
+    """Truth X, Y, N at the table's times (nearest within ``tol_s``); rows without truth get NaN."""
+    if truth is None:
+        return table
+    side = truth[["time", *FORCES]].sort_values("time")
+    merged = pd.merge_asof(table[["time"]].reset_index(), side, on="time", direction="nearest", tolerance=pd.Timedelta(seconds=tol_s)).set_index("index")
+    out = table.copy()
+    for f in FORCES:
+        out[f] = merged[f].to_numpy()
+    return out
+
+
+def _ekf_label(piece: pd.DataFrame, ship, ekf_cfg, dt: float, source: str) -> pd.DataFrame:
+    from pine.ekf import run_ekf
+
+    res = run_ekf(piece[STATE_COLS].reset_index(drop=True), ship.mass_properties(), ekf_cfg, dt=dt, sensor_sigmas=None, source=source)
+    return res.label(piece.reset_index(drop=True))
+
+
+def _agreement(ref: Mapping[str, np.ndarray], est: Mapping[str, np.ndarray], prefix: str) -> dict[str, float]:
+    ok = np.all([np.isfinite(ref[f]) & np.isfinite(est[f]) for f in FORCES], axis=0)
+    if ok.sum() < 3:
+        return {}
+    return force_metrics({f: np.asarray(ref[f])[ok] for f in FORCES}, {f: np.asarray(est[f])[ok] for f in FORCES}, prefix)
+
+
+def run_voyage(cfg: DictConfig, out: Path) -> dict:
+    """``pine voyage`` on a composed config, writing into ``out``. Returns the metrics."""
+    from pine.model import fit_pine, physics_forces
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ship = load_ship(cfg)
+    vcfg = _plain(cfg.voyage)
+    data_name = cfg.data.get("name", "voyage")
+    with tracking.stage_run(cfg, "voyage", run_name=f"{data_name}-{ship.name}", tags={"pine.data": str(data_name)}):
+        t_start = time.perf_counter()
+        log_df, report, truth, metrics = ingest(cfg, ship)
+        source = report.source
+        t0 = time.perf_counter()
+        states = log_to_states(log_df, vcfg, source)
+        metrics["time/transform_s"] = time.perf_counter() - t0
+        rep = states.attrs["report"]
+        for k, v in rep["counts"].items():
+            metrics[f"transform/{k}"] = float(v)
+        metrics["transform/segments"] = float(rep["segments"])
+        metrics["transform/samples"] = float(len(states))
+        for i, s in enumerate(rep["segment_seconds"][:20]):
+            metrics[f"transform/segment_{i}_h"] = s / 3600.0
+        metrics["transform/r_from_field"] = 1.0 if states.attrs["r_source"] == "field" else 0.0
+        notes = list(report.notes) + list(rep["notes"])
+        states = attach_truth(states, truth)
+
+        train_all, test_all, split_info = seg.split_train_test(states, vcfg, source)
+        min_len = int(vcfg.get("min_train_samples", 100))
+        dt = float(vcfg["dt"])
+        train_pieces = seg.contiguous_pieces(train_all, min_len)
+        test_pieces = seg.contiguous_pieces(test_all, max(int(vcfg.get("min_test_samples", 20)), 3))
+        if not train_pieces:
+            raise VoyageInputError(source, f"the train range {split_info['train']} has no contiguous stretch of >= voyage.min_train_samples={min_len} samples above "
+                                   f"{vcfg.get('min_speed_kn')} kn ({len(train_all)} samples, {int(train_all['low_speed'].sum())} low-speed): the model needs more")
+        if not test_pieces:
+            raise VoyageInputError(source, f"the test range {split_info['test']} has no contiguous stretch above the speed threshold (voyage.min_test_samples)")
+        train_piece = max(train_pieces, key=len)
+        if len(train_pieces) > 1:
+            left = sum(len(p) for p in train_pieces) - len(train_piece)
+            notes.append(f"train range has {len(train_pieces)} contiguous stretches: the longest ({len(train_piece)} samples) is used, {left} samples of the others are not")
+        metrics.update({"split/train_samples": float(len(train_piece)), "split/test_samples": float(sum(len(p) for p in test_pieces)),
+                        "split/test_pieces": float(len(test_pieces)), "split/train_h": len(train_piece) * dt / 3600.0,
+                        "split/test_h": sum(len(p) for p in test_pieces) * dt / 3600.0})
+
+        ekf_cfg = cfg.ekf
+        t0 = time.perf_counter()
+        train_lab = _ekf_label(train_piece, ship, ekf_cfg, dt, f"{source} (train)")
+        test_lab = [_ekf_label(p, ship, ekf_cfg, dt, f"{source} (test piece {i})") for i, p in enumerate(test_pieces)]
+        metrics["time/ekf_s"] = time.perf_counter() - t0
+        metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
+
+        val_fraction = float(vcfg.get("val_fraction", 0.25))
+        from pine.data import chronological_split
+
+        train, val = chronological_split(train_lab, 1.0 - val_fraction)
+        fit = fit_pine(train, val, ship, cfg.model, cfg.loss, cfg.trainer, cfg.physics, seed=int(cfg.get("seed", 0)), log_to_mlflow=True)
+        for k in ("val/loss", "val/loss_d", "val/loss_p", "train/loss", "train/wall_s"):
+            if k in fit.metrics:
+                metrics[k] = float(fit.metrics[k])
+
+        # test stretch: PINE, EKF, physics targets (eq. 1-3 by finite differences per contiguous piece)
+        rows = []
+        for i, p in enumerate(test_lab):
+            pred = fit.model.predict(p)
+            phys = physics_forces(p, ship, cfg.physics)
+            q = p.copy()
+            q["piece"] = i
+            for j, f in enumerate(FORCES):
+                q[f"{f}_pine"] = np.asarray(pred[f], float)
+                q[f"{f}_phys"] = phys[:, j]
+            rows.append(q)
+        test = pd.concat(rows, ignore_index=True)
+        col = lambda suffix: {f: test[f"{f}{suffix}"].to_numpy(float) for f in FORCES}  # noqa: E731
+        metrics.update(_agreement(col("_phys"), col("_pine"), "test/pine_vs_physics"))
+        metrics.update(_agreement(col("_phys"), col("_ekf"), "test/ekf_vs_physics"))
+        metrics.update(_agreement(col("_ekf"), col("_pine"), "test/pine_vs_ekf"))
+        if truth is not None and all(f in test for f in FORCES):
+            metrics.update(_agreement(col(""), col("_pine"), "test/pine"))
+            metrics.update(_agreement(col(""), col("_ekf"), "test/ekf"))
+            metrics.update(_agreement(col(""), col("_phys"), "test/physics_targets"))
+            ok = np.isfinite(train_lab["X"]).to_numpy() if "X" in train_lab else None
+            if ok is not None and ok.sum() > 3:
+                metrics.update(_agreement({f: train_lab[f].to_numpy() for f in FORCES}, {f: train_lab[f"{f}_ekf"].to_numpy() for f in FORCES}, "train/ekf"))
+        metrics["time/total_s"] = time.perf_counter() - t_start
+
+        keep = ["time", "t", "segment", "piece", *STATE_COLS[1:], "sog", *[f"{f}{s}" for s in ("_pine", "_ekf", "_phys") for f in FORCES]]
+        keep += [f for f in FORCES if f in test]
+        pred_path = out / "predictions_test.parquet"
+        test[keep].to_parquet(pred_path, index=False)
+        import mlflow
+
+        mlflow.log_artifact(str(pred_path))
+        model_dir = fit.model.save(out / "pine_model")
+        mlflow.log_artifacts(str(model_dir), "pine_model")
+        (out / "voyage_notes.txt").write_text("\n".join(notes) + "\n")
+        mlflow.log_artifact(str(out / "voyage_notes.txt"))
+        mlflow.set_tags({"pine.crs": states.attrs["crs"], "pine.r_source": states.attrs["r_source"], "pine.voyage_dt": str(dt)})
+        if cfg.get("figures", True):
+            _figures(cfg, ship, states, train_piece, test, fit, truth is not None, out)
+        metrics = {k: v for k, v in metrics.items() if isinstance(v, (int, float))}
+        tracking.write_metrics_json(metrics, out)
+        for n in notes:
+            log.info("note: %s", n)
+        summary = {k: round(v, 4) for k, v in metrics.items() if k.endswith("/r2") and k.startswith("test/")}
+        log.info("pine voyage %s: %d train / %d test samples, val/loss %.4g, %s; %.1f s", data_name, len(train_piece), len(test), metrics.get("val/loss", float("nan")), summary, metrics["time/total_s"])
+    return metrics
+
+
+def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, out: Path) -> None:
+    hours = lambda tab: tab.assign(t=tab["t"].to_numpy() / 3600.0)  # noqa: E731
+    label = getattr(ship, "label", None) or ship.name
+    name = cfg.data.get("name", "voyage")
+    step = max(1, len(states) // 20000)  # 66 h at 1 s: thin the lines, not the data
+    fig = plots.states_figure({"voyage": hours(states.iloc[::step][["t", "u", "v", "r", "psi"]]), "train": hours(train_piece.iloc[::step][["t", "u", "v", "r", "psi"]]),
+                               "test": hours(test.iloc[::step][["t", "u", "v", "r", "psi"]])}, f"{label}: transformed states ({name})")
+    fig.axes[-1].set_xlabel("t [h since the first fix]")
+    fig.savefig(out / "fig7_states.png", dpi=110)
+    tracking.log_figure(fig, "fig7_states.png")
+    fig = plots.loss_figure({"PINE(L_p+L_d)": fit.history}, f"{label}: training loss ({name})")
+    fig.savefig(out / "fig8_loss.png", dpi=110)
+    tracking.log_figure(fig, "fig8_loss.png")
+    sub = test.iloc[:: max(1, len(test) // 20000)]
+    est = {"EKF": {f: sub[f"{f}_ekf"].to_numpy() for f in FORCES}, "PINE(L_p+L_d)": {f: sub[f"{f}_pine"].to_numpy() for f in FORCES}}
+    truth = {f: sub[f].to_numpy() for f in FORCES} if has_truth else None
+    fig = plots.forces_figure(sub["t"].to_numpy() / 3600.0, truth, est, f"{label}: forces on the test stretch ({name})", t_label="t [h since the first fix]")
+    fig.savefig(out / "fig9_forces_test.png", dpi=110)
+    tracking.log_figure(fig, "fig9_forces_test.png")
+    if has_truth:
+        fig = plots.parity_figure(truth, est, f"{label}: test stretch against the truth ({name})")
+        fig.savefig(out / "parity_test.png", dpi=110)
+        tracking.log_figure(fig, "parity_test.png")

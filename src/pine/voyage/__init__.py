@@ -1,0 +1,11 @@
+"""Voyage logs in, body-frame states out (paper sec. 2.2, 4): readers, frames (eq. 4-5), segments, synthetic voyage.
+
+``read_log(data_cfg) -> (log, ReadReport)``; ``log_to_states(log, voyage_cfg) -> states``;
+``project``, ``body_velocities`` (eq. 4-5); ``simulate_voyage`` (pine.voyage.synthetic) for a log with true forces.
+"""
+
+from pine.voyage.frames import LogToStates, body_velocities, heading_to_psi, log_to_states, project, unproject, utm_crs
+from pine.voyage.readers import LOG_COLUMNS, ReadReport, VoyageInputError, read_ais_nmea, read_dma_ais, read_log, read_nmea, read_table
+
+__all__ = ["LOG_COLUMNS", "ReadReport", "VoyageInputError", "read_log", "read_table", "read_dma_ais", "read_nmea", "read_ais_nmea",
+           "project", "unproject", "utm_crs", "body_velocities", "heading_to_psi", "log_to_states", "LogToStates"]

@@ -1,0 +1,312 @@
+"""From a voyage log (lat, lon, SOG, COG, HDG, ROT) to body-frame ship states (paper sec. 2.2).
+
+The one home of the paper's eq. (4)-(5). Frames as in the paper (Fig. 1): Earth-fixed x North, y East
+(UTM northing, easting), heading psi clockwise from North; body x_b to the bow, y_b to starboard.
+
+Public API (also used by the real-time deployment):
+
+* :func:`utm_crs` - the UTM zone of one fix as ``EPSG:326zz`` (north) / ``EPSG:327zz`` (south);
+* :func:`project` - lat/lon [deg] to (x_north, y_east) [m] in ONE projected CRS;
+* :func:`body_velocities` - eq. (4)-(5): (u, v) from SOG, COG, HDG;
+* :func:`heading_to_psi` - HDG [deg] to unwrapped psi [rad];
+* :func:`log_to_states` - the whole transform of a voyage log into a states table;
+* :class:`LogToStates` - the same with the CRS and time origin frozen, for streaming use.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from functools import lru_cache
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+
+from pine.ship import KNOT
+from pine.voyage import segments as seg
+
+log = logging.getLogger("pine.voyage")
+
+DEG_PER_MIN = math.pi / 180.0 / 60.0  # rad/s per deg/min
+
+
+def utm_crs(lat_deg: float, lon_deg: float) -> str:
+    """The UTM zone (WGS84) of one fix: ``EPSG:326zz`` north of the equator, ``EPSG:327zz`` south of it.
+
+    Plain 6-degree zones (the Norway/Svalbard exceptions are not applied: one zone is used per voyage anyway).
+    """
+    if not (-90.0 <= lat_deg <= 90.0 and -180.0 <= lon_deg <= 180.0):
+        raise ValueError(f"fix ({lat_deg}, {lon_deg}) is outside the lat/lon range")
+    zone = int(math.floor((lon_deg + 180.0) / 6.0)) % 60 + 1
+    return f"EPSG:{32600 + zone if lat_deg >= 0 else 32700 + zone}"
+
+
+@lru_cache(maxsize=16)
+def _transformer(crs: str, inverse: bool = False):
+    from pyproj import Transformer
+
+    # always_xy: pyproj then takes (lon, lat) and returns (easting, northing), whatever the CRS axis order says.
+    return Transformer.from_crs(crs, "EPSG:4326", always_xy=True) if inverse else Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+
+
+def project(lat_deg, lon_deg, crs: str | None = None) -> tuple[np.ndarray, np.ndarray, str]:
+    """Project WGS84 lat/lon to the Earth-fixed frame of the paper.
+
+    Args:
+        lat_deg, lon_deg: arrays (n,) [deg] (or scalars).
+        crs: projected CRS (e.g. ``"EPSG:32652"``); None = the UTM zone of the first fix. The same zone is used
+            for every fix, also across a zone boundary (a voyage must have one flat frame).
+
+    Returns:
+        (x_north, y_east, crs): northing and easting [m], arrays (n,), and the CRS used.
+    """
+    lat = np.atleast_1d(np.asarray(lat_deg, dtype=float))
+    lon = np.atleast_1d(np.asarray(lon_deg, dtype=float))
+    if crs is None:
+        crs = utm_crs(float(lat[0]), float(lon[0]))
+    easting, northing = _transformer(str(crs)).transform(lon, lat)  # lon first (always_xy)
+    return np.asarray(northing, float), np.asarray(easting, float), str(crs)
+
+
+def unproject(x_north, y_east, crs: str) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`project`: (lat_deg, lon_deg) arrays (n,) from northing/easting [m] in ``crs``."""
+    lon, lat = _transformer(str(crs), inverse=True).transform(np.asarray(y_east, float), np.asarray(x_north, float))
+    return np.asarray(lat, float), np.asarray(lon, float)
+
+
+def grid_convergence(lat_deg, lon_deg, crs: str) -> np.ndarray:
+    """Angle gamma [rad] from true north to grid north of ``crs`` at each fix, arrays (n,): a grid angle is the
+    true angle + gamma (gamma ~ (lon - lon_0) sin(lat) in UTM: 0 on the central meridian, ~2 deg 3.5 deg away at 34 N)."""
+    lat = np.atleast_1d(np.asarray(lat_deg, float))
+    lon = np.atleast_1d(np.asarray(lon_deg, float))
+    x0, y0, _ = project(lat, lon, crs)
+    x1, y1, _ = project(np.minimum(lat + 1e-4, 90.0), lon, crs)
+    return np.arctan2(y1 - y0, x1 - x0)  # grid bearing of true north
+
+
+def body_velocities(sog_m_s, cog_rad, hdg_rad) -> tuple[np.ndarray, np.ndarray]:
+    """Surge and sway over ground, paper eq. (4)-(5).
+
+    Args:
+        sog_m_s: speed over ground [m/s], array (n,); cog_rad: course over ground [rad]; hdg_rad: heading [rad].
+
+    Returns:
+        (u, v) [m/s], arrays (n,): u = SOG cos(COG - HDG), v = SOG sin(COG - HDG), v > 0 when the ship
+        moves to starboard of its bow. The drift angle COG - HDG is wrapped to (-pi, pi].
+    """
+    sog = np.asarray(sog_m_s, dtype=float)
+    beta = np.angle(np.exp(1j * (np.asarray(cog_rad, float) - np.asarray(hdg_rad, float))))  # wrapped COG - HDG
+    u = sog * np.cos(beta)  # eq. (4)
+    v = sog * np.sin(beta)  # eq. (5)
+    return u, v
+
+
+def heading_to_psi(hdg_deg) -> np.ndarray:
+    """Heading [deg true, any wrap] to psi [rad], unwrapped along the array (n,) (so 359 -> 1 deg is +2 deg)."""
+    return np.unwrap(np.radians(np.asarray(hdg_deg, dtype=float)))
+
+
+def rot_to_r(rot_deg_min) -> np.ndarray:
+    """Rate of turn [deg/min] to yaw rate r [rad/s] (NaN stays NaN)."""
+    return np.asarray(rot_deg_min, dtype=float) * DEG_PER_MIN
+
+
+def _get(cfg: Mapping | None, key: str, default):
+    if cfg is None:
+        return default
+    value = cfg.get(key, default) if hasattr(cfg, "get") else getattr(cfg, key, default)
+    return default if value is None else value
+
+
+def _heading_rate(psi: np.ndarray, t: np.ndarray, cfg) -> np.ndarray:
+    from pine.physics import time_derivative
+
+    deriv = dict(_get(cfg, "heading_rate", {}) or {})
+    method = deriv.get("method", "central")
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    uniform = len(t) > 2 and np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-9)
+    if len(t) < 3:
+        return np.zeros_like(psi)
+    if method == "savgol" and uniform and len(t) >= int(deriv.get("window", 11)):
+        return time_derivative(psi, dt, "savgol", int(deriv.get("window", 11)), int(deriv.get("order", 3)))
+    return np.gradient(psi, t, edge_order=2 if len(t) > 2 else 1)
+
+
+def rot_field_is_informative(r_field: np.ndarray, r_heading: np.ndarray) -> tuple[bool, str]:
+    """Whether the ROT field carries information about the yaw: (verdict, reason in words).
+
+    Uninformative: under half the samples present, constant (e.g. always 0 when the transponder has no
+    ROT input), or uncorrelated (|corr| < 0.3) with the heading rate while the heading clearly turns.
+    """
+    ok = np.isfinite(r_field)
+    if ok.mean() < 0.5:
+        return False, f"ROT present in only {ok.mean():.0%} of the samples"
+    rf, rh = r_field[ok], r_heading[ok]
+    turning = np.std(rh) > math.radians(0.5) / 60.0  # heading rate varies by more than 0.5 deg/min
+    if np.std(rf) < 1e-9:
+        return (False, f"ROT is constant ({np.degrees(rf[0]) * 60:.3g} deg/min) while the heading turns") if turning else (True, "ROT constant, heading steady")
+    if turning:
+        corr = float(np.corrcoef(rf, rh)[0, 1])
+        if not corr > 0.3:
+            return False, f"ROT does not follow the heading rate (correlation {corr:.2f})"
+        return True, f"ROT follows the heading rate (correlation {corr:.2f})"
+    return True, "ROT present, heading steady"
+
+
+def log_to_states(log_df: pd.DataFrame, voyage_cfg: Mapping | None = None, source: str = "<log>") -> pd.DataFrame:
+    """Transform a voyage log into body-frame states, per segment, on a fixed time step.
+
+    Args:
+        log_df: voyage log (see :mod:`pine.voyage.readers`): time (UTC), lat, lon [deg], sog [kn], cog, hdg [deg],
+            rot [deg/min] (optional, NaN = missing).
+        voyage_cfg: mapping with (defaults) ``crs`` (None: zone of the first fix), ``dt`` [s] (1.0; None = keep
+            the log's own times), ``max_gap`` [s] (60), ``min_segment`` [s] (0), ``min_speed_kn`` (1.0),
+            ``rot`` (``auto`` | ``field`` | ``heading``), ``heading_rate`` ({method: central|savgol, window, order}),
+            ``heading`` (``true_north``: psi = HDG as in the paper | ``grid``: psi = HDG + meridian convergence of the CRS).
+        source: file name for messages.
+
+    Returns:
+        DataFrame, one row per sample: ``t`` [s since the first fix], ``time`` (UTC), ``u``, ``v`` [m/s] (eq. 4-5),
+        ``r`` [rad/s], ``x`` [m North], ``y`` [m East], ``psi`` [rad, unwrapped over the voyage], ``sog`` [m/s],
+        ``low_speed`` (bool: SOG < min_speed_kn, COG meaningless, kept out of training), ``segment`` (int).
+        ``attrs`` holds ``crs``, ``epoch`` (UTC of t = 0), ``r_source`` and ``report`` (counts, notes).
+    """
+    from pine.voyage.readers import VoyageInputError
+
+    counts: dict[str, float] = {}
+    notes: list[str] = []
+    if len(log_df) == 0:
+        raise VoyageInputError(source, "the voyage log has no fix")
+    log_df = seg.clean_times(log_df, counts, notes, source)
+    crs_cfg = _get(voyage_cfg, "crs", None)
+    dt = _get(voyage_cfg, "dt", 1.0)
+    max_gap = float(_get(voyage_cfg, "max_gap", 60.0))
+    min_segment = float(_get(voyage_cfg, "min_segment", 0.0))
+    min_speed = float(_get(voyage_cfg, "min_speed_kn", 1.0))
+    rot_mode = str(_get(voyage_cfg, "rot", "auto"))
+    if rot_mode not in ("auto", "field", "heading"):
+        raise ValueError(f"voyage.rot must be auto, field or heading, got {rot_mode!r}")
+
+    epoch = log_df["time"].iloc[0]
+    t_raw = (log_df["time"] - epoch).dt.total_seconds().to_numpy()
+    x, y, crs = project(log_df["lat"].to_numpy(), log_df["lon"].to_numpy(), crs_cfg)
+    sog = log_df["sog"].to_numpy(float) * KNOT
+    u, v = body_velocities(sog, np.radians(log_df["cog"].to_numpy(float)), np.radians(log_df["hdg"].to_numpy(float)))
+    psi = heading_to_psi(log_df["hdg"].to_numpy(float))
+    heading_ref = str(_get(voyage_cfg, "heading", "true_north"))
+    if heading_ref == "grid":
+        # psi from grid north, so that dx/dt = u cos psi - v sin psi holds in the projected frame (eq. 4-5 unchanged:
+        # COG and HDG are both true angles)
+        gamma = grid_convergence(log_df["lat"].to_numpy(float), log_df["lon"].to_numpy(float), crs)
+        psi = psi + gamma
+        notes.append(f"voyage.heading=grid: psi = HDG + meridian convergence ({np.degrees(gamma.min()):.2f} .. {np.degrees(gamma.max()):.2f} deg)")
+    elif heading_ref != "true_north":
+        raise ValueError(f"voyage.heading must be true_north or grid, got {heading_ref!r}")
+    r_field_raw = rot_to_r(log_df["rot"].to_numpy(float)) if "rot" in log_df else np.full(len(log_df), np.nan)
+    zone_of = {utm_crs(float(a), float(b)) for a, b in zip(log_df["lat"].to_numpy()[:: max(1, len(log_df) // 200)], log_df["lon"].to_numpy()[:: max(1, len(log_df) // 200)])}
+    if len(zone_of - {crs}) > 0:
+        notes.append(f"the track crosses into {sorted(zone_of - {crs})}; all fixes are projected in {crs} (one frame)")
+
+    pieces = []
+    dropped_short = 0
+    for k, (a, b) in enumerate(seg.split_segments(t_raw, max_gap)):
+        tk = t_raw[a:b]
+        if tk[-1] - tk[0] < max(min_segment, 0.0) or b - a < 3:
+            dropped_short += b - a
+            counts["short_segments"] = counts.get("short_segments", 0) + 1
+            continue
+        cols = {"u": u[a:b], "v": v[a:b], "x": x[a:b], "y": y[a:b], "psi": psi[a:b], "sog": sog[a:b], "r_field": r_field_raw[a:b]}
+        if dt:
+            tk, cols = seg.resample(tk, cols, float(dt))
+        cols["t"] = tk
+        pieces.append(pd.DataFrame(cols))
+    if dropped_short:
+        msg = f"{source}: {counts['short_segments']:.0f} segments shorter than voyage.min_segment={min_segment:g} s dropped ({dropped_short} fixes)"
+        notes.append(msg)
+        log.warning(msg)
+    counts["short_segment_fixes"] = dropped_short
+    if not pieces:
+        raise VoyageInputError(
+            source,
+            f"no segment is long enough: every run between gaps > voyage.max_gap={max_gap:g} s is shorter than voyage.min_segment={min_segment:g} s",
+        )
+
+    # Yaw rate: the ROT field (deg/min) or the heading rate, decided on the whole voyage.
+    r_head = [_heading_rate(p["psi"].to_numpy(), p["t"].to_numpy(), voyage_cfg) for p in pieces]
+    rf_all = np.concatenate([p["r_field"].to_numpy() for p in pieces])
+    rh_all = np.concatenate(r_head)
+    informative, why = rot_field_is_informative(rf_all, rh_all)
+    if rot_mode == "field":
+        if not np.isfinite(rf_all).any():
+            raise VoyageInputError(source, "voyage.rot=field but the log has no ROT value; use voyage.rot=heading or auto", column="rot")
+        r_source = "field"
+    elif rot_mode == "heading":
+        r_source = "heading"
+    else:
+        r_source = "field" if informative else "heading"
+        notes.append(f"voyage.rot=auto: r from the {'ROT field' if informative else 'heading rate'} ({why})")
+        log.info("%s: voyage.rot=auto: r from the %s (%s)", source, "ROT field" if informative else "heading rate", why)
+    out = []
+    for k, (p, rh) in enumerate(zip(pieces, r_head)):
+        p = p.copy()
+        if r_source == "field":
+            rf = p["r_field"].to_numpy()
+            miss = ~np.isfinite(rf)
+            counts["r_filled_from_heading"] = counts.get("r_filled_from_heading", 0) + int(miss.sum())
+            p["r"] = np.where(miss, rh, rf)
+        else:
+            p["r"] = rh
+        p["segment"] = k
+        out.append(p)
+    states = pd.concat(out, ignore_index=True)
+    states["low_speed"] = states["sog"].to_numpy() < min_speed * KNOT
+    states["time"] = epoch + pd.to_timedelta(states["t"].to_numpy(), unit="s")
+    counts["low_speed_samples"] = int(states["low_speed"].sum())
+    if counts["low_speed_samples"]:
+        notes.append(f"{counts['low_speed_samples']} samples below voyage.min_speed_kn={min_speed:g} kn flagged low_speed (COG undefined): kept out of training")
+    if states["low_speed"].all():
+        raise VoyageInputError(source, f"every sample is below the speed threshold voyage.min_speed_kn={min_speed:g} kn (max SOG {states['sog'].max() / KNOT:.2f} kn): nothing to learn from")
+    if r_source == "field" and counts.get("r_filled_from_heading"):
+        notes.append(f"{counts['r_filled_from_heading']} samples without ROT: r from the heading rate there")
+    states = states[["t", "time", "u", "v", "r", "x", "y", "psi", "sog", "r_field", "low_speed", "segment"]]
+    lengths = states.groupby("segment")["t"].agg(lambda s: float(s.iloc[-1] - s.iloc[0]))
+    states.attrs.update(
+        crs=crs,
+        epoch=str(epoch),
+        r_source=r_source,
+        r_reason=why,
+        report={"counts": counts, "notes": notes, "segment_seconds": [float(s) for s in lengths], "segments": int(len(lengths))},
+    )
+    return states
+
+
+class LogToStates:
+    """:func:`log_to_states` with the frame frozen, for logs that arrive piece by piece (real-time use).
+
+    The CRS is fixed at the first call (``voyage_cfg.crs`` or the zone of the first fix) and psi continues
+    unwrapped from the previous call, so consecutive chunks share one Earth frame and one heading branch.
+    ``__call__(log_df)`` returns the states of the chunk (same columns as :func:`log_to_states`, ``t`` in
+    seconds since the first fix of the first chunk).
+    """
+
+    def __init__(self, voyage_cfg: Mapping | None = None):
+        self.cfg = dict(voyage_cfg or {})
+        self.crs: str | None = self.cfg.get("crs")
+        self.epoch: pd.Timestamp | None = None
+        self._psi_last: float | None = None
+
+    def __call__(self, log_df: pd.DataFrame, source: str = "<stream>") -> pd.DataFrame:
+        if self.epoch is None:
+            self.epoch = log_df["time"].iloc[0]
+        if self.crs is None:
+            self.crs = utm_crs(float(log_df["lat"].iloc[0]), float(log_df["lon"].iloc[0]))
+        cfg = {**self.cfg, "crs": self.crs}
+        states = log_to_states(log_df, cfg, source)
+        shift = (pd.Timestamp(states.attrs["epoch"]) - self.epoch).total_seconds()
+        states["t"] = states["t"] + shift
+        if self._psi_last is not None:
+            two_pi = 2.0 * math.pi
+            states["psi"] = states["psi"] + two_pi * np.round((self._psi_last - states["psi"].iloc[0]) / two_pi)
+        self._psi_last = float(states["psi"].iloc[-1])
+        return states
