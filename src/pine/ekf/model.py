@@ -124,6 +124,7 @@ def r_sigma(cfg: Mapping, sensor_sigmas: Mapping | None, z: np.ndarray | None = 
     sigma_cfg = R.get("sigma") or {}
     floor = R.get("floor") or {}
     out = np.empty(6)
+    origin = {ch: "ekf.R.sigma" for ch in MEAS}
     if source == "data":
         if z is None:
             raise EKFConfigError("ekf.R.source=data needs the measurements")
@@ -132,6 +133,7 @@ def r_sigma(cfg: Mapping, sensor_sigmas: Mapping | None, z: np.ndarray | None = 
         base = dict(sigma_cfg)
         if sensor_sigmas:
             base.update({k: v for k, v in sensor_sigmas.items() if k in MEAS and v is not None})
+            origin.update({k: "dataset sensor_sigmas" for k, v in sensor_sigmas.items() if k in MEAS and v is not None})
         else:
             source = "config (no sensor sigmas in the dataset)"
     elif source == "config":
@@ -147,9 +149,9 @@ def r_sigma(cfg: Mapping, sensor_sigmas: Mapping | None, z: np.ndarray | None = 
         try:
             b = float(base[ch])
         except (TypeError, ValueError):
-            raise EKFConfigError(f"ekf.R.sigma.{ch} must be a number, got {base[ch]!r}") from None
+            raise EKFConfigError(f"{origin[ch]}.{ch} must be a number, got {base[ch]!r}") from None
         if b < 0 or not math.isfinite(b):
-            raise EKFConfigError(f"ekf.R.sigma.{ch} must be non-negative (it is floored at R.floor.{ch}), got {base[ch]!r}")
+            raise EKFConfigError(f"{origin[ch]}.{ch} must be non-negative (it is floored at ekf.R.floor.{ch}), got {base[ch]!r}")
         out[i] = max(b, fl)
     return out, source
 

@@ -1,0 +1,262 @@
+"""EKF (pine.ekf): Jacobian, engines, accuracy on a zigzag, smoother, missing data, R sources, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from hydra.utils import instantiate
+from omegaconf import OmegaConf
+
+from conftest import CONF_DIR
+from pine.data import DatasetError
+from pine.ekf import EKFConfigError, EKFDivergedError, run_ekf
+from pine.ekf import model
+from pine.ekf.kernel import rk4_step, wrap_angle
+from pine.metrics import r2_score
+from pine.ship import ShipConfigError
+
+
+def ekf_cfg(**over) -> dict:
+    cfg = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "ekf" / "default.yaml"))
+    cfg.update(over)
+    return cfg
+
+
+def simulated(ship, sensors: str = "ideal", duration: float = 300.0, maneuver: str = "zigzag_10_10", dt: float = 0.1):
+    from pine.simulator import simulate_dataset
+
+    man = instantiate(OmegaConf.load(CONF_DIR / "maneuver" / f"{maneuver}.yaml"))
+    man.duration = duration
+    sen = instantiate(OmegaConf.load(CONF_DIR / "sensors" / f"{sensors}.yaml"))
+    sim = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "simulator" / "mmg.yaml"))
+    sim["dt"] = dt
+    table, meta, _, _ = simulate_dataset(ship, man, sen, sim)
+    return table, meta
+
+
+@pytest.fixture(scope="module")
+def zz_ideal(kass):
+    return simulated(kass, "ideal", 400.0)
+
+
+@pytest.fixture(scope="module")
+def zz_realistic(kass):
+    return simulated(kass, "realistic", 400.0)
+
+
+@pytest.mark.parametrize("order", [3, 2])
+@pytest.mark.parametrize("x_G", [0.0, 11.2])
+def test_discrete_jacobian_matches_finite_differences(order, x_G):
+    """F from the RK4 stage chain = central differences of the discrete transition (per column, scaled)."""
+    rng = np.random.default_rng(1)
+    n = model.n_states(order)
+    m, I_zz = 3.0e8, 2.0e12 + 3.0e8 * x_G**2
+    scale = np.array([7.0, 0.8, 0.01, 100.0, 100.0, 1.0] + [s * 0.1**j for j in range(order) for s in (2e5, 2e6, 3e7)])
+    x = rng.normal(size=n) * scale
+    x[0] = 7.0
+    dt = 0.7
+    work, vwork = np.empty((8, n, n)), np.empty((5, n))
+    x1, F = np.empty(n), np.empty((n, n))
+    rk4_step(x, dt, m, I_zz, x_G, order, x1, F, work, vwork)
+    for j in range(n):
+        h = 1e-6 * scale[j]
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        yp, ym = np.empty(n), np.empty(n)
+        rk4_step(xp, dt, m, I_zz, x_G, order, yp, np.empty((n, n)), work, vwork)
+        rk4_step(xm, dt, m, I_zz, x_G, order, ym, np.empty((n, n)), work, vwork)
+        fd = (yp - ym) / (2 * h)
+        # compare in units of each row's scale: |dF| * scale_j / scale_i
+        err = np.abs(F[:, j] - fd) * scale[j] / scale
+        assert err.max() < 1e-6, (j, err.max())
+    assert np.abs(F[0, 6] - 1.0 / m * dt) < 1e-3 * dt / m  # du/dX over one step ~ dt/m
+    # the transition itself: RK4 over dt agrees with many small Euler-free RK4 steps (propagation accuracy)
+    xs = x.copy()
+    for _ in range(100):
+        y = np.empty(n)
+        rk4_step(xs, dt / 100, m, I_zz, x_G, order, y, np.empty((n, n)), work, vwork)
+        xs = y
+    assert np.max(np.abs(x1 - xs) / scale) < 1e-9
+
+
+def test_wrap_angle_half_open_interval():
+    assert wrap_angle(math.pi) == pytest.approx(math.pi)
+    assert wrap_angle(-math.pi) == pytest.approx(math.pi)
+    assert wrap_angle(3 * math.pi + 0.1) == pytest.approx(-math.pi + 0.1)
+    assert wrap_angle(-0.2) == pytest.approx(-0.2)
+    assert wrap_angle(2 * math.pi - 0.05) == pytest.approx(-0.05)
+
+
+def test_psi_innovation_is_wrapped(zz_ideal, kass):
+    """A heading measurement off by whole turns gives the same innovation (and estimates) as the exact one."""
+    from pine.ekf.kernel import ekf_filter
+
+    table, _ = zz_ideal
+    cfg = ekf_cfg()
+    z = table[["u", "v", "r", "x", "y", "psi"]].to_numpy()[:300].copy()
+    mp = kass.mass_properties()
+    outs = []
+    for shift in (0.0, 1.0):
+        zz = z.copy()
+        zz[100::7, 5] += shift * 2 * math.pi * np.where(np.arange(len(zz[100::7])) % 2, 1, -1)
+        n = model.n_states(3)
+        T = len(zz)
+        rs = np.array([1e-3, 1e-3, 1e-5, 1e-2, 1e-2, 1e-4])
+        arrs = [np.empty((T, n)), np.empty((T, n)), np.empty((1, n, n)), np.empty((1, n, n)), np.empty((1, n)), np.empty((T, 6)), np.empty(T), np.empty(T), np.zeros(T, np.int64)]
+        x0 = np.zeros(n)
+        x0[:6] = zz[0]
+        status, _ = ekf_filter(zz, np.full(T, 0.1), x0, np.diag(model.p0_sigma(cfg, rs) ** 2), model.q_density(cfg), rs, mp["m"], mp["I_zz"], mp["x_G"], 3, True, False, *arrs)
+        assert status == 0
+        outs.append(arrs)
+    np.testing.assert_allclose(outs[1][5], outs[0][5], rtol=0, atol=1e-9)  # innovations
+    np.testing.assert_allclose(outs[1][0][:, 6:9], outs[0][0][:, 6:9], rtol=1e-6, atol=1e-3)
+
+
+def test_engines_agree(zz_realistic, kass):
+    """filterpy reference and the numba kernel: same filter and smoother to 1e-8 relative."""
+    table, meta = zz_realistic
+    tab = table.iloc[:400].reset_index(drop=True)
+    out = {}
+    for engine in ("fast", "filterpy"):
+        out[engine] = run_ekf(tab, kass.mass_properties(), ekf_cfg(engine=engine, smoother="rts"), sensor_sigmas=meta["sensor_sigmas"])
+    a, b = out["fast"], out["filterpy"]
+    scale = np.max(np.abs(b.x), axis=0)
+    assert np.max(np.abs(a.x - b.x) / scale) < 1e-8
+    assert np.max(np.abs(a.P_diag - b.P_diag) / np.max(np.abs(b.P_diag), axis=0)) < 1e-8
+    assert np.max(np.abs(a.x_smooth - b.x_smooth) / scale) < 1e-8
+    for k in ("ekf/innovation/nll", "ekf/innovation/nis"):
+        assert a.metrics[k] == pytest.approx(b.metrics[k], rel=1e-8)
+
+
+def test_ekf_tracks_truth_and_smoother_improves(zz_ideal, kass):
+    """Default (hand-set) Q on an ideal 10/10 zigzag beats the paper's EKF (R^2 0.572 / 0.976 / 0.948); RTS >= EKF."""
+    table, meta = zz_ideal
+    res = run_ekf(table, kass.mass_properties(), ekf_cfg(smoother="rts"), sensor_sigmas=meta["sensor_sigmas"])
+    r2 = {f: r2_score(table[f], res.forces[f]) for f in "XYN"}
+    r2s = {f: r2_score(table[f], res.smoothed_forces[f]) for f in "XYN"}
+    assert r2["X"] > 0.9 and r2["Y"] > 0.976 and r2["N"] > 0.9, r2
+    for f in "XYN":
+        assert r2s[f] >= r2[f] - 1e-3, (f, r2s, r2)
+    assert np.all(res.P_diag_smooth[:, 6:9] <= res.P_diag[:, 6:9] * (1 + 1e-9))
+    assert res.metrics["ekf/updates"] == len(table) and res.metrics["ekf/skipped_updates"] == 0
+    assert set(res.metrics) >= {"ekf/innovation/nll", "ekf/innovation/nis", "ekf/innovation/u/rms"}
+    lab = res.label(table)
+    assert {"X_ekf", "Y_ekf", "N_ekf", "X_rts", "Y_rts", "N_rts"} <= set(lab.columns)
+    np.testing.assert_array_equal(lab["X_ekf"].to_numpy(), res.forces["X"])
+    assert "X_ekf" not in table.columns
+
+
+def test_initial_forces_from_eq_1_3(zz_ideal, kass):
+    table, meta = zz_ideal
+    res = run_ekf(table.iloc[:50], kass.mass_properties(), ekf_cfg(), sensor_sigmas=meta["sensor_sigmas"])
+    x0 = res.info["x0"]
+    np.testing.assert_allclose(x0[:6], table[["u", "v", "r", "x", "y", "psi"]].iloc[0].to_numpy())
+    from pine.physics import physics_targets
+
+    X, Y, N = physics_targets(kass.m, kass.I_zz, kass.x_G, *(table[c].to_numpy()[:21] for c in "uvr"), 0.1, method="savgol", window=21, order=2)
+    assert x0[6:9] == pytest.approx([X.mean(), Y.mean(), N.mean()])
+    assert np.all(x0[9:] == 0)
+
+
+def test_missing_measurements_skip_update(zz_realistic, kass):
+    table, meta = zz_realistic
+    tab = table.iloc[:1000].copy()
+    tab.loc[200:249, "u"] = np.nan
+    tab.loc[600, "psi"] = np.nan
+    res = run_ekf(tab, kass.mass_properties(), ekf_cfg(), sensor_sigmas=meta["sensor_sigmas"])
+    assert res.metrics["ekf/skipped_updates"] == 51
+    assert res.metrics["ekf/missing_updates"] == 51
+    assert np.all(np.isfinite(res.x))
+    assert np.isnan(res.innovations[200:250]).all() and np.isfinite(res.innovations[250:600]).all()
+    # the covariance grows while predicting only
+    assert res.P_diag[249, 0] > res.P_diag[199, 0]
+
+
+def test_R_sources(zz_realistic, zz_ideal, kass):
+    table, meta = zz_realistic
+    sig = meta["sensor_sigmas"]
+    res = run_ekf(table.iloc[:300], kass.mass_properties(), ekf_cfg(), sensor_sigmas=sig)
+    np.testing.assert_allclose(res.r_sigma, [sig[c] for c in model.MEAS])
+    ideal, imeta = zz_ideal
+    res = run_ekf(ideal.iloc[:300], kass.mass_properties(), ekf_cfg(), sensor_sigmas=imeta["sensor_sigmas"])
+    floor = ekf_cfg()["R"]["floor"]
+    np.testing.assert_allclose(res.r_sigma, [floor[c] for c in model.MEAS])
+    est = model.estimate_sigmas(table[list(model.MEAS)].to_numpy())
+    for c in ("u", "v", "x", "y", "psi", "r"):
+        assert est[c] == pytest.approx(sig[c], rel=0.15), (c, est[c], sig[c])
+    cfg = ekf_cfg()
+    cfg["R"]["source"] = "data"
+    res = run_ekf(table.iloc[:2000], kass.mass_properties(), cfg)
+    assert res.info["R_source"] == "data"
+    assert res.r_sigma[3] == pytest.approx(sig["x"], rel=0.15)
+
+
+def test_order_is_configurable(zz_ideal, kass):
+    table, meta = zz_ideal
+    cfg = ekf_cfg(order=2)
+    cfg["Q"] = {**cfg["Q"], "X": [10.0, 100.0], "Y": [100.0, 1000.0], "N": [1e3, 1e4]}
+    res = run_ekf(table.iloc[:500], kass.mass_properties(), cfg, sensor_sigmas=meta["sensor_sigmas"])
+    assert res.x.shape == (500, 12) and res.state_names[-1] == "dN"
+    with pytest.raises(EKFConfigError, match=r"ekf.Q.X has 2 value"):
+        run_ekf(table.iloc[:50], kass.mass_properties(), {**cfg, "order": 3, "P0": ekf_cfg()["P0"]})
+
+
+@pytest.mark.parametrize(
+    "path, value, match",
+    [
+        (("Q", "X"), [10.0, 10.0, 0.0], r"ekf\.Q\.X\[2\]"),
+        (("Q", "r"), -1e-6, r"ekf\.Q\.r must be positive"),
+        (("R", "floor", "psi"), 0.0, r"ekf\.R\.floor\.psi"),
+        (("R", "sigma", "u"), -0.1, r"ekf\.R\.sigma\.u"),
+        (("P0", "N"), [1e7, 0.0, 1e4], r"ekf\.P0\.N\[1\]"),
+        (("engine",), "gpu", r"ekf\.engine"),
+    ],
+)
+def test_bad_noise_config_names_the_entry(zz_ideal, kass, path, value, match):
+    table, meta = zz_ideal
+    cfg = ekf_cfg()
+    node = cfg
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    with pytest.raises(EKFConfigError, match=match):
+        run_ekf(table.iloc[:50], kass.mass_properties(), cfg)
+    if path[:2] == ("R", "sigma"):  # the same check on sigmas that come with the dataset
+        with pytest.raises(EKFConfigError, match=r"dataset sensor_sigmas\.u"):
+            run_ekf(table.iloc[:50], kass.mass_properties(), ekf_cfg(), sensor_sigmas={"u": value})
+
+
+def test_bad_ship_and_data(zz_ideal, kass):
+    table, _ = zz_ideal
+    mp = kass.mass_properties()
+    with pytest.raises(ShipConfigError, match="'I_zz' is missing"):
+        run_ekf(table.iloc[:50], {"m": mp["m"], "x_G": 0.0}, ekf_cfg())
+    with pytest.raises(ShipConfigError, match="'m' must be positive"):
+        run_ekf(table.iloc[:50], {**mp, "m": 0.0}, ekf_cfg())
+    with pytest.raises(DatasetError, match="column 'psi'"):
+        run_ekf(table.iloc[:50].drop(columns=["psi"]), mp, ekf_cfg())
+    bad = table.iloc[:50].copy()
+    bad["psi"] = np.degrees(bad["psi"])
+    bad.loc[10, "t"] = bad.loc[9, "t"]
+    with pytest.raises(DatasetError, match="column 't', row 10"):
+        run_ekf(bad, mp, ekf_cfg())
+    bad = table.iloc[:50].copy()
+    bad.loc[7, "u"] = np.inf
+    with pytest.raises(DatasetError, match="column 'u', row 7"):
+        run_ekf(bad, mp, ekf_cfg())
+    bad = table.iloc[:50].copy()
+    bad.loc[0, "v"] = np.nan
+    with pytest.raises(DatasetError, match="row 0"):
+        run_ekf(bad, mp, ekf_cfg())
+
+
+def test_divergence_is_an_error_naming_the_step(zz_ideal, kass):
+    table, _ = zz_ideal
+    bad = table.iloc[:200].copy()
+    bad.loc[120, "u"] = 1e200  # finite, so the contract passes; the filter cannot survive it
+    with pytest.raises(EKFDivergedError, match=r"EKF diverged at step 12\d \(t = "):
+        run_ekf(bad, kass.mass_properties(), ekf_cfg())
