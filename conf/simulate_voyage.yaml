@@ -10,5 +10,5 @@ defaults:
 output:
   log: voyage_log.parquet      # in the run dir (.parquet or .csv)
   truth: voyage_truth.parquet
-export_dir: data/synthetic_voyage   # also copied here (relative to the project root; null = run dir only), where data=synthetic_voyage looks
+export_dir: outputs/synthetic_voyage   # also copied here (relative to the project root; null = run dir only), where data=synthetic_voyage looks
 figure: true

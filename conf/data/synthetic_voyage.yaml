@@ -4,8 +4,8 @@
 data:
   name: synthetic_voyage
   reader: table
-  path: data/synthetic_voyage/voyage_log.parquet      # relative to the project root
-  truth: data/synthetic_voyage/voyage_truth.parquet   # time, X, Y, N (+ exact states)
+  path: outputs/synthetic_voyage/voyage_log.parquet      # relative to the project root
+  truth: outputs/synthetic_voyage/voyage_truth.parquet   # time, X, Y, N (+ exact states)
   generate_if_missing: true
   synthetic: korea                                    # conf/synthetic/<name>.yaml, used when generating
   synthetic_overrides: {}

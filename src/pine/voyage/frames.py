@@ -134,24 +134,33 @@ def _heading_rate(psi: np.ndarray, t: np.ndarray, cfg) -> np.ndarray:
 
 
 def rot_field_is_informative(r_field: np.ndarray, r_heading: np.ndarray) -> tuple[bool, str]:
-    """Whether the ROT field carries information about the yaw: (verdict, reason in words).
+    """Whether the ROT field carries information about the yaw: (verdict, reason in words). Arrays (n,) [rad/s].
 
-    Uninformative: under half the samples present, constant (e.g. always 0 when the transponder has no
-    ROT input), or uncorrelated (|corr| < 0.3) with the heading rate while the heading clearly turns.
+    Uninformative: under half the samples present; constant (e.g. always 0 when the transponder has no ROT
+    input) while the heading turns at another rate; or, when the heading rate varies, uncorrelated with it
+    (correlation <= 0.3) or off by more than half its rms on average.
     """
     ok = np.isfinite(r_field)
     if ok.mean() < 0.5:
         return False, f"ROT present in only {ok.mean():.0%} of the samples"
     rf, rh = r_field[ok], r_heading[ok]
-    turning = np.std(rh) > math.radians(0.5) / 60.0  # heading rate varies by more than 0.5 deg/min
+    small = math.radians(0.5) / 60.0  # 0.5 deg/min
+    rms_h = float(np.sqrt(np.mean(rh**2)))
+    if rms_h < small:
+        return True, "ROT present, heading steady"
+    bias = abs(float(np.mean(rf) - np.mean(rh)))
     if np.std(rf) < 1e-9:
-        return (False, f"ROT is constant ({np.degrees(rf[0]) * 60:.3g} deg/min) while the heading turns") if turning else (True, "ROT constant, heading steady")
-    if turning:
+        if bias > 0.5 * rms_h:
+            return False, f"ROT is constant ({np.degrees(rf[0]) * 60:.3g} deg/min) while the heading turns ({np.degrees(rms_h) * 60:.2g} deg/min rms)"
+        return True, "ROT constant and equal to the heading rate"
+    if np.std(rh) > small:
         corr = float(np.corrcoef(rf, rh)[0, 1])
         if not corr > 0.3:
             return False, f"ROT does not follow the heading rate (correlation {corr:.2f})"
         return True, f"ROT follows the heading rate (correlation {corr:.2f})"
-    return True, "ROT present, heading steady"
+    if bias > 0.5 * rms_h:
+        return False, f"ROT is off the heading rate by {np.degrees(bias) * 60:.2g} deg/min on average"
+    return True, "ROT agrees with the heading rate"
 
 
 def log_to_states(log_df: pd.DataFrame, voyage_cfg: Mapping | None = None, source: str = "<log>") -> pd.DataFrame:

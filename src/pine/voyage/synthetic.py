@@ -37,11 +37,12 @@ from pine.voyage.frames import grid_convergence, project, unproject
 
 log = logging.getLogger("pine.voyage")
 
-# Off Incheon, down the west coast, around the south-west corner, along the south coast to off Busan.
+# Off Incheon, out to the offshore lane of the Yellow Sea, down the west coast, south of Jeju, then along the
+# south coast to off Busan (about 980 km; the track crosses from UTM zone 52 into 51 and back).
 KOREA_ROUTE = [
-    (37.30, 126.40), (37.00, 126.05), (36.60, 125.95), (36.10, 126.10), (35.60, 126.05), (35.10, 125.85),
-    (34.60, 125.70), (34.20, 125.85), (34.05, 126.35), (34.15, 126.90), (34.35, 127.45), (34.50, 127.95),
-    (34.70, 128.45), (34.95, 128.85), (35.02, 129.10),
+    (37.30, 126.40), (37.00, 125.90), (36.50, 125.25), (35.80, 124.90), (35.00, 124.80), (34.20, 125.00),
+    (33.50, 125.40), (33.00, 126.00), (32.90, 126.60), (33.10, 127.30), (33.60, 127.90), (34.10, 128.40),
+    (34.60, 128.90), (35.02, 129.10),
 ]
 
 
