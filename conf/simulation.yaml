@@ -15,6 +15,7 @@ defaults:
   - tracking: mlflow
   - hydra: default
   - _self_
+  - experiment: null      # experiment=<file>: conf/experiment/*.yaml, key overrides only
 
 seed: 0
 figures: true            # Fig. 4, 5, 6 and parity plots as MLflow artifacts (and PNGs in the run dir)

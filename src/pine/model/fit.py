@@ -161,7 +161,7 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
 
 
 def _quiet_lightning():
-    for name in ("lightning.pytorch.utilities.rank_zero", "lightning.pytorch.accelerators.cuda", "lightning.fabric.utilities.seed"):
+    for name in ("lightning.pytorch.utilities.rank_zero", "pytorch_lightning.utilities.rank_zero", "lightning.pytorch.accelerators.cuda", "lightning.fabric.utilities.seed"):
         logging.getLogger(name).setLevel(logging.WARNING)
 
 

@@ -93,6 +93,11 @@ def prepare_data(cfg: DictConfig) -> SimulationData:
         truth = _truth(labelled)
         if truth is not None:
             metrics.update(force_metrics(truth, {f: labelled[f"{f}_ekf"].to_numpy(float) for f in FORCES}, f"ekf/{which}"))
+        if truth is not None:  # reference: eq. 1-3 by finite differences of this run's own states (what L_p fits)
+            from pine.model import physics_forces
+
+            F = physics_forces(labelled, ship, cfg.get("physics"))
+            metrics.update(force_metrics(truth, {f: F[:, i] for i, f in enumerate(FORCES)}, f"physics/{which}"))
         tables[which], metas[which], ekf_res[which] = labelled, meta, res
     train, val = chronological_split(tables["train"], float(cfg.data.get("train_fraction", 0.75)))
     return SimulationData(ship, tables["train"], train, val, tables["test"], metrics, metas, ekf_res)
@@ -237,6 +242,9 @@ def run(cfg: DictConfig, out: Path) -> dict:
     uri, _ = tracking.resolve_tracking(cfg.get("tracking"))
     text = table3(metrics) if truth is not None else "(no ground truth in the test run: no Table 3)"
     print(f"\nTable 3: hydrodynamic force estimation on the test run ({data.meta['test'].get('source', '')}, sensors {cfg.sensors.name})\n{text}")
+    if "physics/test/X/r2" in metrics:
+        print("reference, eq. 1-3 by finite differences of the test run's own states (R^2): "
+              + "  ".join(f"{f} {metrics[f'physics/test/{f}/r2']:.4f}" for f in FORCES))
     print(f"\nrun dir: {out.resolve()}   MLflow run {run_id}   total {metrics['time/total_s']:.1f} s")
     print(f"look at the runs:  mlflow ui --backend-store-uri {uri}")
     return metrics
