@@ -1,5 +1,5 @@
 # pine ekf: EKF (+ RTS smoother) force estimates and pseudo-labels X_ekf, Y_ekf, N_ekf on a dataset.
-# With data=null the stage simulates ship/maneuver/sensors itself (pine.simulator.simulate_dataset).
+# With data.path=null the stage simulates ship/maneuver/sensors itself (pine.simulator.simulate_dataset).
 defaults:
   - ship: kass
   - simulator: mmg
@@ -10,6 +10,8 @@ defaults:
   - hydra: default
   - _self_
 
-data: null                    # contract dataset (.parquet/.csv); null = simulate the maneuver above
+data:
+  path: null            # contract dataset (.parquet/.csv); null = simulate ship/maneuver/sensors above
+                        # (a key, not data=PATH: conf/data/ is the voyage stage's config group)
 output: dataset_ekf.parquet   # labelled dataset in the run dir (.parquet or .csv)
 figure: true                  # Fig. 4-like X, Y, N against the truth, logged to MLflow

@@ -10,7 +10,9 @@ defaults:
   - hydra: default
   - _self_
 
-data: null              # contract dataset; null = simulate ship/maneuver/sensors (pine.simulator.simulate_dataset)
+data:
+  path: null            # contract dataset (.parquet/.csv); null = simulate ship/maneuver/sensors above
+                        # (a key, not data=PATH: conf/data/ is the voyage stage's config group)
 train_fraction: 0.75    # tune on the first 75 % in time (pine.data.chronological_split), like the paper's training set
 tune:
   n_trials: 150         # finished trials the study should hold (a rerun with the same study resumes to this)

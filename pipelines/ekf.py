@@ -17,21 +17,27 @@ from pine.runtime import log, run_dir
 
 
 def load_data(cfg: DictConfig):
-    """(table, metadata, ship, label): ``cfg.data`` read through the contract, or the configured
-    maneuver simulated with the configured sensors when ``cfg.data`` is null."""
+    """(table, metadata, ship, label): ``cfg.data.path`` read through the contract, or the configured
+    maneuver simulated with the configured sensors when it is null."""
     ship = instantiate(cfg.ship)
-    if cfg.get("data"):
-        table, meta = read_dataset(cfg.data)
+    path = data_path(cfg)
+    if path:
+        table, meta = read_dataset(path)
         given = meta.get("mass_properties")
         if given and any(abs(float(given[k]) - v) > 1e-9 * max(abs(v), 1.0) for k, v in ship.mass_properties().items() if k in given):
             log.warning("dataset %s was made with mass properties %s, the ship config %r has %s: using the ship config",
-                        cfg.data, given, ship.name, ship.mass_properties())
-        return table, meta, ship, Path(str(cfg.data)).stem
+                        path, given, ship.name, ship.mass_properties())
+        return table, meta, ship, Path(path).stem
     from pine.simulator import simulate_dataset
 
     maneuver, sensors = instantiate(cfg.maneuver), instantiate(cfg.sensors)
     table, meta, _, _ = simulate_dataset(ship, maneuver, sensors, OmegaConf.to_container(cfg.simulator, resolve=True))
     return table, meta, ship, f"{maneuver.name}-{sensors.name}"
+
+
+def data_path(cfg: DictConfig) -> str | None:
+    node = cfg.get("data")
+    return str(node.get("path")) if node is not None and node.get("path") else None
 
 
 def truth_of(table) -> dict | None:
@@ -46,7 +52,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
     table, meta, ship, label = load_data(cfg)
     ekf_cfg = OmegaConf.to_container(cfg.ekf, resolve=True)
     with tracking.stage_run(cfg, "ekf", run_name=f"{ship.name}-{label}-{ekf_cfg.get('engine', 'fast')}"):
-        res = run_ekf(table, ship.mass_properties(), ekf_cfg, sensor_sigmas=meta.get("sensor_sigmas"), source=str(cfg.get("data") or label))
+        res = run_ekf(table, ship.mass_properties(), ekf_cfg, sensor_sigmas=meta.get("sensor_sigmas"), source=data_path(cfg) or label)
         metrics = dict(res.metrics)
         truth = truth_of(table)
         estimates = {"EKF": res.forces}
