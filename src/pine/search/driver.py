@@ -10,6 +10,7 @@ is stale), and several processes on one PostgreSQL study share the cells.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -89,16 +90,25 @@ def make_pruner(scfg: DictConfig, report_epochs: Sequence[int]) -> optuna.pruner
 def open_study(scfg: DictConfig, params: Sequence[Param], report_epochs: Sequence[int]) -> optuna.Study:
     """Create or load the study ``scfg.study_name`` in ``scfg.storage``; refuse to mix a different search
     (other space, base config or objective) into an existing study of the same name."""
-    storage = make_storage(scfg.get("storage"), int(scfg.heartbeat_interval), int(scfg.grace_period), int(scfg.max_retry))
     name = str(scfg.get("study_name") or scfg.name)
-    study = optuna.create_study(study_name=name, storage=storage, sampler=make_sampler(scfg, params),
-                                pruner=make_pruner(scfg, report_epochs), direction=str(scfg.direction), load_if_exists=True)
     fp = _fingerprint(scfg)
-    old = study.user_attrs.get("fingerprint")
-    if old is None:
-        study.set_user_attr("fingerprint", fp)
-        study.set_user_attr("search", json.dumps(OmegaConf.to_container(scfg, resolve=True), default=str))
-    elif old != fp:
+    with _sqlite_lock(resolve_storage_url(scfg.get("storage"))):  # table creation races between fresh workers
+        for attempt in range(3):
+            try:
+                storage = make_storage(scfg.get("storage"), int(scfg.heartbeat_interval), int(scfg.grace_period), int(scfg.max_retry))
+                study = optuna.create_study(study_name=name, storage=storage, sampler=make_sampler(scfg, params),
+                                            pruner=make_pruner(scfg, report_epochs), direction=str(scfg.direction), load_if_exists=True)
+                break
+            except Exception as exc:  # a server DB: another worker creating the tables at the same moment
+                if attempt == 2 or isinstance(exc, ValueError):
+                    raise
+                log.warning("opening study %r failed (%s: %s); retrying", name, type(exc).__name__, str(exc).splitlines()[0][:200])
+                time.sleep(1.0 + attempt)
+        old = study.user_attrs.get("fingerprint")
+        if old is None:
+            study.set_user_attr("fingerprint", fp)
+            study.set_user_attr("search", json.dumps(OmegaConf.to_container(scfg, resolve=True), default=str))
+    if old is not None and old != fp:
         raise ValueError(f"study {name!r} in {_safe_url(resolve_storage_url(scfg.get('storage')))} was created by a different search "
                          f"(fingerprint {old} != {fp}: space, base config, overrides, epochs or objective differ); "
                          f"choose another search.study_name=... or delete the study")
@@ -145,7 +155,8 @@ def _parent_run(cfg: DictConfig, study: optuna.Study, storage_url: str) -> str:
     import mlflow
 
     experiment = cfg.tracking.get("experiment") or "pine-search"
-    exp_id = tracking.configure(cfg.tracking, experiment)
+    with _store_lock(cfg.tracking):
+        exp_id = tracking.configure(cfg.tracking, experiment)
     key = f"{_safe_url(storage_url)}#{study.study_name}"
     key_hash = hashlib.sha1(key.encode()).hexdigest()[:16]
     client = mlflow.MlflowClient()
@@ -165,10 +176,38 @@ def _parent_run(cfg: DictConfig, study: optuna.Study, storage_url: str) -> str:
     return run.info.run_id
 
 
+@contextlib.contextmanager
+def _store_lock(tracking_cfg):
+    """Serialise the first opening of a SQLite MLflow store between worker processes on one machine: two
+    processes creating a fresh store at once race in MLflow's schema migration (alembic CommandError)."""
+    uri, _ = tracking.resolve_tracking(tracking_cfg)
+    with _sqlite_lock(uri):
+        yield
+
+
+@contextlib.contextmanager
+def _sqlite_lock(uri: str):
+    """An exclusive file lock next to a ``sqlite:///`` database (no-op for other URLs)."""
+    if not uri.startswith("sqlite:///"):
+        yield
+        return
+    import fcntl
+
+    lock = Path(uri[len("sqlite:///"):]).with_suffix(".init.lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 def _terminate_stale_run(trial: optuna.Trial) -> None:
     """A retried trial: mark the MLflow run of the dead attempt KILLED (it stayed RUNNING)."""
     old = trial.user_attrs.get("mlflow_run_id")
-    if old and trial.system_attrs.get("failed_trial") is not None:
+    retried = trial.study._storage.get_trial_system_attrs(trial._trial_id).get("failed_trial")  # noqa: SLF001
+    if old and retried is not None:
         import mlflow
 
         try:
@@ -333,7 +372,11 @@ def run_search(cfg: DictConfig, out: str | Path, conf_dir: str | Path | None = N
     """The ``pine search`` stage on a composed config, writing into ``out``. Returns the metrics."""
     import mlflow
 
+    import logging
+
     setup_threads()
+    for name in ("lightning.pytorch.utilities.rank_zero", "lightning.pytorch.accelerators.cuda"):
+        logging.getLogger(name).setLevel(logging.WARNING)  # one "GPU available: False" per trial is noise
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scfg = cfg.search

@@ -22,10 +22,20 @@ def default_storage_url() -> str:
 
 
 def resolve_storage_url(url: str | None) -> str:
-    url = url or default_storage_url()
+    """The storage URL to open: the default SQLite file when ``url`` is empty; ``postgresql://`` is pinned to the
+    installed driver (SQLAlchemy >= 2.1 defaults to psycopg 3, the project ships psycopg2-binary)."""
+    url = str(url or default_storage_url())
+    if url.startswith(("postgresql://", "postgres://")):
+        url = "postgresql+" + _pg_driver() + "://" + url.split("://", 1)[1]
     if url.startswith("sqlite:///"):
         Path(url[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
     return url
+
+
+def _pg_driver() -> str:
+    import importlib.util
+
+    return "psycopg" if importlib.util.find_spec("psycopg") is not None else "psycopg2"
 
 
 def make_storage(url: str | None, heartbeat_interval: int = 10, grace_period: int = 30, max_retry: int = 3) -> optuna.storages.RDBStorage:
@@ -55,7 +65,7 @@ def postgres_reachable(url: str, timeout: float = 3.0) -> tuple[bool, str]:
     try:
         import sqlalchemy
 
-        engine = sqlalchemy.create_engine(url, connect_args={"connect_timeout": int(max(1, timeout))})
+        engine = sqlalchemy.create_engine(resolve_storage_url(url), connect_args={"connect_timeout": int(max(1, timeout))})
         with engine.connect() as conn:
             conn.execute(sqlalchemy.text("select 1"))
         engine.dispose()

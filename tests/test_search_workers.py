@@ -1,0 +1,150 @@
+"""pine search as separate processes: kill-and-restart resumes, two workers share one PostgreSQL study.
+
+The PostgreSQL test needs a server: ``tests/pg_service.sh start`` starts a throw-away one and
+``PINE_TEST_POSTGRES_URL`` (default ``postgresql://postgres@127.0.0.1:55432/optuna``) points the test at it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import optuna
+import pandas as pd
+import pytest
+from optuna.trial import TrialState
+
+from test_search import search_overrides
+
+ROOT = Path(__file__).resolve().parents[1]
+PG_URL = os.environ.get("PINE_TEST_POSTGRES_URL", "postgresql://postgres@127.0.0.1:55432/optuna")
+CELL = ["layers", "neurons", "activation"]
+
+
+def pine_search(overrides: list[str]) -> list[str]:
+    return [sys.executable, "-m", "pine.cli", "search", *overrides]
+
+
+def env() -> dict:
+    return {**os.environ, "PINE_HOME": str(ROOT), "OMP_NUM_THREADS": "1", "MLFLOW_DISABLE_TELEMETRY": "true", "HYDRA_FULL_ERROR": "1"}
+
+
+def complete_by_cell(study: optuna.Study) -> dict[tuple, list[int]]:
+    out: dict[tuple, list[int]] = {}
+    for t in study.get_trials(states=(TrialState.COMPLETE,)):
+        out.setdefault(tuple(t.params[c] for c in CELL), []).append(t.number)
+    return out
+
+
+def values(csv: Path) -> pd.Series:
+    df = pd.read_csv(csv)
+    return df.set_index([*CELL, "epochs"])["value"].sort_index()
+
+
+@pytest.mark.slow
+def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path):
+    from pine.search import run_search
+
+    space = ("[{name:layers,key:model.hidden_layers,grid:[1,2,3]},{name:neurons,key:model.width,grid:[3]},"
+             "{name:activation,key:model.activation,grid:[tanh]}]")
+    common = dict(epochs=400, val_every=200, report=(200, 400), space=space)
+    ov = [*search_overrides(tmp_path / "a", **common), "search.heartbeat_interval=1", "search.grace_period=3"]
+    (tmp_path / "a").mkdir()
+    storage = f"sqlite:///{tmp_path / 'a' / 'optuna.db'}"
+
+    proc = subprocess.Popen(pine_search([*ov, f"hydra.run.dir={tmp_path / 'run1'}"]), cwd=ROOT, env=env(), start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    killed_trial = None
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.1)
+            try:
+                study = optuna.load_study(study_name="tiny", storage=storage)
+            except Exception:  # not created yet
+                continue
+            trials = study.get_trials(deepcopy=False)
+            # a trial half-way through its training (it reported epoch 200 of 400)
+            running = [t for t in trials if t.state == TrialState.RUNNING and t.intermediate_values]
+            if sum(t.state == TrialState.COMPLETE for t in trials) >= 1 and running:
+                os.killpg(proc.pid, signal.SIGKILL)  # mid-training: no chance to clean up
+                killed_trial = running[0].number
+                break
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert killed_trial is not None, f"never saw a running trial after a complete one: {proc.stderr.read().decode()[-2000:]}"
+    study = optuna.load_study(study_name="tiny", storage=storage)
+    assert study.trials[killed_trial].state == TrialState.RUNNING  # left behind by the dead worker
+    n_complete_before = len(study.get_trials(states=(TrialState.COMPLETE,)))
+    assert 1 <= n_complete_before < 3
+
+    # the same command again: waits for the stale heartbeat, re-runs the interrupted cell, finishes the grid
+    res = subprocess.run(pine_search([*ov, f"hydra.run.dir={tmp_path / 'run2'}"]), cwd=ROOT, env=env(), capture_output=True, timeout=180)
+    assert res.returncode == 0, res.stderr.decode()[-3000:]
+    study = optuna.load_study(study_name="tiny", storage=storage)
+    assert study.trials[killed_trial].state == TrialState.FAIL
+    retries = [t for t in study.trials if t.system_attrs.get("failed_trial") == killed_trial]
+    assert len(retries) == 1 and retries[0].state == TrialState.COMPLETE and retries[0].params == study.trials[killed_trial].params
+    by_cell = complete_by_cell(study)
+    assert len(by_cell) == 3 and all(len(v) == 1 for v in by_cell.values())  # every cell once, none twice
+    metrics = json.loads((tmp_path / "run2" / "metrics.json").read_text())
+    assert metrics["search/trainings_this_worker"] == 3 - n_complete_before
+
+    # an uninterrupted run of the same search gives the same table
+    cfg = compose("search", search_overrides(tmp_path / "b", **common))
+    (tmp_path / "b").mkdir()
+    run_search(cfg, tmp_path / "ref")
+    resumed, reference = values(tmp_path / "run2" / "search_results.csv"), values(tmp_path / "ref" / "search_results.csv")
+    assert len(reference) == 6
+    pd.testing.assert_index_equal(resumed.index, reference.index)
+    np.testing.assert_allclose(resumed.to_numpy(), reference.to_numpy(), rtol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def postgres_url() -> str:
+    from pine.search.storage import postgres_reachable
+
+    ok, why = postgres_reachable(PG_URL)
+    if not ok:
+        pytest.skip(f"PostgreSQL not reachable at {PG_URL} ({why}); start one with tests/pg_service.sh start "
+                    f"and export PINE_TEST_POSTGRES_URL=$(tests/pg_service.sh url)")
+    return PG_URL
+
+
+@pytest.mark.slow
+def test_two_workers_share_one_postgres_study(tmp_path, postgres_url):
+    study_name = f"two_workers_{uuid.uuid4().hex[:8]}"
+    space = ("[{name:layers,key:model.hidden_layers,grid:[1,2]},{name:neurons,key:model.width,grid:[3]},"
+             "{name:activation,key:model.activation,grid:[linear,tanh,relu]}]")
+    ov = [*search_overrides(tmp_path, epochs=300, val_every=150, report=(150, 300), space=space, study=study_name),
+          f"search.storage={postgres_url}", "search.heartbeat_interval=1", "search.grace_period=5"]
+    procs = [subprocess.Popen(pine_search([*ov, f"hydra.run.dir={tmp_path / f'worker{i}'}"]), cwd=ROOT, env=env(),
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for i in (1, 2)]
+    try:
+        errs = [p.communicate(timeout=240)[1].decode() for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+    assert [p.returncode for p in procs] == [0, 0], "\n".join(e[-2000:] for e in errs)
+
+    from pine.search.storage import resolve_storage_url
+
+    study = optuna.load_study(study_name=study_name, storage=resolve_storage_url(postgres_url))
+    by_cell = complete_by_cell(study)
+    assert len(by_cell) == 6 and all(len(v) == 1 for v in by_cell.values()), by_cell  # no cell trained twice
+    done = [json.loads((tmp_path / f"worker{i}" / "metrics.json").read_text()) for i in (1, 2)]
+    trained = [m["search/trainings_this_worker"] for m in done]
+    assert sum(trained) == 6 and min(trained) >= 1, trained  # the work was shared
+    tables = [values(tmp_path / f"worker{i}" / "search_results.csv") for i in (1, 2)]
+    assert len(tables[0]) == 12 and not tables[0].index.duplicated().any()  # a worker waits for the others' cells
+    pd.testing.assert_series_equal(tables[0], tables[1])
