@@ -15,6 +15,8 @@ autopilot:
   max_rudder_deg: 20.0       # the rudder rate is the ship's (rudder_rate_deg_s)
   lookahead_m: 3000.0        # line-of-sight guidance on each leg
   accept_m: 1500.0           # next waypoint inside this distance
+  servo_s: 2.0               # steering gear time constant [s]
+  filter_s: 10.0             # low-pass of the measured heading and ROT the autopilot steers on [s]
 current:                     # uniform tidal current: COG differs from HDG, the ship drifts
   amplitude_kn: 0.3
   direction_deg: 20.0

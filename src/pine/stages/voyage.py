@@ -152,7 +152,10 @@ def attach_truth(table: pd.DataFrame, truth: pd.DataFrame | None, tol_s: float =
     if truth is None:
         return table
     side = truth[["time", *FORCES]].sort_values("time")
-    merged = pd.merge_asof(table[["time"]].reset_index(), side, on="time", direction="nearest", tolerance=pd.Timedelta(seconds=tol_s)).set_index("index")
+    side["time"] = pd.to_datetime(side["time"], utc=True).astype("datetime64[ns, UTC]")
+    left = table[["time"]].reset_index()
+    left["time"] = left["time"].astype("datetime64[ns, UTC]")
+    merged = pd.merge_asof(left, side, on="time", direction="nearest", tolerance=pd.Timedelta(seconds=tol_s)).set_index("index")
     out = table.copy()
     for f in FORCES:
         out[f] = merged[f].to_numpy()

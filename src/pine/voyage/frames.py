@@ -133,6 +133,18 @@ def _heading_rate(psi: np.ndarray, t: np.ndarray, cfg) -> np.ndarray:
     return np.gradient(psi, t, edge_order=2 if len(t) > 2 else 1)
 
 
+def _moving_average(a: np.ndarray, w: int) -> np.ndarray:
+    """Centred moving average over ``w`` samples (NaN-aware: NaN where the window has no finite value)."""
+    if w <= 1:
+        return a
+    ok = np.isfinite(a)
+    k = np.ones(w)
+    num = np.convolve(np.where(ok, a, 0.0), k, mode="same")
+    den = np.convolve(ok.astype(float), k, mode="same")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / np.maximum(den, 1), np.nan)
+
+
 def rot_field_is_informative(r_field: np.ndarray, r_heading: np.ndarray) -> tuple[bool, str]:
     """Whether the ROT field carries information about the yaw: (verdict, reason in words). Arrays (n,) [rad/s].
 
@@ -140,7 +152,7 @@ def rot_field_is_informative(r_field: np.ndarray, r_heading: np.ndarray) -> tupl
     input) while the heading turns at another rate; or, when the heading rate varies, uncorrelated with it
     (correlation <= 0.3) or off by more than half its rms on average.
     """
-    ok = np.isfinite(r_field)
+    ok = np.isfinite(r_field) & np.isfinite(r_heading)
     if ok.mean() < 0.5:
         return False, f"ROT present in only {ok.mean():.0%} of the samples"
     rf, rh = r_field[ok], r_heading[ok]
@@ -245,7 +257,10 @@ def log_to_states(log_df: pd.DataFrame, voyage_cfg: Mapping | None = None, sourc
     r_head = [_heading_rate(p["psi"].to_numpy(), p["t"].to_numpy(), voyage_cfg) for p in pieces]
     rf_all = np.concatenate([p["r_field"].to_numpy() for p in pieces])
     rh_all = np.concatenate(r_head)
-    informative, why = rot_field_is_informative(rf_all, rh_all)
+    # decide on 60 s averages: a heading rate differentiated from a noisy gyro at 1 Hz is mostly noise, and
+    # would make even a good ROT sensor look uncorrelated
+    w = max(1, int(round(60.0 / float(np.median(np.diff(pieces[0]["t"])) if len(pieces[0]) > 1 else 1.0))))
+    informative, why = rot_field_is_informative(_moving_average(rf_all, w), _moving_average(rh_all, w))
     if rot_mode == "field":
         if not np.isfinite(rf_all).any():
             raise VoyageInputError(source, "voyage.rot=field but the log has no ROT value; use voyage.rot=heading or auto", column="rot")

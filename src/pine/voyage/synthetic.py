@@ -1,10 +1,12 @@
 """A synthetic voyage with ground truth: the KASS-proxy sails a waypoint route under a heading autopilot.
 
-Dynamics: :class:`pine.simulator.MMGModel` (water-relative u_w, v_w, r), fixed-step RK4 at ``dt`` with the
-rudder and propeller held over each step (zero-order hold, as a digital autopilot commands them).
+Dynamics: :class:`pine.simulator.MMGModel` (water-relative u_w, v_w, r) and the rudder angle, fixed-step RK4 at
+``dt``; the rudder command and the propeller revolutions are held over each step (a digital autopilot).
 Environment: a uniform tidal current c(t) (North, East) [m/s], so COG differs from HDG and the ship drifts.
 Guidance: line-of-sight on the leg between waypoints (look-ahead ``lookahead_m``), waypoint switch inside
-``accept_m``; autopilot PD on the measured (noisy) heading and yaw rate, rudder limited in angle and rate.
+``accept_m``; autopilot PD on the measured (noisy) heading and yaw rate, low-passed (``filter_s``), its command
+held over a step; the steering gear is a first-order servo (``servo_s``) limited in angle and rate, integrated
+with the states, so the rudder angle and the forces are continuous in time.
 Speed: the propeller revolutions of each leg give its speed through the water (self-propulsion point),
 ramped at ``rps_rate`` [1/s^2], so the voyage has accelerations as well as turns.
 
@@ -84,7 +86,7 @@ def simulate_voyage(
     same times. ``speed_kn='auto'`` chooses the mean speed that reaches the last waypoint at ``duration_s``.
     """
     t_wall = time.perf_counter()
-    ap = {"Kp": 1.5, "Kd": 40.0, "max_rudder_deg": 20.0, "lookahead_m": 3000.0, "accept_m": 1500.0, **dict(autopilot or {})}
+    ap = {"Kp": 1.5, "Kd": 40.0, "max_rudder_deg": 20.0, "lookahead_m": 3000.0, "accept_m": 1500.0, "servo_s": 2.0, "filter_s": 10.0, **dict(autopilot or {})}
     cur = {"amplitude_kn": 0.3, "direction_deg": 20.0, "period_h": 12.42, "mean_kn": 0.1, "mean_direction_deg": 60.0, **dict(current or {})}
     sens = sensors if isinstance(sensors, VoyageSensors) else VoyageSensors(**dict(sensors or {}))
     model = MMGModel(ship)
@@ -111,7 +113,7 @@ def simulate_voyage(
     P = mmg_params(model)
     noise = rng.standard_normal((T, 2))
     cur_p = np.array([cur["amplitude_kn"] * KNOT, math.radians(cur["direction_deg"]), cur["period_h"] * 3600.0, cur["mean_kn"] * KNOT, math.radians(cur["mean_direction_deg"])])
-    ap_p = np.array([ap["Kp"], ap["Kd"], max_rudder, ap["lookahead_m"], ap["accept_m"], rate, rps_rate, hdg_noise, rot_noise])
+    ap_p = np.array([ap["Kp"], ap["Kd"], max_rudder, ap["lookahead_m"], ap["accept_m"], rate, rps_rate, hdg_noise, rot_noise, ap["servo_s"], ap["filter_s"]])
     alpha0 = math.atan2(Y_wp[1] - Y_wp[0], X_wp[1] - X_wp[0])
     s0 = np.array([U_leg[0], 0.0, 0.0, X_wp[0], Y_wp[0], alpha0])
     S, D, NN, C, LEG = _sail(P, s0, float(n_leg[0]), X_wp, Y_wp, legs, n_leg, ap_p, cur_p, noise, float(dt), n_steps)
@@ -244,10 +246,12 @@ def _current(cp, t):
 
 
 @numba.njit(cache=True)
-def _rhs(p, u, v, r, psi, delta, n, cN, cE):
+def _rhs(p, u, v, r, psi, delta, cmd, T_servo, rate, n, cN, cE):
     du, dv, dr = _accel(p, u, v, r, delta, n)
     c, s = math.cos(psi), math.sin(psi)
-    return du, dv, dr, u * c - v * s + cN, u * s + v * c + cE, r
+    # steering gear: first-order servo towards the command, rate-limited, so the rudder angle is continuous
+    ddelta = min(rate, max(-rate, (cmd - delta) / T_servo))
+    return du, dv, dr, u * c - v * s + cN, u * s + v * c + cE, r, ddelta
 
 
 @numba.njit(cache=True)
@@ -260,7 +264,9 @@ def _sail(p, s0, n0, X_wp, Y_wp, legs, n_leg, ap, cp, noise, dt, n_steps):
     C = np.empty((T, 4))
     LEG = np.empty(T, np.int64)
     Kp, Kd, max_rudder, lookahead, accept, rate, rps_rate, hdg_noise, rot_noise = ap[0], ap[1], ap[2], ap[3], ap[4], ap[5], ap[6], ap[7], ap[8]
+    T_servo, a_f = ap[9], min(1.0, dt / ap[10])
     u, v, r, x, y, psi = s0[0], s0[1], s0[2], s0[3], s0[4], s0[5]
+    psi_f, r_f = psi, r
     delta, n, leg = 0.0, n0, 0
     for k in range(T):
         tk = k * dt
@@ -282,17 +288,18 @@ def _sail(p, s0, n0, X_wp, Y_wp, legs, n_leg, ap, cp, noise, dt, n_steps):
             dx, dy = x - xa, y - ya
             cross = -dx * math.sin(alpha) + dy * math.cos(alpha)
         psi_cmd = alpha - math.atan2(cross, lookahead)
-        # the autopilot sees the gyro and ROT sensor, noise included: the rudder works continuously
-        err = psi_cmd - (psi + hdg_noise * noise[k, 0])
-        err = (err + math.pi) % (2.0 * math.pi) - math.pi
-        cmd = min(max_rudder, max(-max_rudder, Kp * err - Kd * (r + rot_noise * noise[k, 1])))
-        delta += min(rate * dt, max(-rate * dt, cmd - delta))
+        # the autopilot sees the gyro and ROT sensor, noise included, through a first-order filter (tau_f):
+        # the rudder works continuously, as on a real ship, without chattering at the sample rate
+        psi_f += a_f * ((((psi + hdg_noise * noise[k, 0]) - psi_f) + math.pi) % (2.0 * math.pi) - math.pi)
+        r_f += a_f * ((r + rot_noise * noise[k, 1]) - r_f)
+        err = (psi_cmd - psi_f + math.pi) % (2.0 * math.pi) - math.pi
+        cmd = min(max_rudder, max(-max_rudder, Kp * err - Kd * r_f))
         n += min(rps_rate * dt, max(-rps_rate * dt, n_leg[leg] - n))
         h = 0.5 * dt
-        a1 = _rhs(p, u, v, r, psi, delta, n, cN, cE)
-        a2 = _rhs(p, u + h * a1[0], v + h * a1[1], r + h * a1[2], psi + h * a1[5], delta, n, cN, cE)
-        a3 = _rhs(p, u + h * a2[0], v + h * a2[1], r + h * a2[2], psi + h * a2[5], delta, n, cN, cE)
-        a4 = _rhs(p, u + dt * a3[0], v + dt * a3[1], r + dt * a3[2], psi + dt * a3[5], delta, n, cN, cE)
+        a1 = _rhs(p, u, v, r, psi, delta, cmd, T_servo, rate, n, cN, cE)
+        a2 = _rhs(p, u + h * a1[0], v + h * a1[1], r + h * a1[2], psi + h * a1[5], delta + h * a1[6], cmd, T_servo, rate, n, cN, cE)
+        a3 = _rhs(p, u + h * a2[0], v + h * a2[1], r + h * a2[2], psi + h * a2[5], delta + h * a2[6], cmd, T_servo, rate, n, cN, cE)
+        a4 = _rhs(p, u + dt * a3[0], v + dt * a3[1], r + dt * a3[2], psi + dt * a3[5], delta + dt * a3[6], cmd, T_servo, rate, n, cN, cE)
         w = dt / 6.0
         u += w * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
         v += w * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
@@ -300,4 +307,5 @@ def _sail(p, s0, n0, X_wp, Y_wp, legs, n_leg, ap, cp, noise, dt, n_steps):
         x += w * (a1[3] + 2.0 * a2[3] + 2.0 * a3[3] + a4[3])
         y += w * (a1[4] + 2.0 * a2[4] + 2.0 * a3[4] + a4[4])
         psi += w * (a1[5] + 2.0 * a2[5] + 2.0 * a3[5] + a4[5])
+        delta += w * (a1[6] + 2.0 * a2[6] + 2.0 * a3[6] + a4[6])
     return S, D, NN, C, LEG
