@@ -4,7 +4,7 @@ defaults:
   - hydra: default
   - _self_
 
-model: models:/pine-kass@champion  # a registered model URI (pine export), or a saved model / export run directory
+model_uri: models:/pine-kass@champion  # a registered model URI (pine export), or a saved model / export run directory
 source:
   kind: stdin            # stdin | file | udp
   path: null             # kind=file: the NMEA file (an optional logger time stamp before each sentence is fine)

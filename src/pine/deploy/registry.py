@@ -117,8 +117,24 @@ def fetch_model(source: Mapping[str, Any], dest: Path) -> tuple[Path, dict]:
     return dest, prov
 
 
+def _hydra_config(model_dir: Path) -> dict:
+    """The flattened ``.hydra/config.yaml`` of the run dir above a saved model (``<run>/models/<name>``), or {}."""
+    from omegaconf import OmegaConf
+
+    from pine.tracking import flatten
+
+    for parent in list(Path(model_dir).resolve().parents)[:3]:
+        hydra_cfg = parent / ".hydra" / "config.yaml"
+        if hydra_cfg.exists():
+            return {k: str(v) for k, v in flatten(OmegaConf.to_container(OmegaConf.load(hydra_cfg), resolve=False)).items()}
+    return {}
+
+
 def source_config(prov: Mapping) -> dict:
-    """The flattened config (MLflow params) of the run that trained the model, when it came from MLflow."""
+    """The flattened config of the run that trained the model: its MLflow params, or for a path the Hydra
+    config of the run dir above it."""
+    if prov.get("source") == "path":
+        return _hydra_config(Path(prov["path"]))
     if prov.get("source") != "mlflow":
         return {}
     client = _client()

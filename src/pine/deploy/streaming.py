@@ -115,13 +115,14 @@ class StreamingEstimator:
         self.window = (spec.history * spec.history_stride + 1) if spec is not None else 1
         self._grid: deque = deque(maxlen=self.window)
         self._prev: dict | None = None
-        self._next_t: float | None = None
+        self._t0: float | None = None
+        self._k = 0
         self.on_estimate = on_estimate
         self.stats = StreamStats()
 
     def _restart(self) -> None:
         self._grid.clear()
-        self._next_t = None
+        self._t0 = None
 
     def push_fix(self, fix) -> list[tuple[float, float, float, float]]:
         """Consume one fix; return the estimates (t, X, Y, N) it completes (0, 1 or a few)."""
@@ -136,13 +137,14 @@ class StreamingEstimator:
             prev = None
         if self.dt is None:
             return [self._estimate(state)]
-        if self._next_t is None:
-            self._next_t = state["t"]
+        if self._t0 is None:  # the grid t0 + k dt starts at the first state (or the first after a gap)
+            self._t0, self._k = state["t"], 0
             return [self._estimate_at(state["t"], prev, state)]
         out = []
-        while self._next_t + self.dt <= state["t"] + 1e-9:
-            self._next_t += self.dt
-            out.append(self._estimate_at(self._next_t, prev, state))
+        tol = 1e-6 * self.dt  # k dt, not a running sum: no drift over a long voyage
+        while self._t0 + (self._k + 1) * self.dt <= state["t"] + tol:
+            self._k += 1
+            out.append(self._estimate_at(min(self._t0 + self._k * self.dt, state["t"]), prev, state))
         return out
 
     def _estimate_at(self, t: float, a: dict | None, b: dict) -> tuple:

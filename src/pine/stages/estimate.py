@@ -33,18 +33,19 @@ def load_model(spec: str, cfg_tracking=None):
     from pine.deploy.pyfunc import load_deployed
     from pine.deploy.registry import load_registered
 
+    from pine.deploy import registry
+
     path = Path(str(spec)).expanduser()
     if path.is_dir():
-        if (path / "model.json").exists():
-            model, deploy = load_deployed(path)
-            onnx = path.parent / "model.onnx"
-            return model, deploy, onnx if onnx.exists() else None
-        hits = list(path.rglob("model.json"))
-        if hits:
-            model, deploy = load_deployed(hits[0].parent)
-            onnx = list(path.rglob("model.onnx"))
-            return model, deploy, onnx[0] if onnx else None
-        raise FileNotFoundError(f"model={path}: no model.json inside")
+        hits = [path / "model.json"] if (path / "model.json").exists() else sorted(path.rglob("model.json"))
+        if not hits:
+            raise FileNotFoundError(f"model_uri={path}: no model.json inside (a saved PINE model or a `pine export` run dir)")
+        model, deploy = load_deployed(hits[0].parent)
+        if "frame" not in deploy:  # a plain saved model (not exported): the export's defaults, from its run dir config
+            params = registry._hydra_config(hits[0].parent)
+            deploy = {**deploy, "frame": registry.frame_for(model, {}, params), "dt": registry.dt_for(model, params)}
+        onnx = sorted(path.rglob("model.onnx")) or sorted(hits[0].parent.parent.glob("model.onnx"))
+        return model, deploy, onnx[0] if onnx else None
     tracking.configure(cfg_tracking, "pine-estimate")
     model, deploy, local = load_registered(str(spec))
     onnx = list(local.parents[1].rglob("model.onnx")) if len(local.parents) > 1 else []
@@ -64,7 +65,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
     if to_stdout:
         _logs_to_stderr()
     t0 = time.perf_counter()
-    model, deploy, onnx_path = load_model(cfg.model, cfg.get("tracking"))
+    model, deploy, onnx_path = load_model(cfg.model_uri, cfg.get("tracking"))
     frame = FrameSpec.from_dict({**(deploy.get("frame") or {}), **{k: v for k, v in OmegaConf.to_container(cfg.frame, resolve=True).items() if v is not None}})
     dt = cfg.get("dt") if cfg.get("dt") is not None else deploy.get("dt")
     if not cfg.get("resample", True):

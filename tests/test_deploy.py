@@ -1,0 +1,323 @@
+"""Deployment (issue 7): NMEA stream with bad sentences, stream == batch, UDP, ONNX == torch, registry export and
+load round trip in both input schemas, fine-tuning vs. an equal-budget scratch run.
+
+One real KASS-proxy PINE (fit_pine on a short 10/10 zigzag) is trained per module and registered in a real
+MLflow store in tmp; every test uses that model.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pine.deploy.nmea import NmeaAssembler, log_to_nmea, with_checksum
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _compose(name: str, overrides: list[str]):
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+            return compose(config_name=name, overrides=overrides)
+    finally:
+        GlobalHydra.instance().clear()
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A real PINE(L_p) for the KASS-proxy: 600 s 10/10 zigzag at 0.2 s, 600 epochs; saved to a model dir."""
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    from pine.data import chronological_split
+    from pine.model import fit_pine
+    from pine.simulator import simulate_dataset
+
+    cfg = _compose("simulation", ["train_maneuver.duration=600", "simulator.dt=0.2"])
+    ship = instantiate(cfg.ship)
+    table, meta, _, _ = simulate_dataset(ship, instantiate(cfg.train_maneuver), instantiate(cfg.sensors), OmegaConf.to_container(cfg.simulator))
+    train, val = chronological_split(table, 0.75)
+    fit = fit_pine(train, val, ship, cfg.model, {"lambda_d": 0.0, "lambda_p": 1.0}, {"epochs": 600, "val_every": 300}, cfg.physics, log_to_mlflow=False)
+    d = tmp_path_factory.mktemp("model")
+    fit.model.save(d / "models" / "pine_lp")
+    (d / ".hydra").mkdir()
+    OmegaConf.save(cfg, d / ".hydra" / "config.yaml")  # the run dir layout of a stage (Hydra writes this file)
+    return {"model": fit.model, "dir": d / "models" / "pine_lp", "table": table}
+
+
+@pytest.fixture(scope="module")
+def voyage_log():
+    """A 10 min voyage log (1 s) near Incheon, turning both ways: time, lat, lon, sog [kn], cog, hdg [deg], rot [deg/min]."""
+    from pine.voyage.frames import unproject
+
+    t = np.arange(600.0)
+    r = np.radians(0.4) * np.sin(2 * np.pi * t / 200.0)  # yaw rate [rad/s]
+    psi = np.radians(350.0) + np.cumsum(r)  # crosses North: the heading wraps 359 -> 0
+    U, beta = 7.5, np.radians(2.0) * np.sin(2 * np.pi * t / 200.0 + 0.5)
+    x0, y0 = 4.13e6, 3.0e5
+    course = psi + beta
+    x, y = x0 + np.cumsum(U * np.cos(course)), y0 + np.cumsum(U * np.sin(course))
+    lat, lon = unproject(x, y, "EPSG:32652")
+    times = pd.Timestamp("2025-05-17T22:30:00Z") + pd.to_timedelta(t, unit="s")
+    return pd.DataFrame({"time": times, "lat": lat, "lon": lon, "sog": np.full_like(t, U / 0.514444), "cog": np.degrees(course) % 360,
+                         "hdg": np.degrees(psi) % 360, "rot": np.degrees(r) * 60})
+
+
+def _bad_lines():
+    """(line, reason) pairs, one per kind of bad input the stream must survive."""
+    good = with_checksum("GPRMC,223000.00,A,3718.000846,N,12624.000402,E,15.13,218.56,170525,,,A")
+    return [
+        (good[:-2] + ("00" if good[-2:] != "00" else "11"), "checksum"),              # corrupted checksum
+        ("$HEHDT,123.4,T", "no_checksum"),                                              # checksum missing
+        ("x*&^% garbage \x00\x01", "parse"),                                             # line noise
+        (with_checksum("GPRMC,223000.00,A,,,,,15.1,218.5,170525,,,A"), "missing"),      # empty position
+        (with_checksum("HEHDT,,T"), "missing"),                                         # empty heading
+        (with_checksum("GPRMC,223000.00,A,3718.0,N,12624.0,E,102.3,218.5,170525,,,A"), "sentinel"),  # SOG 102.3 'not available'
+        (with_checksum("HEHDT,511.0,T"), "sentinel"),                                   # heading 511 'not available'
+        (with_checksum("GPRMC,223000.00,V,3718.0,N,12624.0,E,15.1,218.5,170525,,,N"), "invalid"),    # receiver says invalid
+        ("$GPRMC,2230", "no_checksum"),                                                 # truncated
+    ]
+
+
+def _with_bad(lines: list[str]) -> tuple[list[str], dict]:
+    bad = _bad_lines()
+    out, expected = [], {}
+    for i, line in enumerate(lines):
+        out.append(line)
+        if i % 7 == 3:
+            b, reason = bad[(i // 7) % len(bad)]
+            out.append(b)
+            expected[reason] = expected.get(reason, 0) + 1
+    return out, expected
+
+
+def test_nmea_stream_survives_bad_sentences(voyage_log):
+    clean = log_to_nmea(voyage_log)
+    noisy, expected = _with_bad(clean)
+    a_clean, a_noisy = NmeaAssembler(), NmeaAssembler()
+    fixes_clean = list(a_clean.feed_many(clean))
+    fixes_noisy = list(a_noisy.feed_many(noisy))
+    assert len(fixes_clean) == len(voyage_log)
+    assert fixes_noisy == fixes_clean  # bad lines between good ones change nothing
+    rep = a_noisy.report()
+    assert {r: rep[f"bad_{r}"] for r in expected} == expected
+    assert rep["bad_total"] == sum(expected.values()) == len(noisy) - len(clean)
+    assert a_clean.report()["bad_total"] == 0
+    f = fixes_clean[0]
+    assert f.time == pytest.approx(voyage_log["time"].iloc[0].timestamp())
+    assert (f.lat, f.lon) == pytest.approx((voyage_log["lat"].iloc[0], voyage_log["lon"].iloc[0]), abs=1e-7)
+    assert f.rot == pytest.approx(voyage_log["rot"].iloc[0], abs=0.006)
+
+
+def test_real_nmea_log_parses_with_logger_prefix(shared_voyage):
+    a = NmeaAssembler()
+    fixes = list(a.feed_many((shared_voyage / "openrvdas_NBP1406_s330-2014-08-01.nmea").read_text().splitlines()))
+    rep = a.report()
+    assert rep["fixes"] == 625 and rep["bad_total"] == 0 and rep["ignored"] == 1875  # README: 625 epochs, PSXN unused
+    dt = np.diff([f.time for f in fixes])
+    assert np.allclose(dt, 1.0) and all(f.rot is None for f in fixes)  # no ROT sentence in this log
+
+
+def test_stream_equals_batch_pyfunc_and_writes_lines(trained, voyage_log, tmp_path):
+    """The streaming path gives, estimate by estimate, what the pyfunc's voyage schema gives on the same fixes."""
+    from omegaconf import OmegaConf
+
+    from pine.deploy.frame import FrameSpec
+    from pine.deploy.pyfunc import predict_frame
+    from pine.stages.estimate import run
+
+    model = trained["model"]
+    nmea = tmp_path / "voyage.nmea"
+    noisy, expected = _with_bad(log_to_nmea(voyage_log))
+    nmea.write_text("\n".join(noisy) + "\n")
+    cfg = _compose("estimate", [f"model_uri={trained['dir']}", "source.kind=file", f"source.path={nmea}", "output.path=est.jsonl", "output.format=jsonl",
+                                "output.time_format=posix", "backend=torch", "dt=1.0", "log_run=false"])
+    metrics = run(cfg, tmp_path / "est")
+    rows = [json.loads(line) for line in (tmp_path / "est" / "est.jsonl").read_text().splitlines()]
+    assert len(rows) == len(voyage_log) == metrics["stream/estimates"]
+    assert metrics["nmea/bad_total"] == sum(expected.values())
+    fixes = list(NmeaAssembler().feed_many(noisy))
+    log = pd.DataFrame([f.as_dict() for f in fixes])
+    deploy = {"frame": FrameSpec(origin="first", psi0_deg=float(np.degrees(model.norm.in_mean[model.feature_names.index("psi")]))).to_dict()}
+    batch = predict_frame(model, deploy, log)
+    stream = pd.DataFrame(rows)
+    assert np.allclose(stream["time"], log["time"])
+    for f in "XYN":
+        scale = np.abs(batch[f]).max()
+        np.testing.assert_allclose(stream[f], batch[f], rtol=1e-5, atol=1e-5 * scale)
+    assert metrics["stream/step_ms_median"] < 50  # sanity only; the latency target is measured by benchmarks/bench_estimate.py
+    # the run dir's metrics.json holds the counts
+    saved = json.loads((tmp_path / "est" / "metrics.json").read_text())
+    assert saved["nmea/bad_checksum"] == expected["checksum"]
+
+
+def test_resampling_and_gap_restart(trained, voyage_log):
+    """2 s fixes -> 1 s estimates (interpolated); a 120 s hole restarts the grid instead of inventing states."""
+    from pine.deploy.frame import FrameSpec
+    from pine.deploy.streaming import stream_estimates
+
+    log = voyage_log.iloc[::2].reset_index(drop=True)
+    log = log[(log.index < 100) | (log.index >= 160)].reset_index(drop=True)  # 120 s without fixes
+    est = list(stream_estimates(log_to_nmea(log), trained["model"], FrameSpec(origin="first"), dt=1.0, max_gap_s=10.0))
+    t = np.array([e[0] for e in est]) - est[0][0]
+    steps = np.diff(t)
+    assert np.allclose(steps[steps < 5], 1.0)
+    assert (steps > 5).sum() == 1  # exactly the hole
+    assert len(est) == (99 * 2 + 1) + ((len(log) - 100 - 1) * 2 + 1)
+
+
+def test_udp_source(trained, voyage_log):
+    from pine.deploy.frame import FrameSpec
+    from pine.deploy.sources import udp_lines
+    from pine.deploy.streaming import stream_estimates
+
+    lines = log_to_nmea(voyage_log.iloc[:40])
+    port = {}
+    ready = threading.Event()
+
+    def send():
+        ready.wait(5)
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        for i in range(0, len(lines), 3):  # one fix (RMC, ROT, HDT) per datagram, as a GNSS/gyro bridge sends it
+            s.sendto(("\r\n".join(lines[i : i + 3]) + "\r\n").encode(), ("127.0.0.1", port["p"]))
+            time.sleep(0.002)
+        s.sendto(b"$GPRMC,junk*00\r\n", ("127.0.0.1", port["p"]))
+        s.close()
+
+    threading.Thread(target=send, daemon=True).start()
+    asm = NmeaAssembler()
+    src = udp_lines(0, idle_timeout=1.0, ready=lambda p: (port.__setitem__("p", p), ready.set()))
+    est = list(stream_estimates(src, trained["model"], FrameSpec(origin="first"), dt=1.0, assembler=asm))
+    assert len(est) == 40 and asm.report()["bad_checksum"] == 1
+
+
+def test_realtime_file_pace(tmp_path, voyage_log):
+    from pine.deploy.sources import file_lines
+
+    path = tmp_path / "x.nmea"
+    path.write_text("\n".join(log_to_nmea(voyage_log.iloc[:5])) + "\n")
+    slept = []
+    lines = list(file_lines(path, pace="realtime", speed=2.0, clock=lambda: 0.0, sleep=slept.append))
+    assert len(lines) == 15
+    assert slept == pytest.approx([0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.5, 1.5, 1.5, 2.0, 2.0, 2.0])  # stream time / speed
+
+
+def test_onnx_equals_torch(trained, tmp_path):
+    import torch
+
+    from pine.deploy.onnx_export import OnnxForces, export_onnx
+
+    model, table = trained["model"], trained["table"]
+    path = export_onnx(model, tmp_path / "m.onnx")
+    feats = model.features(table)
+    with torch.no_grad():
+        ref = model.export_module()(torch.from_numpy(feats)).double().numpy()
+    got = OnnxForces(path)(feats).astype(np.float64)
+    scale = np.abs(ref).max(axis=0)
+    rel = np.abs(got - ref).max(axis=0) / scale  # error relative to each force's magnitude
+    assert rel.max() <= 1e-6, rel
+    assert OnnxForces(path).feature_names == model.feature_names
+
+
+@pytest.fixture(scope="module")
+def exported(trained, tmp_path_factory):
+    """pine export of the trained model into a fresh MLflow store (registry, alias champion)."""
+    from pine.stages.export import run
+
+    root = tmp_path_factory.mktemp("export")
+    uri = f"sqlite:///{root / 'mlruns' / 'mlflow.db'}"
+    cfg = _compose("export", [f"source.path={trained['dir']}", f"tracking.uri={uri}"])
+    metrics = run(cfg, root / "run")
+    return {"uri": uri, "metrics": metrics, "out": root / "run"}
+
+
+def test_export_registers_pyfunc_and_round_trips_both_schemas(trained, exported, voyage_log):
+    import mlflow
+
+    mlflow.set_tracking_uri(exported["uri"])
+    client = mlflow.MlflowClient()
+    mv = client.get_model_version_by_alias("pine-kass", "champion")
+    assert str(mv.version) == "1" and mv.tags["pine.ship"] == "kass"
+    assert exported["metrics"]["onnx/max_rel_err"] <= 1e-6 and exported["metrics"]["pyfunc/max_abs_diff"] == 0.0
+    local = Path(mlflow.artifacts.download_artifacts("models:/pine-kass@champion"))
+    assert not list(local.rglob("*.pkl")), "the pyfunc must not be a pickle (models from code + state dict)"
+    assert (local / "artifacts" / "pine_model" / "weights.pt").exists() and list(local.rglob("model.onnx"))
+    deploy = json.loads(next(local.rglob("deploy.json")).read_text())
+    assert deploy["frame"]["origin"] == "first" and deploy["dt"] == pytest.approx(0.2)  # simulation-trained, dt from the run's Hydra config
+    reqs = (local / "requirements.txt").read_text()
+    assert "torch==" in reqs and "mlflow==" in reqs
+
+    loaded = mlflow.pyfunc.load_model("models:/pine-kass@champion")
+    assert loaded.metadata.signature is not None and loaded.metadata.saved_input_example_info is not None
+    model, table = trained["model"], trained["table"]
+    states = table[["u", "v", "r", "x", "y", "psi"]].iloc[::10].reset_index(drop=True)
+    got = loaded.predict(states)
+    want = model.predict(states)
+    for f in "XYN":
+        np.testing.assert_array_equal(got[f].to_numpy(), want[f])
+    # raw voyage fields: the model applies the frame transform itself
+    log = voyage_log.assign(time=voyage_log["time"].map(lambda s: s.timestamp()))
+    got_v = loaded.predict(log)
+    from pine.deploy.frame import FrameSpec, states_from_log
+
+    want_v = model.predict(states_from_log(log, FrameSpec.from_dict(deploy["frame"])))
+    assert len(got_v) == len(log)
+    for f in "XYN":
+        np.testing.assert_allclose(got_v[f].to_numpy(), want_v[f], rtol=1e-12)
+    with pytest.raises(Exception, match="states|voyage"):
+        loaded.predict(pd.DataFrame({"u": [1.0], "lat": [37.0]}))
+
+
+def test_estimate_from_registered_model(exported, voyage_log, tmp_path, capsys):
+    from pine.stages.estimate import run
+
+    nmea = tmp_path / "v.nmea"
+    nmea.write_text("\n".join(log_to_nmea(voyage_log.iloc[:60])) + "\n$GPRMC,junk*00\n")
+    cfg = _compose("estimate", ["model_uri=models:/pine-kass@champion", f"tracking.uri={exported['uri']}", "source.kind=file", f"source.path={nmea}",
+                                "output.path=est.csv", "backend=onnx"])
+    metrics = run(cfg, tmp_path / "e")
+    text = (tmp_path / "e" / "est.csv").read_text().splitlines()
+    assert text[0] == "time,X,Y,N" and len(text) == 1 + metrics["stream/estimates"]
+    assert metrics["stream/estimates"] == 60 * 5 - 4  # 59 s of fixes on the model's 0.2 s grid, + the first
+    assert metrics["nmea/bad_checksum"] == 1 and metrics["stream/backend"] == "onnx"
+    assert "1 bad sentences (checksum 1)" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_finetune_beats_equal_budget_scratch(exported, tmp_path):
+    """KASS-proxy model fine-tuned on KVLCC2 zigzags vs. the same architecture from scratch, same 150 epochs."""
+    import mlflow
+
+    from pine.stages.finetune import run
+
+    cfg = _compose("finetune", ["base_model=models:/pine-kass@champion", f"tracking.uri={exported['uri']}", "ship=kvlcc2",
+                                "train_maneuver.duration=600", "test_maneuver.duration=400", "simulator.dt=0.2", "trainer.epochs=150",
+                                "trainer.val_every=50", "loss.lambda_d=0", "register.name=pine-kvlcc2"])
+    metrics = run(cfg, tmp_path / "ft")
+    saved = json.loads((tmp_path / "ft" / "metrics.json").read_text())
+    assert saved["compare/epochs"] == 150
+    assert saved["finetune/val/loss"] < saved["scratch/val/loss"]
+    assert saved["finetune/test/nrmse_mean"] < saved["scratch/test/nrmse_mean"], saved
+    assert saved["compare/test/nrmse_mean"] < 0
+    mlflow.set_tracking_uri(exported["uri"])
+    runs = mlflow.search_runs(search_all_experiments=True, filter_string="tags.`pine.stage` = 'finetune'", output_format="list")
+    top = [r for r in runs if "mlflow.parentRunId" not in r.data.tags]
+    assert len(top) == 1 and top[0].data.params["base_model"] == "models:/pine-kass@champion"
+    assert top[0].data.tags["pine.base_model"] == "models:/pine-kass@champion"
+    mv = mlflow.MlflowClient().get_model_version_by_alias("pine-kvlcc2", "champion")
+    assert mv.tags["pine.base_model"] == "models:/pine-kass@champion"
+    loaded = mlflow.pyfunc.load_model("models:/pine-kvlcc2@champion")
+    assert loaded.predict(pd.DataFrame({"u": [7.9], "v": [0.1], "r": [0.001], "x": [0.0], "y": [0.0], "psi": [0.0]})).shape == (1, 3)
+    assert metrics["finetune/test/nrmse_mean"] == saved["finetune/test/nrmse_mean"]
