@@ -120,6 +120,7 @@ def test_engines_agree(zz_realistic, kass):
     """filterpy reference and the numba kernel: same filter and smoother to 1e-8 relative."""
     table, meta = zz_realistic
     tab = table.iloc[:400].reset_index(drop=True)
+    tab.loc[150:154, "r"] = np.nan  # the skipped-update path too
     out = {}
     for engine in ("fast", "filterpy"):
         out[engine] = run_ekf(tab, kass.mass_properties(), ekf_cfg(engine=engine, smoother="rts"), sensor_sigmas=meta["sensor_sigmas"])
@@ -128,6 +129,7 @@ def test_engines_agree(zz_realistic, kass):
     assert np.max(np.abs(a.x - b.x) / scale) < 1e-8
     assert np.max(np.abs(a.P_diag - b.P_diag) / np.max(np.abs(b.P_diag), axis=0)) < 1e-8
     assert np.max(np.abs(a.x_smooth - b.x_smooth) / scale) < 1e-8
+    assert a.metrics["ekf/skipped_updates"] == b.metrics["ekf/skipped_updates"] == 5
     for k in ("ekf/innovation/nll", "ekf/innovation/nis"):
         assert a.metrics[k] == pytest.approx(b.metrics[k], rel=1e-8)
 
