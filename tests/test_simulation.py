@@ -65,6 +65,7 @@ def test_simulation_stage_writes_table3_products(compose, shared_store, tmp_path
     assert len(parent) == 1
     children = {r.info.run_name: r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent[0].info.run_id}
     assert set(children) == {"ekf", "pine_lp", "pine_lp_ld"}
+    assert {d.dataset.name.split(":")[0] for d in children["ekf"].inputs.dataset_inputs} == {"train", "validation", "test"}
     arts = {a.path for a in mlflow.MlflowClient().list_artifacts(parent[0].info.run_id)}
     assert {"fig5_loss.png", "fig6_test.png", "parity_test.png", "metrics.json", "predictions_test.parquet"} <= arts
     hist = mlflow.MlflowClient().get_metric_history(children["pine_lp_ld"].info.run_id, "train/loss")

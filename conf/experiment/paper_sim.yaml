@@ -5,9 +5,11 @@ model:
   hidden_layers: 5
   width: 15
   activation: tanh
+  skip: false
   inputs: paper
   rudder: false
   history: 0
+  outputs: prime
 loss:
   lambda_d: 1.0
   lambda_p: 1.0

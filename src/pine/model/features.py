@@ -13,6 +13,9 @@ and a short history window (``model.history`` > 0):
   A rate rather than the raw lagged value keeps the information (it is a linear map of the window) while
   making it O(1) after standardization; dividing by dt keeps a model usable at another sample time.
   The first j s rows of a table, which have no past, repeat the first row (rate 0).
+  ``history_frame: body`` turns the u, v rates into the body-frame accelerations du - v r, dv + u r (what an
+  accelerometer at the origin measures); with them eq. 1-3 are linear in the features (the network then
+  learns the mass matrix: this is close to eq. 1-3 by backward differences, not a static state->force map).
 
 Normalization, statistics of the training split only, stored with the model:
 
@@ -49,16 +52,20 @@ class FeatureSpec:
     history: int = 0
     history_stride: int = 1
     L: float = 1.0  # ship length [m], for r L / U
+    history_frame: str = "rates"  # rates | body
 
     def __post_init__(self):
         if self.inputs not in INPUTS:
             raise ValueError(f"model.inputs={self.inputs!r}: choose one of {list(INPUTS)}")
         self.history, self.history_stride = int(self.history), int(self.history_stride)
+        if self.history_frame not in ("rates", "body"):
+            raise ValueError(f"model.history_frame={self.history_frame!r}: choose 'rates' or 'body'")
         if self.history < 0 or self.history_stride < 1:
             raise ValueError(f"model.history must be >= 0 and model.history_stride >= 1, got {self.history}, {self.history_stride}")
 
     def to_dict(self) -> dict:
-        return {"inputs": self.inputs, "rudder": bool(self.rudder), "history": self.history, "history_stride": self.history_stride, "L": float(self.L)}
+        return {"inputs": self.inputs, "rudder": bool(self.rudder), "history": self.history, "history_stride": self.history_stride, "L": float(self.L),
+                "history_frame": self.history_frame}
 
     @property
     def base_names(self) -> list[str]:
@@ -127,7 +134,10 @@ class FeatureSpec:
                 for c in self.lagged_names:
                     q = raw[c]
                     past = np.concatenate([np.full(min(lag, len(q)), q[0]), q[: max(len(q) - lag, 0)]])
-                    cols.append((q - past) / (lag * dt) * rate_scale[c])
+                    rate = (q - past) / (lag * dt)
+                    if self.history_frame == "body" and c in ("u", "v"):
+                        rate = rate - v * r if c == "u" else rate + u * r
+                    cols.append(rate * rate_scale[c])
         return np.column_stack(cols)
 
 

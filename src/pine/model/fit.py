@@ -98,7 +98,7 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
         raise ValueError(f"trainer.epochs must be >= 1, got {epochs}")
     sd = ship_dict(ship)
     spec = FeatureSpec(inputs=mc.get("inputs", "paper"), rudder=bool(mc.get("rudder", False)), history=int(mc.get("history", 0)),
-                       history_stride=int(mc.get("history_stride", 1)), L=sd["L"])
+                       history_stride=int(mc.get("history_stride", 1)), L=sd["L"], history_frame=str(mc.get("history_frame", "rates")))
     outputs, U_floor = mc.get("outputs", "prime"), float(mc.get("U_floor", 0.5))
     if lambda_d > 0:
         for name, tab in (("train", train), ("val", val)):
@@ -130,7 +130,7 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
 
     torch.manual_seed(int(seed))
     np.random.seed(int(seed) % 2**32)
-    net = build_network(len(spec.names), int(mc.get("hidden_layers", 5)), int(mc.get("width", 15)), mc.get("activation", "tanh"))
+    net = build_network(len(spec.names), int(mc.get("hidden_layers", 5)), int(mc.get("width", 15)), mc.get("activation", "tanh"), skip=bool(mc.get("skip", False)))
     module = PineLightning(net, _optimizer_factory(tc), lambda_d, lambda_p, epochs, val_every, val_data, callbacks, int(tc.get("history_every", 1)))
     loader = torch.utils.data.DataLoader(RepeatBatch(batch), batch_size=None, collate_fn=lambda b: b)
     trainer = L.Trainer(
@@ -150,7 +150,8 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
     metrics["train/wall_s"] = wall
     info = {"epochs": epochs, "lambda_d": lambda_d, "lambda_p": lambda_p, "seed": int(seed), "n_train": len(train), "n_val": len(val),
             "physics": _plain(physics_cfg) or {"derivative": "central"}}
-    model = PineModel(spec, norm, {"hidden_layers": int(mc.get("hidden_layers", 5)), "width": int(mc.get("width", 15)), "activation": mc.get("activation", "tanh")},
+    model = PineModel(spec, norm, {"hidden_layers": int(mc.get("hidden_layers", 5)), "width": int(mc.get("width", 15)), "activation": mc.get("activation", "tanh"),
+                                   "skip": bool(mc.get("skip", False))},
                       sd, net=net, info=info)
     result = FitResult(model, module.history, metrics, wall, info)
     if log_to_mlflow:

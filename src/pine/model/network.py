@@ -9,8 +9,22 @@ from torch import nn
 ACTIVATIONS = {"linear": nn.Identity, "tanh": nn.Tanh, "relu": nn.ReLU, "sigmoid": nn.Sigmoid}
 
 
-def build_network(n_in: int, hidden_layers: int, width: int, activation: str, n_out: int = 3) -> nn.Sequential:
-    """MLP n_in -> hidden_layers x width (activation) -> n_out (linear output)."""
+class SkipMLP(nn.Module):
+    """MLP plus a linear map of the input: F = MLP(x) + W x + b. The linear part extrapolates linearly
+    (in the prime system with a history window Y' and N' are nearly linear in the features); the MLP learns
+    the nonlinear remainder."""
+
+    def __init__(self, mlp: nn.Module, n_in: int, n_out: int):
+        super().__init__()
+        self.mlp = mlp
+        self.linear = nn.Linear(n_in, n_out)
+
+    def forward(self, x):
+        return self.mlp(x) + self.linear(x)
+
+
+def build_network(n_in: int, hidden_layers: int, width: int, activation: str, n_out: int = 3, skip: bool = False) -> nn.Module:
+    """MLP n_in -> hidden_layers x width (activation) -> n_out (linear output); ``skip`` adds a linear input-output path."""
     if activation not in ACTIVATIONS:
         raise ValueError(f"model.activation={activation!r}: choose one of {list(ACTIVATIONS)}")
     layers: list[nn.Module] = []
@@ -19,7 +33,8 @@ def build_network(n_in: int, hidden_layers: int, width: int, activation: str, n_
         layers += [nn.Linear(prev, int(width)), ACTIVATIONS[activation]()]
         prev = int(width)
     layers.append(nn.Linear(prev, n_out))
-    return nn.Sequential(*layers)
+    mlp = nn.Sequential(*layers)
+    return SkipMLP(mlp, n_in, n_out) if skip else mlp
 
 
 class ForceExport(nn.Module):

@@ -22,7 +22,7 @@ class PineModel:
     def __init__(self, spec: FeatureSpec, norm: Normalization, net_cfg: Mapping, ship: Mapping, net: torch.nn.Module | None = None, info: Mapping | None = None):
         self.spec = spec
         self.norm = norm
-        self.net_cfg = {k: net_cfg[k] for k in ("hidden_layers", "width", "activation")}
+        self.net_cfg = {k: net_cfg[k] for k in ("hidden_layers", "width", "activation")} | {"skip": bool(net_cfg.get("skip", False))}
         self.ship = {k: float(ship[k]) for k in ("m", "I_zz", "x_G", "L", "d", "rho")} | {"name": str(ship.get("name", ""))}
         self.net = net if net is not None else build_network(len(spec.names), **self.net_cfg)
         self.info = dict(info or {})
