@@ -18,6 +18,7 @@ search:
   max_retry: 3                # re-runs of a cell whose worker died
   max_trials_per_worker: null # stop this process after N trials (null = until the study is done)
   n_startup_trials: 10        # TPE: random trials before the model
+  plots: true                 # Optuna contour / importance / history figures (PNG in the run dir + MLflow)
 
 tracking:
   experiment: pine-search

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
+from pathlib import Path
 
 import numpy as np
 import optuna
@@ -25,16 +27,39 @@ def base_overrides(epochs: int, val_every: int) -> str:
     return "search.base_overrides=[" + ",".join(f'"{o}"' for o in items) + "]"
 
 
-def search_overrides(tmp, epochs=20, val_every=10, report=(10, 20), space=TINY_SPACE, study="tiny", mlflow_uri=None):
+def search_overrides(tmp, epochs=20, val_every=10, report=(10, 20), space=TINY_SPACE, study="tiny", mlflow_uri=None, plots=False):
     return [base_overrides(epochs, val_every), f"search.report_epochs=[{','.join(map(str, report))}]", f"search.space={space}",
-            f"search.storage=sqlite:///{tmp / 'optuna.db'}", f"search.study_name={study}",
+            f"search.storage=sqlite:///{tmp / 'optuna.db'}", f"search.study_name={study}", f"search.plots={str(plots).lower()}",
             f"tracking.uri={mlflow_uri or 'sqlite:///' + str(tmp / 'mlruns' / 'mlflow.db')}"]
 
 
-@pytest.fixture(scope="module")
-def shared_mlflow(tmp_path_factory) -> str:
-    """One MLflow store for the module (creating its tables costs seconds)."""
-    return f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'mlflow.db'}"
+_TEMPLATE: list[Path] = []
+
+
+@pytest.fixture
+def mlflow_template(tmp_path_factory) -> Path:
+    """An empty MLflow SQLite store with its tables, created once per session for all search test modules
+    (MLflow's migrations take ~10 s per new file)."""
+    if not _TEMPLATE:
+        import mlflow
+
+        path = tmp_path_factory.mktemp("mlflow_template") / "mlflow.db"
+        mlflow.MlflowClient(tracking_uri=f"sqlite:///{path}").search_experiments()
+        _TEMPLATE.append(path)
+    return _TEMPLATE[0]
+
+
+def fresh_mlflow(template: Path, directory: Path) -> str:
+    """A new MLflow store in ``directory``/mlruns (a copy of the template); its ``tracking.uri``."""
+    dest = directory / "mlruns" / "mlflow.db"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(template, dest)
+    return f"sqlite:///{dest}"
+
+
+@pytest.fixture
+def shared_mlflow(mlflow_template, tmp_path) -> str:
+    return fresh_mlflow(mlflow_template, tmp_path)
 
 
 def test_space_parsing_and_trial_overrides(compose):
@@ -95,7 +120,7 @@ def test_tiny_grid_end_to_end(compose, tmp_path, shared_mlflow):
     from pine.search import run_search
     from pine.stages.simulation import prepare_data, train_model
 
-    ov = search_overrides(tmp_path, mlflow_uri=shared_mlflow)
+    ov = search_overrides(tmp_path, mlflow_uri=shared_mlflow, plots=True)
     cfg = compose("search", ov)
     out = tmp_path / "run"
     metrics = run_search(cfg, out)
@@ -121,7 +146,8 @@ def test_tiny_grid_end_to_end(compose, tmp_path, shared_mlflow):
     # the best cell as an experiment file that pine simulation composes
     exp = out / "experiment" / "search_best.yaml"
     assert exp.read_text().startswith("# @package _global_")
-    best_sim = compose("simulation", [f"hydra.searchpath=[file://{out}]", "+experiment=search_best"])
+    assert f"--config-dir {out.resolve()} experiment=search_best" in exp.read_text()
+    best_sim = compose("simulation", [f"hydra.searchpath=[file://{out}]", "experiment=search_best"])
     assert (best_sim.model.hidden_layers, best_sim.model.width, best_sim.model.activation, best_sim.trainer.epochs) == (
         int(best["layers"]), int(best["neurons"]), best["activation"], int(best["epochs"]))
 

@@ -10,14 +10,17 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ["train_maneuver.duration=100", "test_maneuver.duration=60", "trainer.epochs=10", "trainer.val_every=5",
+from test_search import fresh_mlflow, mlflow_template  # noqa: F401 (fixture)
+
+TINY = ["train_maneuver.duration=100", "test_maneuver.duration=40", "trainer.epochs=10", "trainer.val_every=5",
         "figures=false", "log_models=false"]
 
 
 @pytest.mark.slow
-def test_ablation_multirun_nests_four_runs_under_one_sweep_parent(tmp_path, mlflow_uri):
+def test_ablation_multirun_nests_four_runs_under_one_sweep_parent(tmp_path, mlflow_template):
     import mlflow
 
+    mlflow_uri = fresh_mlflow(mlflow_template, tmp_path)
     sweep = tmp_path / "sweep"
     res = subprocess.run([sys.executable, "-m", "pine.cli", "simulation", "-m", "loss.lambda_d=0,1", "sensors=ideal,realistic", *TINY,
                           f"hydra.sweep.dir={sweep}", f"tracking.uri={mlflow_uri}"], capture_output=True, text=True, cwd=ROOT, timeout=300)

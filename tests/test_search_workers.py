@@ -21,7 +21,7 @@ import pandas as pd
 import pytest
 from optuna.trial import TrialState
 
-from test_search import search_overrides
+from test_search import fresh_mlflow, mlflow_template, search_overrides  # noqa: F401 (fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
 PG_URL = os.environ.get("PINE_TEST_POSTGRES_URL", "postgresql://postgres@127.0.0.1:55432/optuna")
@@ -49,13 +49,14 @@ def values(csv: Path) -> pd.Series:
 
 
 @pytest.mark.slow
-def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path):
+def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path, mlflow_template):
     from pine.search import run_search
 
     space = ("[{name:layers,key:model.hidden_layers,grid:[1,2,3]},{name:neurons,key:model.width,grid:[3]},"
              "{name:activation,key:model.activation,grid:[tanh]}]")
     common = dict(epochs=400, val_every=200, report=(200, 400), space=space)
-    ov = [*search_overrides(tmp_path / "a", **common), "search.heartbeat_interval=1", "search.grace_period=3"]
+    uri = fresh_mlflow(mlflow_template, tmp_path)
+    ov = [*search_overrides(tmp_path / "a", mlflow_uri=uri, **common), "search.heartbeat_interval=1", "search.grace_period=3"]
     (tmp_path / "a").mkdir()
     storage = f"sqlite:///{tmp_path / 'a' / 'optuna.db'}"
 
@@ -100,7 +101,7 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
     assert metrics["search/trainings_this_worker"] == 3 - n_complete_before
 
     # an uninterrupted run of the same search gives the same table
-    cfg = compose("search", search_overrides(tmp_path / "b", **common))
+    cfg = compose("search", search_overrides(tmp_path / "b", mlflow_uri=uri, **common))
     (tmp_path / "b").mkdir()
     run_search(cfg, tmp_path / "ref")
     resumed, reference = values(tmp_path / "run2" / "search_results.csv"), values(tmp_path / "ref" / "search_results.csv")
@@ -121,11 +122,12 @@ def postgres_url() -> str:
 
 
 @pytest.mark.slow
-def test_two_workers_share_one_postgres_study(tmp_path, postgres_url):
+def test_two_workers_share_one_postgres_study(tmp_path, postgres_url, mlflow_template):
     study_name = f"two_workers_{uuid.uuid4().hex[:8]}"
     space = ("[{name:layers,key:model.hidden_layers,grid:[1,2]},{name:neurons,key:model.width,grid:[3]},"
              "{name:activation,key:model.activation,grid:[linear,tanh,relu]}]")
-    ov = [*search_overrides(tmp_path, epochs=300, val_every=150, report=(150, 300), space=space, study=study_name),
+    ov = [*search_overrides(tmp_path, epochs=300, val_every=150, report=(150, 300), space=space, study=study_name,
+                            mlflow_uri=fresh_mlflow(mlflow_template, tmp_path)),
           f"search.storage={postgres_url}", "search.heartbeat_interval=1", "search.grace_period=5"]
     procs = [subprocess.Popen(pine_search([*ov, f"hydra.run.dir={tmp_path / f'worker{i}'}"]), cwd=ROOT, env=env(),
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for i in (1, 2)]

@@ -432,21 +432,46 @@ def summarize(cfg: DictConfig, study: optuna.Study, params: Sequence[Param], out
     text = R.format_table(tab, f"{scfg.get('title') or scfg.name} (study {study.study_name}, {len(trials)} trainings, {len(df)} cells)", label)
     print(text, flush=True)
     (out / "search_table.md").write_text(text + "\n")
-    header = (f"best cell of Optuna study {study.study_name}: {label} = {float(best['value']):.6g} (trial {int(best['trial'])})\n"
-              f"use: pine {scfg.get('stage_name') or scfg.base_config} --config-dir {out.resolve()} +experiment=search_best")
-    best_cfg = R.write_best_config(out, R.best_config_yaml(best, params, scfg.get("epochs_key"), epoch_col, header))
+    header = f"best cell of Optuna study {study.study_name}: {label} = {float(best['value']):.6g} (trial {int(best['trial'])})\n"
+    best_yaml = R.best_config_yaml(best, params, scfg.get("epochs_key"), epoch_col, header)
+    best_cfg = R.write_best_config(out, best_yaml)
+    override = experiment_override(str(scfg.base_config), out, best, params, scfg.get("epochs_key"), epoch_col)
+    usage = f"pine {scfg.get('stage_name') or scfg.base_config} --config-dir {out.resolve()} {override}"
+    best_cfg = R.write_best_config(out, R.best_config_yaml(best, params, scfg.get("epochs_key"), epoch_col, header + f"use: {usage}"))
+    print(f"best configuration: {best_cfg}\n  {usage}", flush=True)
     metrics["search/best_config"] = str(best_cfg)
     with mlflow.start_run(run_id=parent):
         tracking.write_metrics_json(metrics, out)
         mlflow.log_artifact(str(csv))
         mlflow.log_artifact(str(out / "search_table.md"))
         mlflow.log_artifact(str(best_cfg), "experiment")
-        for name, fig in search_figures(study, params):
+        for name, fig in (search_figures(study, params) if scfg.get("plots", True) else []):
             fig.savefig(out / name, dpi=110, bbox_inches="tight")
             tracking.log_figure(fig, name)
     log.info("best: %s = %.4g  (%s); wrote %s, %s", label, float(best["value"]),
              ", ".join(f"{p.name}={best[p.name]}" for p in params) + f", {epoch_col}={int(best[epoch_col])}", csv, best_cfg)
     return metrics
+
+
+def experiment_override(config_name: str, out: Path, best, params: Sequence[Param], epochs_key: str | None, epoch_col: str) -> str:
+    """``experiment=search_best`` (or ``+experiment=...`` when the stage has no experiment default), checked by
+    composing the stage config with the run dir on the search path: the keys must come out as the best cell."""
+    searchpath = f"hydra.searchpath=[file://{Path(out).resolve()}]"
+    errors = []
+    for override in ("experiment=search_best", "+experiment=search_best"):
+        try:
+            composed = compose_trial(config_name, [searchpath, override])
+        except Exception as exc:  # the other spelling
+            errors.append(f"{override}: {type(exc).__name__}: {exc}")
+            continue
+        expect = {p.key: best[p.name] for p in params}
+        if epochs_key:
+            expect[epochs_key] = best[epoch_col]
+        got = {k: OmegaConf.select(composed, k) for k in expect}
+        if any(str(got[k]) != str(v) for k, v in expect.items()):
+            raise ValueError(f"the best config {out}/experiment/search_best.yaml composes to {got}, expected {expect}")
+        return override
+    raise ValueError(f"{config_name} does not compose with {out}/experiment/search_best.yaml: " + "; ".join(errors))
 
 
 def search_figures(study: optuna.Study, params: Sequence[Param]) -> list[tuple[str, Any]]:

@@ -1,0 +1,78 @@
+"""Wall time of the paper grid search (`pine search search=paper_grid`) with N worker processes on one study.
+
+    .venv/bin/python benchmarks/bench_search.py                 # the full grid: 100 trainings x 3000 epochs, 2 workers
+    .venv/bin/python benchmarks/bench_search.py --quick         # 8 cells (layers {1,3,5,..} x 15 x tanh/relu): per-training figures
+    .venv/bin/python benchmarks/bench_search.py --workers 1 --epochs 1000
+
+Every run uses a fresh SQLite study and MLflow store under --dir (default /tmp/pine-bench-search/<time>), so it
+measures a cold search: data preparation (simulation + EKF) once per worker, then the trainings. Prints the
+measured wall time, the trainings per worker, the mean training time, the best cell, and the machine load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICK_SPACE = ("[{name:layers,key:model.hidden_layers,grid:[1,2,3,5]},{name:neurons,key:model.width,grid:[15]},"
+               "{name:activation,key:model.activation,grid:[tanh,relu]}]")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--quick", action="store_true", help="8 cells instead of the 100 of the paper grid")
+    ap.add_argument("--epochs", type=int, default=3000)
+    ap.add_argument("--dir", type=Path, default=Path("/tmp/pine-bench-search") / time.strftime("%Y%m%d-%H%M%S"))
+    ap.add_argument("extra", nargs="*", help="more Hydra overrides for pine search")
+    args = ap.parse_args()
+    d = args.dir.resolve()
+    d.mkdir(parents=True, exist_ok=True)
+    step = max(1, args.epochs // 6)
+    report = [step * k for k in range(1, 7)] if args.epochs % 6 == 0 else [args.epochs]
+    ov = [f"search.storage=sqlite:///{d / 'optuna.db'}", f"tracking.uri=sqlite:///{d / 'mlruns' / 'mlflow.db'}",
+          f'search.base_overrides=["trainer.epochs={args.epochs}","trainer.val_every={step}"]', f"search.report_epochs=[{','.join(map(str, report))}]",
+          "search.study_name=bench", *args.extra]
+    if args.quick:
+        ov.append(f"search.space={QUICK_SPACE}")
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MLFLOW_DISABLE_TELEMETRY": "true"}
+    load0 = os.getloadavg()
+    t0 = time.perf_counter()
+    procs = []
+    for i in range(args.workers):
+        log = open(d / f"worker{i}.log", "w")
+        procs.append((subprocess.Popen([sys.executable, "-m", "pine.cli", "search", *ov, f"hydra.run.dir={d / f'worker{i}'}"],
+                                       cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT), log))
+        time.sleep(0.5)
+    rcs = [p.wait() for p, _ in procs]
+    wall = time.perf_counter() - t0
+    load1 = os.getloadavg()
+    if any(rcs):
+        print(f"worker exit codes {rcs}; see {d}/worker*.log")
+        return 1
+    metrics = [json.loads((d / f"worker{i}" / "metrics.json").read_text()) for i in range(args.workers)]
+    df = pd.read_csv(d / "worker0" / "search_results.csv")
+    last = df.sort_values("epochs").groupby("trial").tail(1)
+    n = metrics[0]["search/trainings"]
+    print(f"pine search: {'quick 8-cell' if args.quick else 'paper'} grid, {args.epochs} epochs, {args.workers} worker(s), {os.cpu_count()} CPUs")
+    print(f"  wall time            {wall:8.1f} s  ({wall / 60:.1f} min)")
+    print(f"  trainings            {n} (per worker {[m['search/trainings_this_worker'] for m in metrics]}), rows {len(df)}, duplicates {metrics[0]['search/duplicates']}")
+    print(f"  data prep per worker {metrics[0]['search/data_time_s']:8.1f} s")
+    print(f"  training wall mean   {last['wall_time_s'].mean():8.2f} s  (min {last['wall_time_s'].min():.2f}, max {last['wall_time_s'].max():.2f})")
+    print(f"  -> 100 trainings / {args.workers} workers at that mean: {100 * last['wall_time_s'].mean() / args.workers / 60:.1f} min (extrapolated)")
+    print(f"  best cell            {', '.join(f'{k.split('/')[-1]}={metrics[0][k]}' for k in metrics[0] if k.startswith('search/best/'))}: {metrics[0]['search/best_value']:.4f}")
+    print(f"  load average         before {load0[0]:.2f}, after {load1[0]:.2f} (1 min)")
+    print(f"  results              {d / 'worker0'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
