@@ -25,8 +25,12 @@ frame:                   # overrides of the exported frame spec (null = as expor
   origin: null           # absolute | first
   crs: null
   psi0_deg: null
+  heading: null
+  rot: null
 nmea:
   require_checksum: true # a sentence without *hh counts as bad
   max_sog_kn: 60.0       # sentinel limits: larger values count as bad
   max_rot_deg_min: 720.0
+  time_source: auto      # auto: the logger time stamp before each sentence when present (as pine voyage reads NMEA), else the
+                         # sentences' UTC | sentence: always the NMEA UTC (RMC/ZDA date, RMC/GGA time) | logger: always the prefix
 log_run: true            # record the stream's counts and latency as an MLflow run (pine-estimate)

@@ -17,6 +17,8 @@ frame:                   # raw voyage fields -> states (pine.deploy.frame)
   origin: auto           # auto | absolute (UTM-trained models) | first (x, y relative to the first fix: simulation-trained)
   crs: null              # projection of the training log; null = the training run's voyage crs, else the first fix's UTM zone
   psi0_deg: null         # heading branch reference [deg]; null = the training mean of psi
+  heading: null          # true_north | grid; null = the training run's voyage.heading (true_north for simulations)
+  rot: null              # field | heading; null = the training run's r source (pine.r_source tag), else field
 onnx:
   enabled: true
   opset: 17

@@ -122,12 +122,16 @@ def test_nmea_stream_survives_bad_sentences(voyage_log):
 
 
 def test_real_nmea_log_parses_with_logger_prefix(shared_voyage):
-    a = NmeaAssembler()
-    fixes = list(a.feed_many((shared_voyage / "openrvdas_NBP1406_s330-2014-08-01.nmea").read_text().splitlines()))
+    lines = (shared_voyage / "openrvdas_NBP1406_s330-2014-08-01.nmea").read_text().splitlines()
+    a = NmeaAssembler(time_source="sentence")
+    fixes = list(a.feed_many(lines))
     rep = a.report()
     assert rep["fixes"] == 625 and rep["bad_total"] == 0 and rep["ignored"] == 1875  # README: 625 epochs, PSXN unused
-    dt = np.diff([f.time for f in fixes])
-    assert np.allclose(dt, 1.0) and all(f.rot is None for f in fixes)  # no ROT sentence in this log
+    assert np.allclose(np.diff([f.time for f in fixes]), 1.0) and all(f.rot is None for f in fixes)  # no ROT sentence in this log
+    assert fixes[0].time == pd.Timestamp("2014-08-01T00:00:00.16Z").timestamp()  # RMC/GGA UTC 000000.16
+    logger = list(NmeaAssembler().feed_many(lines))  # auto: the logger stamps, as pine voyage's NMEA reader uses them
+    assert logger[0].time == pd.Timestamp("2014-08-01T00:00:00.522Z").timestamp()
+    assert [f.lat for f in logger] == [f.lat for f in fixes]
 
 
 def test_stream_equals_batch_pyfunc_and_writes_lines(trained, voyage_log, tmp_path):

@@ -2,8 +2,9 @@
 
 The transform itself is the voyage stage's (``pine.voyage.frames``: UTM projection, paper eq. 4-5); this
 module only holds the little state a stream needs around it: the projection (CRS) fixed at the first fix,
-the heading unwrapped across fixes, the previous fix for the yaw rate when no ROT sentence arrives, and the
-position origin.
+the heading unwrapped across fixes, the previous fix for the yaw rate when no ROT sentence arrives (a backward difference:
+a stream cannot look ahead as the voyage stage's centred/Savitzky-Golay heading rate does), and the position
+origin.
 
 ``origin``: ``absolute`` keeps the projected coordinates (a model trained on a voyage log: its x, y are
 UTM metres); ``first`` subtracts the first fix's position (a model trained on simulations, whose x, y start
@@ -46,19 +47,26 @@ class FrameSpec:
 
     origin: str = "absolute"  # absolute | first
     crs: str | None = None
-    psi0_deg: float | None = None  # heading of the training log's first fix: unwrap into the same turn as training
+    psi0_deg: float | None = None  # reference heading [deg]: the first fix is unwrapped onto the training branch
+    heading: str = "true_north"  # true_north: psi = HDG | grid: psi = HDG + meridian convergence (voyage.heading)
+    rot: str = "field"  # field: r from ROT (heading rate where absent) | heading: r from the heading always (voyage r_source)
 
     def __post_init__(self):
         if self.origin not in ("absolute", "first"):
             raise ValueError(f"frame.origin={self.origin!r}: choose absolute or first")
+        if self.heading not in ("true_north", "grid"):
+            raise ValueError(f"frame.heading={self.heading!r}: choose true_north or grid")
+        if self.rot not in ("field", "heading"):
+            raise ValueError(f"frame.rot={self.rot!r}: choose field or heading")
 
     def to_dict(self) -> dict:
-        return {"origin": self.origin, "crs": self.crs, "psi0_deg": self.psi0_deg}
+        return {"origin": self.origin, "crs": self.crs, "psi0_deg": self.psi0_deg, "heading": self.heading, "rot": self.rot}
 
     @classmethod
     def from_dict(cls, d: Mapping | None) -> "FrameSpec":
         d = dict(d or {})
-        return cls(origin=d.get("origin", "absolute"), crs=d.get("crs"), psi0_deg=d.get("psi0_deg"))
+        return cls(origin=d.get("origin") or "absolute", crs=d.get("crs"), psi0_deg=d.get("psi0_deg"), heading=d.get("heading") or "true_north",
+                   rot=d.get("rot") or "field")
 
 
 def _unwrap_start(psi0: float, ref_deg: float | None) -> float:
@@ -82,15 +90,17 @@ def states_from_log(log: pd.DataFrame, spec: FrameSpec, source: str = "<request>
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             raise ValueError(f"{source}: column {name!r} row {int(bad[0])}: not a finite number")
-    x, y, _ = frames.project(lat, lon, crs=spec.crs)
+    x, y, crs = frames.project(lat, lon, crs=spec.crs)
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if spec.origin == "first":
         x, y = x - x[0], y - y[0]
     hdg = log["hdg"].to_numpy(dtype=float)
     u, v = frames.body_velocities(log["sog"].to_numpy(dtype=float) * KNOT, np.radians(log["cog"].to_numpy(dtype=float)), np.radians(hdg))
     psi = frames.heading_to_psi(hdg)
+    if spec.heading == "grid":
+        psi = psi + frames.grid_convergence(lat, lon, crs)
     psi = psi + (_unwrap_start(psi[0], spec.psi0_deg) - psi[0])
-    rot = log["rot"].to_numpy(dtype=float) if "rot" in log.columns else np.full(len(log), np.nan)
+    rot = log["rot"].to_numpy(dtype=float) if "rot" in log.columns and spec.rot == "field" else np.full(len(log), np.nan)
     r = frames.rot_to_r(rot)
     gap = ~np.isfinite(r)
     if gap.any():  # yaw rate from the heading where no ROT was logged (as the voyage stage fills it)
@@ -127,13 +137,17 @@ class StreamFrame:
                 self._origin = (x, y)
             x, y = x - self._origin[0], y - self._origin[1]
         hdg = math.radians(fix.hdg)
+        if self.spec.heading == "grid":
+            hdg_psi = hdg + float(self._frames.grid_convergence(np.array([fix.lat]), np.array([fix.lon]), crs)[0])
+        else:
+            hdg_psi = hdg
         u, v = self._frames.body_velocities(np.array([fix.sog * KNOT]), np.array([math.radians(fix.cog)]), np.array([hdg]))
         if self._psi is None:
-            psi = _unwrap_start(hdg, self.spec.psi0_deg)
+            psi = _unwrap_start(hdg_psi, self.spec.psi0_deg)
         else:  # the shortest turn from the last heading, as np.unwrap does along a log
-            psi = self._psi + ((hdg - self._psi + math.pi) % (2 * math.pi) - math.pi)
+            psi = self._psi + ((hdg_psi - self._psi + math.pi) % (2 * math.pi) - math.pi)
         self._psi = psi
-        if fix.rot is not None and math.isfinite(fix.rot):
+        if self.spec.rot == "field" and fix.rot is not None and math.isfinite(fix.rot):
             r = float(self._frames.rot_to_r(fix.rot))
         elif self._prev is not None and fix.time > self._prev[0]:
             r = (psi - self._prev[1]) / (fix.time - self._prev[0])

@@ -13,8 +13,10 @@ the next second). Every line that cannot be used is counted under a reason in :a
 and skipped; nothing in the stream is fatal.
 
 Lines may carry a logger prefix before the sentence (``2014-08-01T00:00:00.285Z $INZDA,...``, an NMEA 4
-tag block ``\\s:...*hh\\``): the sentence starts at the first ``$``. The prefix time stamp is used only while
-the stream has not yet given an NMEA date and time.
+tag block ``\\s:...*hh\\``): the sentence starts at the first ``$``. Time of a fix (``time_source``): ``auto``
+(default) takes the logger time stamp when lines carry one, as the voyage stage's NMEA reader does (so stream
+and batch estimates share their time axis), else the sentences' own UTC; ``sentence`` always takes the UTC
+of the sentences (RMC/ZDA date + RMC/GGA/GLL time of day), ``logger`` always the prefix.
 """
 
 from __future__ import annotations
@@ -137,7 +139,10 @@ class NmeaAssembler:
     > ``max_sog_kn``, angles outside [0, 360], |ROT| > ``max_rot_deg_min``, RMC/GLL status ``V``, GGA fix quality 0.
     """
 
-    def __init__(self, require_checksum: bool = True, max_sog_kn: float = 60.0, max_rot_deg_min: float = 720.0):
+    def __init__(self, require_checksum: bool = True, max_sog_kn: float = 60.0, max_rot_deg_min: float = 720.0, time_source: str = "auto"):
+        if time_source not in ("auto", "sentence", "logger"):
+            raise ValueError(f"nmea.time_source={time_source!r}: choose auto, sentence or logger")
+        self.time_source = time_source
         self.require_checksum = require_checksum
         self.max_sog_kn, self.max_rot_deg_min = max_sog_kn, max_rot_deg_min
         self.counts: Counter = Counter()
@@ -301,6 +306,10 @@ class NmeaAssembler:
         return a % 360.0
 
     def _now(self) -> float | None:
+        if self.time_source in ("auto", "logger") and self._prefix_t is not None:
+            return self._prefix_t
+        if self.time_source == "logger":
+            return None
         if self._tod is not None:
             if self._day is not None:
                 return self._day + self._tod

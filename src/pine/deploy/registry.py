@@ -138,7 +138,9 @@ def source_config(prov: Mapping) -> dict:
     if prov.get("source") != "mlflow":
         return {}
     client = _client()
-    params = dict(client.get_run(prov["stage_run_id"]).data.params)
+    top = client.get_run(prov["stage_run_id"])
+    params = dict(top.data.params)
+    params.update({f"tag.{k}": v for k, v in top.data.tags.items() if k.startswith("pine.")})  # pine.crs, pine.r_source of a voyage run
     if prov["run_id"] != prov["stage_run_id"]:
         params.update(client.get_run(prov["run_id"]).data.params)
     return params
@@ -157,11 +159,15 @@ def frame_for(model, frame_cfg: Mapping | None, params: Mapping | None = None) -
     if origin == "auto":
         # UTM eastings lie within 166-834 km; a local frame (simulation) has |y| of a few km at most.
         origin = "first" if ("y" in names and abs(mean[names.index("y")]) < 1e5) or "y" not in names else "absolute"
-    crs = frame_cfg.get("crs") or next((v for k, v in (params or {}).items() if k.endswith("crs") and v not in ("None", "null", "")), None)
+    params = params or {}
+    real = lambda v: v not in (None, "None", "null", "")  # noqa: E731
+    crs = frame_cfg.get("crs") or next((params[k] for k in ("tag.pine.crs", "voyage.crs") if real(params.get(k))), None)
     psi0 = frame_cfg.get("psi0_deg")
     if psi0 is None and "psi" in names:
         psi0 = float(np.degrees(mean[names.index("psi")]))
-    return FrameSpec(origin=origin, crs=crs, psi0_deg=psi0).to_dict()
+    heading = frame_cfg.get("heading") or (params["voyage.heading"] if real(params.get("voyage.heading")) else "true_north")
+    rot = frame_cfg.get("rot") or ("heading" if params.get("tag.pine.r_source") == "heading" else "field")
+    return FrameSpec(origin=origin, crs=crs, psi0_deg=psi0, heading=heading, rot=rot).to_dict()
 
 
 def example_states(model, n: int = 5) -> pd.DataFrame:

@@ -72,7 +72,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
         dt = None
     backend = str(cfg.backend)
     assembler = NmeaAssembler(require_checksum=bool(cfg.nmea.require_checksum), max_sog_kn=float(cfg.nmea.max_sog_kn),
-                              max_rot_deg_min=float(cfg.nmea.max_rot_deg_min))
+                              max_rot_deg_min=float(cfg.nmea.max_rot_deg_min), time_source=str(cfg.nmea.get("time_source", "auto")))
     sc = cfg.source
     lines = open_source(sc.kind, path=sc.get("path"), pace=sc.get("pace", "fast"), speed=float(sc.get("speed", 1.0)), port=int(sc.get("port", 10110)),
                         host=str(sc.get("host", "127.0.0.1")), idle_timeout=sc.get("idle_timeout"))
