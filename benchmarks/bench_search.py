@@ -68,7 +68,8 @@ def main() -> int:
     print(f"  data prep per worker {metrics[0]['search/data_time_s']:8.1f} s")
     print(f"  training wall mean   {last['wall_time_s'].mean():8.2f} s  (min {last['wall_time_s'].min():.2f}, max {last['wall_time_s'].max():.2f})")
     print(f"  -> 100 trainings / {args.workers} workers at that mean: {100 * last['wall_time_s'].mean() / args.workers / 60:.1f} min (extrapolated)")
-    print(f"  best cell            {', '.join(f'{k.split('/')[-1]}={metrics[0][k]}' for k in metrics[0] if k.startswith('search/best/'))}: {metrics[0]['search/best_value']:.4f}")
+    best = ", ".join(f"{k.split('/')[-1]}={v}" for k, v in metrics[0].items() if k.startswith("search/best/"))
+    print(f"  best cell            {best}: {metrics[0]['search/best_value']:.4f}")
     print(f"  load average         before {load0[0]:.2f}, after {load1[0]:.2f} (1 min)")
     print(f"  results              {d / 'worker0'}")
     return 0

@@ -97,6 +97,11 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
     assert len(retries) == 1 and retries[0].state == TrialState.COMPLETE and retries[0].params == study.trials[killed_trial].params
     by_cell = complete_by_cell(study)
     assert len(by_cell) == 3 and all(len(v) == 1 for v in by_cell.values())  # every cell once, none twice
+    import mlflow
+
+    client = mlflow.MlflowClient(tracking_uri=uri)  # the dead attempt's MLflow run is closed as KILLED, the retry's FINISHED
+    assert client.get_run(study.trials[killed_trial].user_attrs["mlflow_run_id"]).info.status == "KILLED"
+    assert client.get_run(retries[0].user_attrs["mlflow_run_id"]).info.status == "FINISHED"
     metrics = json.loads((tmp_path / "run2" / "metrics.json").read_text())
     assert metrics["search/trainings_this_worker"] == 3 - n_complete_before
 

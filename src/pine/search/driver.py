@@ -223,9 +223,17 @@ def _terminate_stale_run(trial: optuna.Trial) -> None:
 def _load(path: str | Callable) -> Callable:
     if callable(path):
         return path
-    from hydra.utils import get_method
+    import importlib
 
-    return get_method(str(path))
+    module, _, name = str(path).rpartition(".")
+    try:
+        fn = getattr(importlib.import_module(module), name, None)
+    except ImportError as exc:
+        raise ValueError(f"search.prepare/search.train: cannot import {module!r} for {path!r}: {exc}") from exc
+    if not callable(fn):
+        raise ValueError(f"search.prepare/search.train: {module} has no function {name!r}; the search trains through a stage's "
+                         f"prepare_data(cfg) -> data and train_model(cfg, data, name, callbacks, log_to_mlflow) (as pine.stages.simulation)")
+    return fn
 
 
 class Objective:
@@ -488,8 +496,9 @@ def search_figures(study: optuna.Study, params: Sequence[Param]) -> list[tuple[s
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         makers = [("optuna_history.png", lambda: ovm.plot_optimization_history(study))]
-        if len(params) >= 2:
-            makers.append(("optuna_contour.png", lambda: ovm.plot_contour(study, params=[params[0].name, params[1].name])))
+        varied = [p.name for p in params if len({t.params.get(p.name) for t in complete}) >= 2]
+        if len(varied) >= 2:
+            makers.append(("optuna_contour.png", lambda: ovm.plot_contour(study, params=varied[:2])))
         if len(complete) >= 2 and len(params) >= 2:
             makers.append(("optuna_importance.png", lambda: ovm.plot_param_importances(study)))
         for name, make in makers:
