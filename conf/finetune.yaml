@@ -6,7 +6,8 @@ defaults:
   - maneuver@train_maneuver: zigzag_10_10
   - maneuver@test_maneuver: zigzag_20_20
   - sensors: ideal
-  - data: simulated                       # data.train / data.test: contract datasets instead of simulating
+  - voyage: default                       # used with a voyage data config (data=nbp1406_nmea, data=synthetic_voyage, ...)
+  - data: simulated                       # data.train / data.test: contract datasets instead of simulating; or a voyage data config
   - ekf: default
   - physics: central
   - model: pine                           # only non-architecture keys matter: the architecture is the base model's
@@ -18,6 +19,8 @@ defaults:
 
 base_model: models:/pine-kass@champion    # registered model URI (pine export) or a saved model directory
 seed: 0
+inputs: auto                              # input standardization: base | refit (on the target data) | auto (refit when a
+                                          # target feature lies > 10 base std away, e.g. UTM x, y vs. a simulation frame)
 trainer:
   epochs: 300                             # the budget, for the fine-tuning and the scratch run alike
 register:

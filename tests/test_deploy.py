@@ -312,7 +312,9 @@ def test_finetune_beats_equal_budget_scratch(exported, tmp_path):
     metrics = run(cfg, tmp_path / "ft")
     saved = json.loads((tmp_path / "ft" / "metrics.json").read_text())
     assert saved["compare/epochs"] == 150
-    assert saved["finetune/val/loss"] < saved["scratch/val/loss"]
+    assert saved["finetune/val/nrmse_mean"] < saved["scratch/val/nrmse_mean"]  # vs. truth, SI
+    assert saved["finetune/val/nrmse_phys_mean"] < saved["scratch/val/nrmse_phys_mean"]  # vs. eq. 1-3 targets
+    assert saved["finetune/inputs_refit"] == 0  # same frame (simulations): the base standardization is kept
     assert saved["finetune/test/nrmse_mean"] < saved["scratch/test/nrmse_mean"], saved
     assert saved["compare/test/nrmse_mean"] < 0
     mlflow.set_tracking_uri(exported["uri"])

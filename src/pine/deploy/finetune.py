@@ -28,10 +28,22 @@ from pine.model.module import PineLightning, RepeatBatch
 log = logging.getLogger("pine.finetune")
 
 
+def inputs_out_of_range(base: PineModel, feats: np.ndarray, n_std: float = 10.0) -> list[str]:
+    """Features whose target-data mean lies more than ``n_std`` base standard deviations from the base mean
+    (e.g. UTM positions of a voyage against the local frame of a simulation-trained base)."""
+    z = np.abs(feats.mean(0) - base.norm.in_mean) / base.norm.in_std
+    return [n for n, zi in zip(base.feature_names, z) if zi > n_std]
+
+
 def finetune_pine(base: PineModel, train: pd.DataFrame, val: pd.DataFrame, ship, loss_cfg, trainer_cfg, physics_cfg=None, seed: int = 0,
-                  callbacks: Sequence[Callable[[int, dict], None]] = (), log_to_mlflow: bool = True) -> FitResult:
+                  callbacks: Sequence[Callable[[int, dict], None]] = (), log_to_mlflow: bool = True, inputs: str = "auto") -> FitResult:
     """Continue training ``base`` on another ship's ``train`` table (``val`` for validation), contract tables
-    with EKF labels when ``loss.lambda_d`` > 0. Returns a FitResult whose model carries the new ship."""
+    with EKF labels when ``loss.lambda_d`` > 0. Returns a FitResult whose model carries the new ship.
+
+    ``inputs``: ``base`` keeps the base's input standardization; ``refit`` re-estimates it on ``train`` (the
+    output statistics, prime-system and ship-independent, stay); ``auto`` refits only when some target feature
+    lies far outside the base's training range (:func:`inputs_out_of_range`), as UTM positions do for a
+    simulation-trained base. ``result.info["inputs"]`` says which was used."""
     import lightning as L
 
     lc, tc = fitmod._plain(loss_cfg), fitmod._plain(trainer_cfg)
@@ -42,6 +54,17 @@ def finetune_pine(base: PineModel, train: pd.DataFrame, val: pd.DataFrame, ship,
     sd = fitmod.ship_dict(ship)
     spec = FeatureSpec(**{**base.spec.to_dict(), "L": sd["L"]})
     norm = copy.deepcopy(base.norm)
+    if inputs not in ("auto", "base", "refit"):
+        raise ValueError(f"finetune.inputs={inputs!r}: choose auto, base or refit")
+    far = inputs_out_of_range(base, spec.features(train, "train table"))
+    refit = inputs == "refit" or (inputs == "auto" and bool(far))
+    if refit:
+        from pine.model.features import Normalization
+
+        f_tr = spec.features(train, "train table")
+        fitted = Normalization.fit(f_tr, np.zeros((len(f_tr), 3)), norm.outputs, norm.U_floor)
+        norm.in_mean, norm.in_std = fitted.in_mean, fitted.in_std
+        log.info("fine-tuning with the input standardization refitted on the target data (%s)", f"far outside the base: {far}" if far else "finetune.inputs=refit")
     if lambda_d > 0:
         for name, tab in (("train", train), ("val", val)):
             missing = [c for c in fitmod.EKF_COLUMNS if c not in tab.columns]
@@ -82,7 +105,7 @@ def finetune_pine(base: PineModel, train: pd.DataFrame, val: pd.DataFrame, ship,
     metrics["train/loss"] = module.history["train/loss"][-1][1]
     metrics["train/wall_s"] = wall
     info = {**base.info, "epochs": epochs, "lambda_d": lambda_d, "lambda_p": lambda_p, "seed": int(seed), "n_train": len(train), "n_val": len(val),
-            "finetuned_from": {"ship": base.ship.get("name"), "info": base.info}}
+            "finetuned_from": {"ship": base.ship.get("name"), "info": base.info}, "inputs": "refit" if refit else "base", "inputs_far": far}
     model = PineModel(spec, norm, base.net_cfg, sd, net=net, info=info)
     result = FitResult(model, module.history, metrics, wall, info)
     if log_to_mlflow:

@@ -2,12 +2,15 @@
 
 Data: the target ship's runs as in ``pine simulation`` (``data.train``/``data.test`` contract datasets, or
 simulated ``train_maneuver``/``test_maneuver`` of ``ship``), EKF-labelled by the same code
-(:func:`pine.stages.simulation.prepare_data`), split 75/25 chronologically.
+(:func:`pine.stages.simulation.prepare_data`), split 75/25 chronologically; or a voyage data config
+(``data=synthetic_voyage``, ``data=nbp1406_nmea``, ...: train/test stretches and EKF labels as ``pine voyage``).
 
 Three models are evaluated on the target ship's validation split and test run: the base model as it is
 (zero-shot), the fine-tuned model (``trainer.epochs`` epochs from the base weights) and a scratch model of
 the same architecture trained with the same budget (epochs, optimizer, data, seed). ``metrics.json`` holds
-all three and ``compare/*`` (fine-tuned minus scratch). The MLflow run carries the base model URI as the
+all three and ``compare/*`` (fine-tuned minus scratch, < 0: fine-tuning is better) on yardsticks in SI that do not
+depend on a model's normalization: NRMSE against the truth (simulations), against the eq. 1-3 targets and the EKF
+labels of the validation split (``val/nrmse_phys_mean``, ``val/nrmse_ekf_mean``; also for voyage logs). The MLflow run carries the base model URI as the
 param ``base_model`` and the tag ``pine.base_model``; the fine-tuned model is logged as ``pine_model/``
 (so ``pine export source.stage=finetune`` registers it) and, with ``register.name``, registered directly.
 """
@@ -29,13 +32,61 @@ FORCES = ("X", "Y", "N")
 
 
 def _eval(model, table, prefix: str) -> dict:
+    """Force metrics against the truth X, Y, N; ``table`` may be a list of contiguous pieces (predicted one by one)."""
+    import pandas as pd
+
     from pine.metrics import force_metrics
 
-    if not all(f in table.columns for f in FORCES):
+    pieces = table if isinstance(table, list) else [table]
+    if not pieces or not all(f in p.columns and p[f].notna().all() for p in pieces for f in FORCES):
         return {}
-    m = force_metrics({f: table[f].to_numpy(float) for f in FORCES}, model.predict(table, prefix), prefix)
+    preds = [model.predict(p, prefix) for p in pieces]
+    truth = {f: np.concatenate([p[f].to_numpy(float) for p in pieces]) for f in FORCES}
+    m = force_metrics(truth, {f: np.concatenate([np.asarray(q[f]) for q in preds]) for f in FORCES}, prefix)
     m[f"{prefix}/nrmse_mean"] = float(np.mean([m[f"{prefix}/{f}/nrmse"] for f in FORCES]))
     return m
+
+
+def _eval_targets(model, table, ship, physics_cfg, prefix: str) -> dict:
+    """Model-independent yardsticks in SI (each model has its own normalization, so their val/loss are in different
+    units): NRMSE of the forces against the eq. 1-3 targets (``phys``) and the EKF labels (``ekf``), mean over X, Y, N."""
+    from pine.metrics import nrmse
+    from pine.model import physics_forces
+
+    pred = model.predict(table, prefix)
+    out = {}
+    refs = {"phys": physics_forces(table, ship, physics_cfg)}
+    if all(f"{f}_ekf" in table.columns for f in FORCES):
+        refs["ekf"] = np.column_stack([table[f"{f}_ekf"].to_numpy(float) for f in FORCES])
+    for name, ref in refs.items():
+        vals = [nrmse(ref[:, i], np.asarray(pred[f])) for i, f in enumerate(FORCES)]
+        out[f"{prefix}/nrmse_{name}_mean"] = float(np.mean(vals))
+    return out
+
+
+def prepare_voyage(cfg: DictConfig):
+    """The target ship's data from a voyage config (``data=<voyage data config>``), as ``pine voyage`` makes it:
+    log -> states (voyage group), train/test stretches, EKF labels, 25 % chronological validation."""
+    from pine.data import chronological_split
+    from pine.stages import voyage as vs
+    from pine.stages.simulation import SimulationData
+    from pine.voyage import segments as seg
+    from pine.voyage.frames import log_to_states
+
+    ship = vs.load_ship(cfg)
+    vcfg = vs._plain(cfg.voyage)
+    log_df, report, truth, metrics = vs.ingest(cfg, ship)
+    states = vs.attach_truth(log_to_states(log_df, vcfg, report.source), truth)
+    train_all, test_all, _ = seg.split_train_test(states, vcfg, report.source)
+    dt = float(vcfg["dt"])
+    train_pieces = seg.contiguous_pieces(train_all, int(vcfg.get("min_train_samples", 100)))
+    if not train_pieces:
+        raise ValueError(f"{report.source}: no contiguous training stretch of >= voyage.min_train_samples samples")
+    train_lab = vs._ekf_label(max(train_pieces, key=len), ship, cfg.ekf, dt, f"{report.source} (train)")
+    test = [vs._ekf_label(p, ship, cfg.ekf, dt, f"{report.source} (test {i})")
+            for i, p in enumerate(seg.contiguous_pieces(test_all, max(int(vcfg.get("min_test_samples", 20)), 3)))]
+    train, val = chronological_split(train_lab, 1.0 - float(vcfg.get("val_fraction", 0.25)))
+    return SimulationData(ship, train_lab, train, val, test, metrics, {"train": {"source": report.source}, "test": {"source": report.source}})
 
 
 def run(cfg: DictConfig, out: Path) -> dict:
@@ -50,7 +101,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     base, base_deploy, _ = load_model(cfg.base_model, cfg.get("tracking"))
-    data = prepare_data(cfg)
+    data = prepare_voyage(cfg) if cfg.data.get("reader") else prepare_data(cfg)  # a voyage data config names its log reader
     seed = int(cfg.get("seed", 0))
     base_uri = str(cfg.base_model)
     run_name = f"finetune-{base.ship.get('name')}-to-{data.ship.name}"
@@ -58,19 +109,23 @@ def run(cfg: DictConfig, out: Path) -> dict:
     with tracking.stage_run(cfg, "finetune", run_name=run_name, tags={"pine.base_model": base_uri, "pine.base_ship": base.ship.get("name", ""),
                                                                      "pine.ship": data.ship.name}) as parent:
         metrics.update(_eval(base, data.val, "base/val"))
+        metrics.update(_eval_targets(base, data.val, data.ship, cfg.get("physics"), "base/val"))
         metrics.update(_eval(base, data.test, "base/test"))
         with mlflow.start_run(run_name="finetune", nested=True, tags={"pine.stage": "finetune", "pine.role": "training", "pine.method": "finetune",
                                                                       "pine.base_model": base_uri}):
-            ft = finetune_pine(base, data.train, data.val, data.ship, cfg.loss, cfg.trainer, cfg.get("physics"), seed=seed)
+            ft = finetune_pine(base, data.train, data.val, data.ship, cfg.loss, cfg.trainer, cfg.get("physics"), seed=seed,
+                               inputs=str(cfg.get("inputs", "auto")))
         with mlflow.start_run(run_name="scratch", nested=True, tags={"pine.stage": "finetune", "pine.role": "training", "pine.method": "scratch"}):
             sc = fit_pine(data.train, data.val, data.ship, scratch_config(base, cfg.get("model")), cfg.loss, cfg.trainer, cfg.get("physics"), seed=seed)
         for name, fit in (("finetune", ft), ("scratch", sc)):
             metrics.update({f"{name}/{k}": v for k, v in fit.metrics.items()})
             metrics.update(_eval(fit.model, data.test, f"{name}/test"))
-        for key in ("val/loss", "val/nrmse_mean", "test/nrmse_mean"):
+            metrics.update(_eval_targets(fit.model, data.val, data.ship, cfg.get("physics"), f"{name}/val"))
+        for key in ("val/nrmse_phys_mean", "val/nrmse_ekf_mean", "val/nrmse_mean", "test/nrmse_mean"):
             if f"finetune/{key}" in metrics and f"scratch/{key}" in metrics:
                 metrics[f"compare/{key}"] = metrics[f"finetune/{key}"] - metrics[f"scratch/{key}"]  # < 0: fine-tuning is better
         metrics["compare/epochs"] = int(cfg.trainer.epochs)
+        metrics["finetune/inputs_refit"] = 1 if ft.info["inputs"] == "refit" else 0
         model_dir = ft.model.save(out / "models" / "finetuned")
         sc.model.save(out / "models" / "scratch")
         mlflow.log_artifacts(str(model_dir), "pine_model")
@@ -88,10 +143,10 @@ def run(cfg: DictConfig, out: Path) -> dict:
         metrics["time/total_s"] = time.perf_counter() - t0
         mlflow.set_tag("pine.run_dir", str(out.resolve()))
         tracking.write_metrics_json(metrics, out)
-    better = metrics.get("compare/test/nrmse_mean", metrics.get("compare/val/loss"))
+    better = metrics.get("compare/test/nrmse_mean", metrics.get("compare/val/nrmse_mean", metrics.get("compare/val/nrmse_phys_mean")))
     print(f"fine-tuned {base.ship.get('name')} -> {data.ship.name} for {cfg.trainer.epochs} epochs: "
-          + " | ".join(f"{n}: test NRMSE {metrics.get(f'{n}/test/nrmse_mean', float('nan')):.4f}, val loss {metrics.get(f'{n}/val/loss', float('nan')):.4g}"
-                       for n in ("base", "finetune", "scratch") if f"{n}/test/nrmse_mean" in metrics or f"{n}/val/loss" in metrics))
+          + " | ".join(f"{n}: test NRMSE {metrics.get(f'{n}/test/nrmse_mean', float('nan')):.4f}, val NRMSE vs eq. 1-3 targets "
+                       f"{metrics.get(f'{n}/val/nrmse_phys_mean', float('nan')):.4f}" for n in ("base", "finetune", "scratch")))
     if better is not None:
         print(f"fine-tuning {'beats' if better < 0 else 'does NOT beat'} the equal-budget scratch run (difference {better:+.4g})")
     if reg:
