@@ -327,3 +327,44 @@ def test_finetune_beats_equal_budget_scratch(exported, tmp_path):
     loaded = mlflow.pyfunc.load_model("models:/pine-kvlcc2@champion")
     assert loaded.predict(pd.DataFrame({"u": [7.9], "v": [0.1], "r": [0.001], "x": [0.0], "y": [0.0], "psi": [0.0]})).shape == (1, 3)
     assert metrics["finetune/test/nrmse_mean"] == saved["finetune/test/nrmse_mean"]
+
+
+@pytest.mark.slow
+def test_cli_stdin_answers_each_fix_before_the_next_arrives(trained, voyage_log):
+    """`pine estimate` reading stdin writes each estimate at once (flushed), while the stream is still open."""
+    import os
+    import subprocess
+    import sys
+
+    lines = log_to_nmea(voyage_log.iloc[:5])
+    exe = Path(sys.executable).parent / "pine"
+    proc = subprocess.Popen([str(exe), "estimate", f"model_uri={trained['dir']}", "source.kind=stdin", "output.format=jsonl", "log_run=false",
+                             "backend=onnx", "dt=1.0", f"hydra.run.dir={trained['dir'].parent.parent / 'cli'}"],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1,
+                            env={**os.environ, "PINE_NUM_THREADS": "1"})
+    got = []
+    try:
+        for i in range(5):
+            for line in lines[3 * i : 3 * i + 3]:  # RMC, ROT, HDT of one second
+                proc.stdin.write(line + "\n")
+            proc.stdin.write("$HEHDT,1*00\n")  # a bad sentence between fixes
+            proc.stdin.flush()
+            deadline = time.monotonic() + 60
+            import select
+
+            while True:  # the estimate of this fix comes back before the next fix is sent
+                ready, _, _ = select.select([proc.stdout], [], [], 1.0)
+                if ready:
+                    got.append(json.loads(proc.stdout.readline()))
+                    break
+                assert proc.poll() is None, proc.stderr.read()
+                assert time.monotonic() < deadline, "no estimate within 60 s"
+        proc.stdin.close()
+        err = proc.stderr.read()
+        assert proc.wait(timeout=30) == 0, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+    assert len(got) == 5 and [g["time"] for g in got] == [f"2025-05-17T22:30:0{i}.000Z" for i in range(5)]
+    assert "5 bad sentences (checksum 5)" in err

@@ -5,7 +5,7 @@ log (``time`` [s, POSIX UTC], ``lat``, ``lon`` [deg], ``sog`` [kn], ``cog``, ``h
 [deg/min, None when no ROT sentence came]). Sentences used:
 
 - position: ``RMC``, ``GGA``, ``GLL``; velocity over ground: ``RMC``, ``VTG``;
-- true heading: ``HDT``, ``THS``; rate of turn: ``ROT``; date and time: ``RMC``, ``ZDA`` (``GGA``/``GLL`` time of day).
+- true heading: ``HDT``, ``THS``, ``HDG`` (magnetic, with deviation and variation); rate of turn: ``ROT``; date and time: ``RMC``, ``ZDA`` (``GGA``/``GLL`` time of day).
 
 A fix is emitted as soon as position, velocity and heading have each been refreshed since the previous fix
 (so a 1 Hz Seapath burst ``ZDA GGA VTG RMC HDT`` yields its fix on the ``HDT`` line, without waiting for
@@ -271,6 +271,17 @@ class NmeaAssembler:
 
     def _on_HDT(self, f, s):
         self._hdg = self._angle(_num(f, 0, "heading", s), "heading", s)
+        self._fresh.add("hdg")
+
+    def _on_HDG(self, f, s):
+        """Magnetic heading + deviation + variation -> true heading; without the variation it cannot be used."""
+        mag = _num(f, 0, "heading", s)
+        if len(f) < 5 or not f[3].strip():
+            self.counts[IGNORED] += 1  # valid, but no variation: true heading unknown (HDT/THS usually come too)
+            return
+        dev = float(f[1]) * (1 if f[2].strip().upper() == "E" else -1) if f[1].strip() else 0.0
+        var = float(f[3]) * (1 if f[4].strip().upper() == "E" else -1)
+        self._hdg = self._angle((mag + dev + var) % 360.0, "heading", s)
         self._fresh.add("hdg")
 
     def _on_THS(self, f, s):
