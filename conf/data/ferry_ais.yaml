@@ -20,6 +20,10 @@ voyage:
   test: {start: "2022-10-15T12:10:00Z", end: "2022-10-15T13:03:00Z"}
   min_train_samples: 100
 ekf:
+  Q:                      # force process noise 1/100 of the zigzag default: voyage forces change slowly
+    X: [0.1, 0.1, 1.0]     # (measured on the synthetic voyage: forward-EKF R^2 X -10.6 -> -1.3, N -2.4 -> -0.6 on 20000 train samples)
+    Y: [1.0, 1.0, 10.0]
+    N: [10.0, 10.0, 100.0]
   R:                      # measurement sigmas [SI] (AIS: SOG 0.1 kn, integer heading (0.29 deg rms), GNSS ~3 m); R.source=data underestimates
     source: config        # the position noise of resampled (interpolated) fixes and made the EKF diverge on this log
     sigma: {u: 0.05, v: 0.05, r: 8.7e-4, x: 3.0, y: 3.0, psi: 5.0e-3}

@@ -18,6 +18,10 @@ voyage:
   test: {start: "2014-08-01T00:06:00Z", end: "2014-08-01T00:10:30Z"}
   min_train_samples: 200
 ekf:
+  Q:                      # force process noise 1/100 of the zigzag default: voyage forces change slowly
+    X: [0.1, 0.1, 1.0]     # (measured on the synthetic voyage: forward-EKF R^2 X -10.6 -> -1.3, N -2.4 -> -0.6 on 20000 train samples)
+    Y: [1.0, 1.0, 10.0]
+    N: [10.0, 10.0, 100.0]
   R:                      # measurement sigmas [SI] (Seapath: SOG 0.1 kn resolution; r from the heading rate); R.source=data underestimates
     source: config        # the position noise of resampled (interpolated) fixes and made the EKF diverge on this log
     sigma: {u: 0.05, v: 0.05, r: 8.7e-4, x: 1.5, y: 1.5, psi: 3.5e-3}

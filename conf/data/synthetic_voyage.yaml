@@ -16,8 +16,13 @@ voyage:
   train: {start: "2025-05-17T22:30:00Z", end: "2025-05-18T10:50:00Z"}
   test: {start: "2025-05-18T13:23:00Z", end: "2025-05-19T04:10:00Z"}
 ekf:
-  R:                      # measurement sigmas [SI] (the synthetic sensors: velocity 0.05 kn, ROT 0.5 deg/min, gyro 0.1 deg, GNSS 1 m); R.source=data underestimates
-    source: config        # the position noise of resampled (interpolated) fixes and made the EKF diverge on this log
+  smoother: rts           # the RTS-smoothed forces are reported too (test/ekf_rts); labels stay the forward filter's
+  Q:                      # force process noise 1/100 of the zigzag default: voyage forces change slowly
+    X: [0.1, 0.1, 1.0]     # (measured on the synthetic voyage: forward-EKF R^2 X -10.6 -> -1.3, N -2.4 -> -0.6 on 20000 train samples)
+    Y: [1.0, 1.0, 10.0]
+    N: [10.0, 10.0, 100.0]
+  R:                      # measurement sigmas [SI]: the synthetic sensors (velocity 0.05 kn, ROT 0.5 deg/min, gyro 0.1 deg, GNSS 1 m)
+    source: config
     sigma: {u: 0.026, v: 0.026, r: 1.5e-4, x: 1.0, y: 1.0, psi: 1.7e-3}
 physics:
   window: 21              # savgol derivative over 21 s at 1 Hz

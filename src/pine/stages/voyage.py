@@ -228,10 +228,21 @@ def run_voyage(cfg: DictConfig, out: Path) -> dict:
         metrics["time/ekf_s"] = time.perf_counter() - t0
         metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
 
+        labels = str(vcfg.get("labels", "ekf"))
+        has_rts = "X_rts" in train_lab
+        if labels == "rts" and not has_rts:
+            raise ValueError("voyage.labels=rts needs the RTS smoother: set ekf.smoother=rts")
+        if labels not in ("ekf", "rts"):
+            raise ValueError(f"voyage.labels must be ekf (forward filter, the paper) or rts (smoothed), got {labels!r}")
+        fit_table = train_lab.copy()
+        if labels == "rts":
+            for f in FORCES:
+                fit_table[f"{f}_ekf"] = fit_table[f"{f}_rts"]  # the column fit_pine reads as pseudo-label
+            notes.append("voyage.labels=rts: PINE pseudo-labels are the RTS-smoothed EKF forces")
         val_fraction = float(vcfg.get("val_fraction", 0.25))
         from pine.data import chronological_split
 
-        train, val = chronological_split(train_lab, 1.0 - val_fraction)
+        train, val = chronological_split(fit_table, 1.0 - val_fraction)
         fit = fit_pine(train, val, ship, cfg.model, cfg.loss, cfg.trainer, cfg.physics, seed=int(cfg.get("seed", 0)), log_to_mlflow=True)
         for k in ("val/loss", "val/loss_d", "val/loss_p", "train/loss", "train/wall_s"):
             if k in fit.metrics:
@@ -253,16 +264,22 @@ def run_voyage(cfg: DictConfig, out: Path) -> dict:
         metrics.update(_agreement(col("_phys"), col("_pine"), "test/pine_vs_physics"))
         metrics.update(_agreement(col("_phys"), col("_ekf"), "test/ekf_vs_physics"))
         metrics.update(_agreement(col("_ekf"), col("_pine"), "test/pine_vs_ekf"))
+        if has_rts:
+            metrics.update(_agreement(col("_rts"), col("_pine"), "test/pine_vs_ekf_rts"))
         if truth is not None and all(f in test for f in FORCES):
             metrics.update(_agreement(col(""), col("_pine"), "test/pine"))
             metrics.update(_agreement(col(""), col("_ekf"), "test/ekf"))
+            if has_rts:
+                metrics.update(_agreement(col(""), col("_rts"), "test/ekf_rts"))
             metrics.update(_agreement(col(""), col("_phys"), "test/physics_targets"))
             ok = np.isfinite(train_lab["X"]).to_numpy() if "X" in train_lab else None
             if ok is not None and ok.sum() > 3:
                 metrics.update(_agreement({f: train_lab[f].to_numpy() for f in FORCES}, {f: train_lab[f"{f}_ekf"].to_numpy() for f in FORCES}, "train/ekf"))
+                if has_rts:
+                    metrics.update(_agreement({f: train_lab[f].to_numpy() for f in FORCES}, {f: train_lab[f"{f}_rts"].to_numpy() for f in FORCES}, "train/ekf_rts"))
         metrics["time/total_s"] = time.perf_counter() - t_start
 
-        keep = ["time", "t", "segment", "piece", *STATE_COLS[1:], "sog", *[f"{f}{s}" for s in ("_pine", "_ekf", "_phys") for f in FORCES]]
+        keep = ["time", "t", "segment", "piece", *STATE_COLS[1:], "sog", *[f"{f}{s}" for s in ("_pine", "_ekf", "_rts", "_phys") for f in FORCES if f"{f}{s}" in test]]
         keep += [f for f in FORCES if f in test]
         pred_path = out / "predictions_test.parquet"
         test[keep].to_parquet(pred_path, index=False)
@@ -299,7 +316,10 @@ def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, out: Pa
     fig.savefig(out / "fig8_loss.png", dpi=110)
     tracking.log_figure(fig, "fig8_loss.png")
     sub = test.iloc[:: max(1, len(test) // 20000)]
-    est = {"EKF": {f: sub[f"{f}_ekf"].to_numpy() for f in FORCES}, "PINE(L_p+L_d)": {f: sub[f"{f}_pine"].to_numpy() for f in FORCES}}
+    est = {"EKF": {f: sub[f"{f}_ekf"].to_numpy() for f in FORCES}}
+    if "X_rts" in sub:
+        est["EKF+RTS"] = {f: sub[f"{f}_rts"].to_numpy() for f in FORCES}
+    est["PINE(L_p+L_d)"] = {f: sub[f"{f}_pine"].to_numpy() for f in FORCES}
     truth = {f: sub[f].to_numpy() for f in FORCES} if has_truth else None
     fig = plots.forces_figure(sub["t"].to_numpy() / 3600.0, truth, est, f"{label}: forces on the test stretch ({name})", t_label="t [h since the first fix]")
     fig.savefig(out / "fig9_forces_test.png", dpi=110)

@@ -1,0 +1,110 @@
+"""pine simulate-voyage and pine voyage end to end on short logs: real MLflow runs, real files, shipped configs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mlflow
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+
+from pine.voyage import VoyageInputError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SHORT_SYNTHETIC = {
+    "synthetic.duration_h": 1.5,
+    "synthetic.speed_kn": 12.0,
+}
+
+
+def _short_synthetic(compose, tracking_overrides, tmp_path):
+    from pipelines.simulate_voyage import run as simulate
+
+    cfg = compose("simulate_voyage", [*tracking_overrides, "export_dir=null", "figure=false", *[f"{k}={v}" for k, v in SHORT_SYNTHETIC.items()]])
+    cfg.synthetic.gaps = [{"start": "2025-05-17T12:50:00Z", "hours": 0.1}]
+    out = tmp_path / "sim"
+    metrics = simulate(cfg, out)
+    assert metrics["simulate_voyage/samples"] == 5401 - 360
+    return out / "voyage_log.parquet", out / "voyage_truth.parquet"
+
+
+@pytest.fixture(scope="module")
+def short_log(tmp_path_factory, kass):
+    """A 1.5 h synthetic log with a 6 min gap, written by the library (no MLflow)."""
+    from pine.stages.voyage import synthetic_voyage, write_synthetic
+
+    syn = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "synthetic" / "korea.yaml"))
+    syn.update(duration_h=1.5, speed_kn=12.0, gaps=[{"start": "2025-05-17T12:50:00Z", "hours": 0.1}])
+    d = tmp_path_factory.mktemp("short_voyage")
+    log_df, truth, info = synthetic_voyage(kass, syn)
+    write_synthetic(log_df, truth, info, d / "voyage_log.parquet", d / "voyage_truth.parquet")
+    return d / "voyage_log.parquet", d / "voyage_truth.parquet"
+
+
+def _runs(uri, experiment):
+    mlflow.set_tracking_uri(uri)
+    exp = mlflow.get_experiment_by_name(experiment)
+    return mlflow.search_runs([exp.experiment_id], output_format="list")
+
+
+@pytest.mark.slow
+def test_synthetic_voyage_end_to_end(compose, tracking_overrides, mlflow_uri, tmp_path):
+    from pipelines.voyage import run
+
+    log_path, truth_path = _short_synthetic(compose, tracking_overrides, tmp_path)
+    cfg = compose("voyage", [*tracking_overrides, f"data.path={log_path}", f"data.truth={truth_path}", "data.generate_if_missing=false",
+                             "voyage.train.start=2025-05-17T12:05:00Z", "voyage.train.end=2025-05-17T12:50:00Z",
+                             "voyage.test.start=2025-05-17T12:56:00Z", "voyage.test.end=2025-05-17T13:30:00Z", "trainer.epochs=40", "trainer.val_every=20"])
+    out = tmp_path / "voyage"
+    metrics = run(cfg, out)
+    assert metrics["ingest/read"] == 5041 and metrics["transform/segments"] == 2
+    assert metrics["transform/r_from_field"] == 1.0  # the synthetic ROT sensor is informative
+    assert metrics["split/train_samples"] == 2701
+    for key in ("val/loss", "val/loss_d", "val/loss_p", "test/pine/X/r2", "test/ekf/N/nrmse", "test/pine_vs_ekf/Y/r2", "test/pine_vs_physics/N/r2"):
+        assert key in metrics
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved["ingest/kept"] == 5041
+    pred = pd.read_parquet(out / "predictions_test.parquet")
+    assert {"time", "u", "X_pine", "Y_ekf", "N_phys", "X"} <= set(pred.columns) and len(pred) == metrics["split/test_samples"]
+    assert pred["time"].min() >= pd.Timestamp("2025-05-17T12:56:00Z")
+    run_ = _runs(mlflow_uri, "pine-voyage")[0]
+    assert run_.info.status == "FINISHED"
+    arts = {a.path for a in mlflow.MlflowClient().list_artifacts(run_.info.run_id)}
+    assert {"fig7_states.png", "fig8_loss.png", "fig9_forces_test.png", "metrics.json", "predictions_test.parquet", "pine_model"} <= arts
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("data,reader_kept", [("ferry_ais", 735), ("nbp1406_nmea", 625)])
+def test_real_logs_run_with_shipped_configs(compose, tracking_overrides, tmp_path, shared_voyage, data, reader_kept):
+    from pipelines.voyage import run
+
+    cfg = compose("voyage", [*tracking_overrides, f"data={data}", "trainer.epochs=30", "trainer.val_every=10", "figures=false"])
+    metrics = run(cfg, tmp_path / data)
+    assert metrics["ingest/kept"] == reader_kept
+    assert metrics["transform/r_from_field"] == 0.0  # ROT field empty/constant (ferry) or absent (NMEA): from the heading
+    assert "test/pine_vs_ekf/X/r2" in metrics and "test/pine/X/r2" not in metrics  # no truth for real logs
+    if data == "ferry_ais":
+        assert metrics["transform/duplicate_time"] == 5 and metrics["transform/low_speed_samples"] > 0
+
+
+def test_train_range_too_short_for_the_model(compose, tracking_overrides, tmp_path, mlflow_uri, short_log):
+    from pipelines.voyage import run
+
+    log_path, truth_path = short_log
+    cfg = compose("voyage", [*tracking_overrides, f"data.path={log_path}", "data.truth=null", "data.generate_if_missing=false",
+                             "voyage.train.start=2025-05-17T12:05:00Z", "voyage.train.end=2025-05-17T12:08:00Z",
+                             "voyage.test.start=2025-05-17T12:56:00Z", "voyage.test.end=2025-05-17T13:30:00Z"])
+    with pytest.raises(VoyageInputError, match=r"voyage_log\.parquet.*train range.*min_train_samples=600.*the model needs more"):
+        run(cfg, tmp_path / "voyage")
+    assert _runs(mlflow_uri, "pine-voyage")[0].info.status == "FAILED"
+
+
+def test_missing_synthetic_file_says_how_to_make_it(compose, tracking_overrides, tmp_path):
+    from pipelines.voyage import run
+
+    cfg = compose("voyage", [*tracking_overrides, f"data.path={tmp_path / 'none.parquet'}", "data.generate_if_missing=false"])
+    with pytest.raises(VoyageInputError, match=r"none\.parquet.*no such file.*pine simulate-voyage"):
+        run(cfg, tmp_path / "voyage")
