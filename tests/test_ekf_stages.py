@@ -13,6 +13,7 @@ from pine.data import read_dataset, write_dataset
 SHORT = ["maneuver.duration=200"]
 
 
+@pytest.mark.slow
 def test_pine_ekf_on_simulated_and_on_a_file(compose, tracking_overrides, mlflow_uri, tmp_path):
     from pipelines import ekf as stage
 
