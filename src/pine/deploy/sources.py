@@ -86,5 +86,6 @@ def open_source(kind: str, path: str | None = None, pace: str = "fast", speed: f
             raise ValueError("source.kind=file needs source.path=<NMEA file>")
         return file_lines(path, pace=pace, speed=speed)
     if kind == "udp":
-        return udp_lines(port, host=host, idle_timeout=idle_timeout)
+        return udp_lines(port, host=host, idle_timeout=idle_timeout,
+                         ready=lambda p: print(f"pine estimate: listening for NMEA on udp {host}:{p}", file=sys.stderr, flush=True))
     raise ValueError(f"source.kind={kind!r}: choose stdin, file or udp")
