@@ -1,7 +1,8 @@
 """EKF throughput: fast (numba) vs filterpy engine on a 237,600-step run (66 h at 1 Hz, the paper's voyage).
 
 The measurements are one continuous 20/20 zigzag of the default ship (conf/ship/kass.yaml) with realistic
-sensors, simulated for 237,600 s at dt = 1 s (about a minute of MMG simulation, not timed).
+sensors, simulated for 237,600 s at dt = 1 s (1-2 minutes of MMG simulation, not timed; cached in
+outputs/bench_ekf/measurements_<steps>.parquet for the next run).
 The fast engine runs all 237,600 steps (after one warm-up call that loads the numba cache); the filterpy
 engine is timed on the first ``--filterpy-steps`` steps (default 5,000) and its rate extrapolated,
 which is printed as such. Usage: python benchmarks/bench_ekf.py [--steps N] [--filterpy-steps N].
@@ -22,7 +23,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def measurements(steps: int) -> tuple[pd.DataFrame, dict]:
+    from pine.data import read_dataset, write_dataset
     from pine.simulator import simulate_dataset
+
+    cache = ROOT / "outputs" / "bench_ekf" / f"measurements_{steps}.parquet"
+    if cache.exists():
+        return read_dataset(cache)
 
     conf = ROOT / "conf"
     ship = instantiate(OmegaConf.load(conf / "ship" / "kass.yaml"))
@@ -32,7 +38,9 @@ def measurements(steps: int) -> tuple[pd.DataFrame, dict]:
     sim["dt"] = 1.0
     maneuver.duration = float(steps - 1)
     table, meta, _, _ = simulate_dataset(ship, maneuver, sensors, sim)
-    return table[["t", "u", "v", "r", "x", "y", "psi"]].iloc[:steps].reset_index(drop=True), meta
+    table = table[["t", "u", "v", "r", "x", "y", "psi"]].iloc[:steps].reset_index(drop=True)
+    write_dataset(table, cache, meta)
+    return table, meta
 
 
 def main() -> None:
