@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pandas as pd
 import pytest
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
