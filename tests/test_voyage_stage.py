@@ -62,7 +62,7 @@ def test_synthetic_voyage_end_to_end(compose, tracking_overrides, mlflow_uri, tm
     metrics = run(cfg, out)
     assert metrics["ingest/read"] == 5041 and metrics["transform/segments"] == 2
     assert metrics["transform/r_from_field"] == 1.0  # the synthetic ROT sensor is informative
-    assert metrics["split/train_samples"] == 2701
+    assert metrics["split/train_samples"] == 2700  # 12:05:00 .. 12:49:59 (the gap starts at 12:50)
     for key in ("val/loss", "val/loss_d", "val/loss_p", "test/pine/X/r2", "test/ekf/N/nrmse", "test/pine_vs_ekf/Y/r2", "test/pine_vs_physics/N/r2"):
         assert key in metrics
     saved = json.loads((out / "metrics.json").read_text())

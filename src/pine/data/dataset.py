@@ -149,7 +149,9 @@ def _check_angle_units(df: pd.DataFrame, source: str) -> None:
             row=row,
         )
     dpsi = np.gradient(psi, t)
-    if np.std(r) > 1e-6 and np.std(dpsi) > 1e-6:
+    # only when dpsi/dt and r agree in shape (a unit error is a clean scale factor): with noisy voyage data
+    # (gyro noise differentiated at 1 Hz, a noisy ROT sensor on a straight course) the ratio is noise
+    if np.std(r) > 1e-6 and np.std(dpsi) > 1e-6 and np.corrcoef(dpsi, r)[0, 1] > 0.9:
         ratio = float(np.dot(dpsi, r) / np.dot(r, r))
         if 20.0 < ratio < 100.0:
             raise DatasetError(source, f"dpsi/dt is {ratio:.1f} x r: psi looks like degrees (it must be rad)", column="psi")

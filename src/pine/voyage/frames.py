@@ -162,7 +162,7 @@ def rot_field_is_informative(r_field: np.ndarray, r_heading: np.ndarray) -> tupl
         return True, "ROT present, heading steady"
     bias = abs(float(np.mean(rf) - np.mean(rh)))
     if np.std(rf) < 1e-9:
-        if bias > 0.5 * rms_h:
+        if float(np.sqrt(np.mean((rf - rh) ** 2))) > 0.5 * rms_h:
             return False, f"ROT is constant ({np.degrees(rf[0]) * 60:.3g} deg/min) while the heading turns ({np.degrees(rms_h) * 60:.2g} deg/min rms)"
         return True, "ROT constant and equal to the heading rate"
     if np.std(rh) > small:
