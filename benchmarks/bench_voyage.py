@@ -34,7 +34,7 @@ def main() -> None:
     data = OmegaConf.to_container(OmegaConf.load(ROOT / "conf/data/synthetic_voyage.yaml"))
     vcfg = {**OmegaConf.to_container(OmegaConf.load(ROOT / "conf/voyage/default.yaml")), **data["voyage"]}
     ekf_cfg = OmegaConf.to_container(OmegaConf.merge(OmegaConf.load(ROOT / "conf/ekf/default.yaml"), data["ekf"]))
-    synthetic_voyage(ship, {**syn, "duration_h": 0.05, "gaps": []})  # numba compile (cached on disk after the first run)
+    synthetic_voyage(ship, {**syn, "duration_h": 0.05, "gaps": [], "speed_kn": 12.0})  # numba compile (cached on disk after the first run)
     t0 = time.perf_counter()
     log_df, truth, info = synthetic_voyage(ship, syn)
     t_sim = time.perf_counter() - t0

@@ -358,7 +358,7 @@ def read_nmea(path: str | Path, max_age_s: float = 1.5) -> tuple[pd.DataFrame, R
             elif kind == "ROT":
                 records["rot"].append((t, _f(msg.rate_of_turn) if msg.status == "A" else np.nan))
             else:
-                report.drop(f"unused_{kind.lower()}")
+                report.drop(f"ignored_{kind.lower()}")  # sentence types the voyage log does not use
         except (ValueError, TypeError, AttributeError):
             report.drop(f"bad_{kind.lower()}_fields")
     base_kind = "rmc" if records["rmc"] else "gga"

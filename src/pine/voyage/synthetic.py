@@ -97,6 +97,9 @@ def simulate_voyage(
     if speed_kn == "auto":
         # sail the route in the duration: sum(leg / (U f_leg)) = duration (current ignored)
         U_mean = float(np.sum(legs / factors)) / duration_s * 1.01
+        if U_mean * factors.max() > 2.0 * ship.U0:
+            raise ValueError(f"synthetic voyage: the route ({legs.sum() / 1000:.0f} km) needs {U_mean / KNOT:.1f} kn mean in {duration_s / 3600:g} h, "
+                             f"far above the ship's design speed {ship.U0_kn} kn: give speed_kn or a longer duration")
     else:
         U_mean = float(speed_kn) * KNOT
     U_leg = U_mean * factors
