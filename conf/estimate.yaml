@@ -27,6 +27,9 @@ frame:                   # overrides of the exported frame spec (null = as expor
   psi0_deg: null
   heading: null
   rot: null
+  rate_window: null
+  rate_order: null
+  rate_at: null
 nmea:
   require_checksum: true # a sentence without *hh counts as bad
   max_sog_kn: 60.0       # sentinel limits: larger values count as bad

@@ -19,6 +19,10 @@ frame:                   # raw voyage fields -> states (pine.deploy.frame)
   psi0_deg: null         # heading branch reference [deg]; null = the training mean of psi
   heading: null          # true_north | grid; null = the training run's voyage.heading (true_north for simulations)
   rot: null              # field | heading; null = the training run's r source (pine.r_source tag), else field
+  rate_window: null      # stream heading rate (rot=heading or no ROT): polynomial fit of order rate_order over the last N fixes;
+  rate_order: null       # null = the run's voyage.heading_rate (savgol window/order), else 2/1 (backward difference)
+  rate_at: null          # newest (slope at the newest fix, no delay) | center (as the voyage stage's savgol: estimates
+                         # (window-1)/2 fixes late); null = center for a savgol-trained voyage model, else newest
 onnx:
   enabled: true
   opset: 17

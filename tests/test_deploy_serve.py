@@ -105,3 +105,37 @@ def test_simulation_run_to_served_model(tmp_path):
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=5)
+
+
+@pytest.mark.slow
+def test_voyage_run_to_stream_reproduces_batch(tmp_path, shared_voyage):
+    """`pine voyage` on the real Seapath NMEA log -> `pine export` -> `pine estimate` on the same file: the stream
+    (heading rate centred as the voyage stage's Savitzky-Golay, 5 fixes late) gives the batch predictions again."""
+    from pine.stages import estimate, export
+    from pine.stages.voyage import run_voyage
+
+    uri = f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"
+    run_voyage(_compose("voyage", ["data=nbp1406_nmea", "trainer.epochs=100", "figures=false", f"tracking.uri={uri}"]), tmp_path / "voy")
+    export.run(_compose("export", ["source.stage=voyage", f"tracking.uri={uri}", "onnx.enabled=false"]), tmp_path / "exp")
+    info = json.loads((tmp_path / "exp" / "export.json").read_text())
+    voyage_cfg = _compose("voyage", ["data=nbp1406_nmea"]).voyage
+    assert info["frame"]["crs"].startswith("EPSG:327") and info["frame"]["rot"] == "heading"  # no ROT sentence: r from the heading
+    assert info["frame"]["heading"] == voyage_cfg.heading  # true_north or grid, as the run transformed it
+    assert info["dt"] == 1.0 and info["frame"]["rate_at"] == "center"
+    nmea = shared_voyage / "openrvdas_NBP1406_s330-2014-08-01.nmea"
+    metrics = estimate.run(_compose("estimate", [f"model_uri={info['alias_uri']}", f"tracking.uri={uri}", "source.kind=file", f"source.path={nmea}",
+                                                 "output.path=e.csv", "log_run=false", "backend=torch"]), tmp_path / "est")
+    assert metrics["nmea/bad_total"] == 0
+    stream = pd.read_csv(tmp_path / "est" / "e.csv")
+    stream["time"] = pd.to_datetime(stream["time"], utc=True).astype("datetime64[ns, UTC]")
+    batch = pd.read_parquet(tmp_path / "voy" / "predictions_test.parquet")
+    batch["time"] = batch["time"].astype("datetime64[ns, UTC]")
+    both = pd.merge_asof(batch.sort_values("time"), stream.sort_values("time"), on="time", direction="nearest", tolerance=pd.Timedelta("50ms"))
+    both = both.dropna(subset=["X"])
+    assert len(both) >= 0.95 * len(batch)  # all but the last (window-1)/2 fixes of the log
+    from pine.metrics import r2_score
+
+    for f in "XYN":  # the same up to the resampling of jittered logger times (ms) inside the rate window
+        scale = np.abs(both[f"{f}_pine"]).max()
+        assert np.max(np.abs(both[f] - both[f"{f}_pine"])) <= 1e-2 * scale, f
+        assert r2_score(both[f"{f}_pine"].to_numpy(), both[f].to_numpy()) > 0.999, f

@@ -15,6 +15,7 @@ first fix.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -50,6 +51,10 @@ class FrameSpec:
     psi0_deg: float | None = None  # reference heading [deg]: the first fix is unwrapped onto the training branch
     heading: str = "true_north"  # true_north: psi = HDG | grid: psi = HDG + meridian convergence (voyage.heading)
     rot: str = "field"  # field: r from ROT (heading rate where absent) | heading: r from the heading always (voyage r_source)
+    rate_window: int = 2  # stream heading rate: least-squares polynomial over the last rate_window fixes, slope at the newest
+    rate_order: int = 1  # (2, 1) = backward difference; the voyage stage's savgol uses (window, order)
+    rate_at: str = "newest"  # newest: slope at the newest fix (no delay) | center: at the window centre, as the voyage
+    # stage's Savitzky-Golay heading rate: with rot=heading every state then leaves (rate_window - 1) / 2 fixes late
 
     def __post_init__(self):
         if self.origin not in ("absolute", "first"):
@@ -58,15 +63,22 @@ class FrameSpec:
             raise ValueError(f"frame.heading={self.heading!r}: choose true_north or grid")
         if self.rot not in ("field", "heading"):
             raise ValueError(f"frame.rot={self.rot!r}: choose field or heading")
+        self.rate_window, self.rate_order = int(self.rate_window), int(self.rate_order)
+        if self.rate_at not in ("newest", "center"):
+            raise ValueError(f"frame.rate_at={self.rate_at!r}: choose newest or center")
+        if self.rate_window < 2 or not 1 <= self.rate_order < self.rate_window:
+            raise ValueError(f"frame.rate_window={self.rate_window}, rate_order={self.rate_order}: need window >= 2 and 1 <= order < window")
 
     def to_dict(self) -> dict:
-        return {"origin": self.origin, "crs": self.crs, "psi0_deg": self.psi0_deg, "heading": self.heading, "rot": self.rot}
+        return {"origin": self.origin, "crs": self.crs, "psi0_deg": self.psi0_deg, "heading": self.heading, "rot": self.rot,
+                "rate_window": self.rate_window, "rate_order": self.rate_order, "rate_at": self.rate_at}
 
     @classmethod
     def from_dict(cls, d: Mapping | None) -> "FrameSpec":
         d = dict(d or {})
         return cls(origin=d.get("origin") or "absolute", crs=d.get("crs"), psi0_deg=d.get("psi0_deg"), heading=d.get("heading") or "true_north",
-                   rot=d.get("rot") or "field")
+                   rot=d.get("rot") or "field", rate_window=int(d.get("rate_window") or 2), rate_order=int(d.get("rate_order") or 1),
+                   rate_at=d.get("rate_at") or "newest")
 
 
 def _unwrap_start(psi0: float, ref_deg: float | None) -> float:
@@ -112,6 +124,13 @@ def states_from_log(log: pd.DataFrame, spec: FrameSpec, source: str = "<request>
     return pd.DataFrame({"t": t, "u": np.asarray(u, float), "v": np.asarray(v, float), "r": r, "x": x, "y": y, "psi": psi})
 
 
+def _causal_slope(t: np.ndarray, psi: np.ndarray, order: int) -> float:
+    """Slope at the newest sample of the least-squares polynomial of ``order`` through (t, psi) (causal)."""
+    tau = t - t[-1]
+    coef = np.polynomial.polynomial.polyfit(tau, psi - psi[-1], min(order, len(t) - 1))
+    return float(coef[1])
+
+
 class StreamFrame:
     """One fix at a time: :meth:`push` (Fix) -> state dict (t, u, v, r, x, y, psi), or None for the first fix
     when the yaw rate must come from the heading (it needs two fixes)."""
@@ -122,11 +141,16 @@ class StreamFrame:
         self._crs = spec.crs
         self._origin: tuple[float, float] | None = None
         self._prev: tuple[float, float] | None = None  # (t, psi) of the previous fix
+        self._recent: deque = deque(maxlen=spec.rate_window)  # (t, psi) of the last fixes, for the heading rate
+        self._delayed = spec.rot == "heading" and spec.rate_at == "center" and spec.rate_window > 2
+        self._states: deque = deque(maxlen=spec.rate_window)  # rate_at=center: the states waiting for their centred rate
         self._psi: float | None = None  # last unwrapped heading [rad]
 
     def reset(self) -> None:
-        """Forget the previous fix (after a gap): the heading unwrap and the origin stay."""
+        """Forget the previous fixes (after a gap): the heading unwrap and the origin stay."""
         self._prev = None
+        self._recent.clear()
+        self._states.clear()
 
     def push(self, fix) -> dict | None:
         x, y, crs = self._frames.project(np.array([fix.lat]), np.array([fix.lon]), crs=self._crs)
@@ -147,13 +171,32 @@ class StreamFrame:
         else:  # the shortest turn from the last heading, as np.unwrap does along a log
             psi = self._psi + ((hdg_psi - self._psi + math.pi) % (2 * math.pi) - math.pi)
         self._psi = psi
+        if self._recent and fix.time <= self._recent[-1][0]:
+            self._recent.clear()  # time went back: start the rate window again
+            self._states.clear()
+        self._recent.append((fix.time, psi))
+        state = {"t": float(fix.time), "u": float(np.asarray(u)[0]), "v": float(np.asarray(v)[0]), "x": x, "y": y, "psi": float(psi)}
+        if self._delayed:
+            self._states.append(state)
+            if len(self._states) < self.spec.rate_window:
+                return None
+            c = len(self._states) // 2
+            t_w, psi_w = (np.array(col, dtype=float) for col in zip(*self._recent))
+            coef = np.polynomial.polynomial.polyfit(t_w - t_w[c], psi_w - psi_w[c], self.spec.rate_order)
+            return {**self._states[c], "r": float(coef[1])}
         if self.spec.rot == "field" and fix.rot is not None and math.isfinite(fix.rot):
             r = float(self._frames.rot_to_r(fix.rot))
-        elif self._prev is not None and fix.time > self._prev[0]:
-            r = (psi - self._prev[1]) / (fix.time - self._prev[0])
+        elif len(self._recent) >= 2:
+            r = self._heading_rate()
         else:
             r = None
         self._prev = (fix.time, psi)
         if r is None:
             return None
-        return {"t": float(fix.time), "u": float(np.asarray(u)[0]), "v": float(np.asarray(v)[0]), "r": float(r), "x": x, "y": y, "psi": float(psi)}
+        return {**state, "r": float(r)}
+
+    def _heading_rate(self) -> float:
+        t, psi = (np.array(c, dtype=float) for c in zip(*self._recent))
+        if len(t) == 2:
+            return float((psi[1] - psi[0]) / (t[1] - t[0]))
+        return _causal_slope(t, psi, self.spec.rate_order)

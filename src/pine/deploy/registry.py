@@ -167,7 +167,13 @@ def frame_for(model, frame_cfg: Mapping | None, params: Mapping | None = None) -
         psi0 = float(np.degrees(mean[names.index("psi")]))
     heading = frame_cfg.get("heading") or (params["voyage.heading"] if real(params.get("voyage.heading")) else "true_north")
     rot = frame_cfg.get("rot") or ("heading" if params.get("tag.pine.r_source") == "heading" else "field")
-    return FrameSpec(origin=origin, crs=crs, psi0_deg=psi0, heading=heading, rot=rot).to_dict()
+    window, order, at = 2, 1, "newest"
+    if params.get("voyage.heading_rate.method") == "savgol":  # the voyage stage's smoothing, centred as in training
+        window, order, at = int(float(params.get("voyage.heading_rate.window", 11))), int(float(params.get("voyage.heading_rate.order", 2))), "center"
+    window = int(frame_cfg.get("rate_window") or window)
+    order = int(frame_cfg.get("rate_order") or order)
+    at = frame_cfg.get("rate_at") or at
+    return FrameSpec(origin=origin, crs=crs, psi0_deg=psi0, heading=heading, rot=rot, rate_window=window, rate_order=order, rate_at=at).to_dict()
 
 
 def example_states(model, n: int = 5) -> pd.DataFrame:

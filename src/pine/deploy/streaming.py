@@ -117,6 +117,7 @@ class StreamingEstimator:
         self._prev: dict | None = None
         self._t0: float | None = None
         self._k = 0
+        self._last_fix_t: float | None = None
         self.on_estimate = on_estimate
         self.stats = StreamStats()
 
@@ -127,14 +128,16 @@ class StreamingEstimator:
     def push_fix(self, fix) -> list[tuple[float, float, float, float]]:
         """Consume one fix; return the estimates (t, X, Y, N) it completes (0, 1 or a few)."""
         self.stats.fixes += 1
+        if self._last_fix_t is not None and self.max_gap_s is not None and fix.time - self._last_fix_t > self.max_gap_s:
+            self.stats.gaps += 1  # no states invented across a hole: the grid, the history and the heading rate restart
+            self._restart()
+            self.frame.reset()
+            self._prev = None
+        self._last_fix_t = fix.time
         state = self.frame.push(fix)
         if state is None:
             return []
         prev, self._prev = self._prev, state
-        if prev is not None and self.max_gap_s is not None and state["t"] - prev["t"] > self.max_gap_s:
-            self.stats.gaps += 1
-            self._restart()
-            prev = None
         if self.dt is None:
             return [self._estimate(state)]
         if self._t0 is None:  # the grid t0 + k dt starts at the first state (or the first after a gap)

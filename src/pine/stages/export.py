@@ -128,5 +128,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
     print(f"registered {name} version {reg['version']}" + (f" as {reg['alias_uri']}" if reg["alias_uri"] else "") + f" (from {prov.get('run_id') or prov.get('path')})")
     if onnx_path:
         print(f"ONNX: {onnx_path}  (onnxruntime vs torch: max relative error {metrics['onnx/max_rel_err']:.2e})")
-    print(f"serve it:  MLFLOW_TRACKING_URI={mlflow.get_tracking_uri()} mlflow models serve -m {reg['alias_uri'] or reg['registered_uri']} --env-manager local -h 127.0.0.1 -p 5001")
+    import sys
+
+    print(f"serve it:  PATH={Path(sys.executable).parent}:$PATH MLFLOW_TRACKING_URI={mlflow.get_tracking_uri()} mlflow models serve -m {reg['alias_uri'] or reg['registered_uri']} --env-manager local -h 127.0.0.1 -p 5001")
     return {**metrics, "model_uri": reg["alias_uri"] or reg["registered_uri"]}
