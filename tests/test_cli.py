@@ -25,7 +25,7 @@ def test_usage_lists_every_stage(capsys):
 
 def test_simulate_help_and_cfg_job():
     res = _pine("simulate", "--help")
-    assert res.returncode == 0 and "ship: kass" in res.stdout
+    assert res.returncode == 0 and "== Configuration groups ==" in res.stdout and "name: kass" in res.stdout
     res = _pine("simulate", "--cfg", "job", "ship=kvlcc2", "maneuver=zigzag_20_20")
     assert res.returncode == 0, res.stderr
     assert "delta_deg: 20" in res.stdout and "name: kvlcc2" in res.stdout
