@@ -117,7 +117,14 @@ def states_from_log(log: pd.DataFrame, spec: FrameSpec, source: str = "<request>
     gap = ~np.isfinite(r)
     if gap.any():  # yaw rate from the heading where no ROT was logged (as the voyage stage fills it)
         if len(t) > 1 and np.all(np.diff(t) > 0):
-            r_hdg = np.gradient(psi, t, edge_order=2 if len(t) > 2 else 1)
+            dt = float(np.median(np.diff(t)))
+            if spec.rate_window > 2 and len(t) >= spec.rate_window and np.allclose(np.diff(t), dt, rtol=1e-3):
+                from pine.physics import time_derivative  # the voyage stage's Savitzky-Golay heading rate
+
+                window = spec.rate_window if spec.rate_window % 2 else spec.rate_window + 1
+                r_hdg = time_derivative(psi, dt, "savgol", window, spec.rate_order)
+            else:
+                r_hdg = np.gradient(psi, t, edge_order=2 if len(t) > 2 else 1)
         else:
             raise ValueError(f"{source}: column 'rot' is missing and 'time' does not increase: the yaw rate cannot come from the heading")
         r = np.where(gap, r_hdg, r)
