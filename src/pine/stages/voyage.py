@@ -302,11 +302,23 @@ def run_voyage(cfg: DictConfig, out: Path) -> dict:
     return metrics
 
 
+def _break_gaps(tab: pd.DataFrame, gap_s: float) -> pd.DataFrame:
+    """A NaN row inside every time gap longer than ``gap_s``, so a line plot does not bridge the gap."""
+    t = tab["t"].to_numpy()
+    idx = np.flatnonzero(np.diff(t) > gap_s)
+    if not len(idx):
+        return tab
+    filler = pd.DataFrame({c: np.nan for c in tab.columns}, index=range(len(idx)))
+    filler["t"] = t[idx] + 0.5 * np.diff(t)[idx]
+    return pd.concat([tab, filler]).sort_values("t", kind="stable").reset_index(drop=True)
+
+
 def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, out: Path) -> None:
-    hours = lambda tab: tab.assign(t=tab["t"].to_numpy() / 3600.0)  # noqa: E731
+    gap = 3.0 * float(cfg.voyage.dt)
+    step = max(1, len(states) // 20000)  # 66 h at 1 s: thin the lines, not the data
+    hours = lambda tab: _break_gaps(tab.reset_index(drop=True), gap * step).assign(t=lambda d: d["t"].to_numpy() / 3600.0)  # noqa: E731
     label = getattr(ship, "label", None) or ship.name
     name = cfg.data.get("name", "voyage")
-    step = max(1, len(states) // 20000)  # 66 h at 1 s: thin the lines, not the data
     fig = plots.states_figure({"voyage": hours(states.iloc[::step][["t", "u", "v", "r", "psi"]]), "train": hours(train_piece.iloc[::step][["t", "u", "v", "r", "psi"]]),
                                "test": hours(test.iloc[::step][["t", "u", "v", "r", "psi"]])}, f"{label}: transformed states ({name})")
     fig.axes[-1].set_xlabel("t [h since the first fix]")
@@ -315,7 +327,7 @@ def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, out: Pa
     fig = plots.loss_figure({"PINE(L_p+L_d)": fit.history}, f"{label}: training loss ({name})")
     fig.savefig(out / "fig8_loss.png", dpi=110)
     tracking.log_figure(fig, "fig8_loss.png")
-    sub = test.iloc[:: max(1, len(test) // 20000)]
+    sub = _break_gaps(test.iloc[:: max(1, len(test) // 20000)].reset_index(drop=True), gap * max(1, len(test) // 20000))
     est = {"EKF": {f: sub[f"{f}_ekf"].to_numpy() for f in FORCES}}
     if "X_rts" in sub:
         est["EKF+RTS"] = {f: sub[f"{f}_rts"].to_numpy() for f in FORCES}
