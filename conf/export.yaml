@@ -10,7 +10,7 @@ source:
   stage: simulation      # else: the latest FINISHED run of this stage (simulation | voyage | finetune)
   experiment: null       # restrict the search to this experiment (null: all)
   model_key: pine_lp_ld  # which model of a stage run: pine_lp_ld (PINE(L_p+L_d)) or pine_lp
-name: null               # registered model name; null = pine-<ship name>, e.g. pine-kass
+name: null               # registered model name; null = pine-<ship> (simulation runs, paths), pine-<ship>-<stage> otherwise (pine-kass-voyage)
 alias: champion          # alias set on the new version (null: none)
 dt: null                 # model sample time [s] for the stream; null = the training run's (voyage.dt / simulator.dt)
 frame:                   # raw voyage fields -> states (pine.deploy.frame)

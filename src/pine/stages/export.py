@@ -92,7 +92,9 @@ def run(cfg: DictConfig, out: Path) -> dict:
     model_dir, prov = registry.fetch_model(source, out / "pine_model")
     params = registry.source_config(prov)
     model = PineModel.load(model_dir)
-    name = cfg.get("name") or f"pine-{model.ship.get('name') or 'model'}"
+    stage = prov.get("stage")
+    # pine-<ship> for paper sec. 3 models; pine-<ship>-<stage> otherwise, so a voyage model never takes a simulation model's alias
+    name = cfg.get("name") or f"pine-{model.ship.get('name') or 'model'}" + (f"-{stage}" if stage and stage != "simulation" else "")
     deploy = {"frame": registry.frame_for(model, _plain(cfg.get("frame")), params), "dt": registry.dt_for(model, params, cfg.get("dt")),
               "provenance": prov, "ship": model.ship, "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     config_text = yaml.safe_dump(unflatten(params), sort_keys=True) if params else None
