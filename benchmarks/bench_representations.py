@@ -3,7 +3,7 @@ real EKF labels, default trainer (3000 epochs). Prints one Markdown row per vari
 
 Usage: .venv/bin/python benchmarks/bench_representations.py SENSORS [variant ...]
   SENSORS: ideal | realistic (realistic uses physics=savgol); variant: "k=v,k=v" over model.* keys plus
-  lambda_d, lr, epochs, window (savgol), e.g. "inputs=nondim,rudder=true,activation=relu,lambda_d=1".
+  lambda_d, lr, epochs, window and order (savgol), e.g. "inputs=nondim,rudder=true,activation=relu,lambda_d=1".
 """
 
 from __future__ import annotations
@@ -62,8 +62,8 @@ def main(sensors: str, variants: list[str]) -> None:
                     c.loss.lambda_d = float(v)
                 elif k == "epochs":
                     c.trainer.epochs = int(v)
-                elif k == "window":
-                    c.physics.window = int(v)
+                elif k in ("window", "order"):
+                    c.physics[k] = int(v)
                 else:
                     c.model[k] = int(v) if isinstance(v, str) and v.isdigit() else v
         t0 = time.perf_counter()

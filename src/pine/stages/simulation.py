@@ -128,6 +128,17 @@ def table3(metrics: dict, split: str = "test") -> str:
     return "\n".join(rows)
 
 
+def _save_figure(fig, path: Path) -> None:
+    """Write the PNG into the run dir and log that same file as an artifact of the active run."""
+    import matplotlib.pyplot as plt
+    import mlflow
+
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    if mlflow.active_run() is not None:
+        mlflow.log_artifact(str(path))
+
+
 def _log_inputs(data: SimulationData) -> None:
     import mlflow
 
@@ -180,8 +191,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
                 tab = data.train_full
                 fig = plots.forces_figure(tab["t"].to_numpy(), _truth(tab), {"EKF": {f: tab[f"{f}_ekf"].to_numpy() for f in FORCES}},
                                           f"Fig. 4: EKF force estimates, training run ({data.meta['train'].get('source', '')})")
-                fig.savefig(out / "fig4_ekf_train.png", dpi=110)
-                tracking.log_figure(fig, "fig4_ekf_train.png")
+                _save_figure(fig, out / "fig4_ekf_train.png")
         metrics = dict(data.metrics)
         runs = {"pine_lp": with_lambda_d(cfg, 0.0), "pine_lp_ld": cfg}
         fits: dict[str, FitResult] = {}
@@ -225,16 +235,13 @@ def run(cfg: DictConfig, out: Path) -> dict:
         if figures:
             hist = {METHODS[n]: fits[n].history for n in ("pine_lp", "pine_lp_ld")}
             fig = plots.loss_figure(hist, "Fig. 5: training loss", keys=("train/loss", "val/loss"))
-            fig.savefig(out / "fig5_loss.png", dpi=110)
-            tracking.log_figure(fig, "fig5_loss.png")
+            _save_figure(fig, out / "fig5_loss.png")
             est = {METHODS[n]: preds[n] for n in preds}
             fig = plots.forces_figure(data.test["t"].to_numpy(), truth, est, f"Fig. 6: force estimates, test run ({data.meta['test'].get('source', '')})")
-            fig.savefig(out / "fig6_test.png", dpi=110)
-            tracking.log_figure(fig, "fig6_test.png")
+            _save_figure(fig, out / "fig6_test.png")
             if truth is not None:
                 fig = plots.parity_figure(truth, est, "Parity, test run")
-                fig.savefig(out / "parity_test.png", dpi=110)
-                tracking.log_figure(fig, "parity_test.png")
+                _save_figure(fig, out / "parity_test.png")
         metrics["time/total_s"] = time.perf_counter() - t_start
         tracking.write_metrics_json(metrics, out)
         mlflow.set_tag("pine.run_dir", str(out.resolve()))
