@@ -2,7 +2,7 @@
 epochs: 3000
 val_every: 50           # validation (and search callbacks) every K epochs and at the last epoch
 history_every: 1        # record train/loss... every N epochs (MLflow per-epoch curves)
-progress_bar: false     # the Lightning bar, for a person at a terminal
+progress_bar: auto      # auto: the Lightning bar when stderr is a terminal (a person), off otherwise (tests, logs)
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true

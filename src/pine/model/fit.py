@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -90,6 +91,7 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
     MLflow run, the per-epoch history and the final metrics are logged to it.
     """
     import lightning as L
+    from lightning.pytorch.callbacks import TQDMProgressBar
 
     mc, lc, tc = _plain(model_cfg), _plain(loss_cfg), _plain(trainer_cfg)
     lambda_d, lambda_p = float(lc.get("lambda_d", 1.0)), float(lc.get("lambda_p", 1.0))
@@ -133,9 +135,12 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
     net = build_network(len(spec.names), int(mc.get("hidden_layers", 5)), int(mc.get("width", 15)), mc.get("activation", "tanh"), skip=bool(mc.get("skip", False)))
     module = PineLightning(net, _optimizer_factory(tc), lambda_d, lambda_p, epochs, val_every, val_data, callbacks, int(tc.get("history_every", 1)))
     loader = torch.utils.data.DataLoader(RepeatBatch(batch), batch_size=None, collate_fn=lambda b: b)
+    bar = tc.get("progress_bar", "auto")
+    bar = sys.stderr.isatty() if bar == "auto" else bool(bar)
     trainer = L.Trainer(
         accelerator="cpu", devices=1, max_epochs=1, max_steps=epochs, logger=False, enable_checkpointing=False,
-        enable_progress_bar=bool(tc.get("progress_bar", False)), enable_model_summary=False, num_sanity_val_steps=0,
+        enable_progress_bar=bar, callbacks=[TQDMProgressBar(refresh_rate=max(1, epochs // 100))] if bar else None,
+        enable_model_summary=False, num_sanity_val_steps=0,
         limit_val_batches=0, inference_mode=False, deterministic=False, log_every_n_steps=max(epochs, 1),
     )
     t0 = time.perf_counter()
