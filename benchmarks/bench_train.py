@@ -75,7 +75,7 @@ def main(epochs: int = 3000) -> None:
     print(f"  lightning (fit_pine): {t_lightning:7.2f} s   ({1e3 * t_lightning / epochs:.2f} ms/epoch, includes setup)")
     print(f"  plain torch loop:     {t_plain:7.2f} s   ({1e3 * t_plain / epochs:.2f} ms/epoch, includes setup)")
     print(f"  ratio lightning/plain: {t_lightning / t_plain:.2f}  (target <= 1.5)")
-    print(f"  final train/loss lightning {fit.metrics['train/loss']:.5f}, plain {float(loss):.5f}")
+    print(f"  final train/loss lightning {fit.metrics['train/loss']:.5f}, plain {float(loss.detach()):.5f}")
 
 
 if __name__ == "__main__":
