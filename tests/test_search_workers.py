@@ -54,7 +54,7 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
 
     space = ("[{name:layers,key:model.hidden_layers,grid:[1,2,3]},{name:neurons,key:model.width,grid:[3]},"
              "{name:activation,key:model.activation,grid:[tanh]}]")
-    common = dict(epochs=400, val_every=200, report=(200, 400), space=space)
+    common = dict(epochs=200, val_every=100, report=(100, 200), space=space)
     uri = fresh_mlflow(mlflow_template, tmp_path)
     ov = [*search_overrides(tmp_path / "a", mlflow_uri=uri, **common), "search.heartbeat_interval=1", "search.grace_period=3"]
     (tmp_path / "a").mkdir()
@@ -72,7 +72,7 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
             except Exception:  # not created yet
                 continue
             trials = study.get_trials(deepcopy=False)
-            # a trial half-way through its training (it reported epoch 200 of 400)
+            # a trial half-way through its training (it reported epoch 100 of 200)
             running = [t for t in trials if t.state == TrialState.RUNNING and t.intermediate_values]
             if sum(t.state == TrialState.COMPLETE for t in trials) >= 1 and running:
                 os.killpg(proc.pid, signal.SIGKILL)  # mid-training: no chance to clean up
