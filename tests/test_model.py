@@ -51,6 +51,9 @@ def test_feature_representations():
     assert f.shape == (20, 3 + 2 * 3) and h.columns[-1] == "t"
     np.testing.assert_allclose(f[5:, 3], 0.1, rtol=1e-9)  # du by backward difference
     assert f[0, 3] == 0.0  # no past: rate 0
+    body = FeatureSpec("no_positions", history=1, history_frame="body").features(tab)
+    np.testing.assert_allclose(body[5:, 3], 0.1 - tab.v[5:] * tab.r[5:], rtol=1e-9)  # du - v r
+    np.testing.assert_allclose(body[5:, 4], 0.2 + tab.u[5:] * tab.r[5:], rtol=1e-9)  # dv + u r
     with pytest.raises(FeatureError, match="'delta'"):
         FeatureSpec("paper", rudder=True).features(tab.drop(columns="delta"), "f.parquet")
     with pytest.raises(ValueError, match="model.inputs"):
