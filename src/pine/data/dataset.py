@@ -20,23 +20,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pine.errors import InputError
+
 STATE_COLUMNS = ["u", "v", "r", "x", "y", "psi"]
 FORCE_COLUMNS = ["X", "Y", "N"]
 OPTIONAL_COLUMNS = ["delta", "n", *FORCE_COLUMNS, "X_ekf", "Y_ekf", "N_ekf"]
 _META_KEY = b"pine"
 
 
-class DatasetError(ValueError):
+class DatasetError(InputError):
     """A dataset breaks the contract. The message names the file, the column and the row."""
-
-    def __init__(self, source: str, message: str, column: str | None = None, row: int | None = None):
-        where = [f"file {source}"]
-        if column is not None:
-            where.append(f"column {column!r}")
-        if row is not None:
-            where.append(f"row {row}")
-        super().__init__(f"{', '.join(where)}: {message}")
-        self.source, self.column, self.row = source, column, row
 
 
 def _sidecar(path: Path) -> Path:

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import copy
 import logging
-import time
-import warnings
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -23,7 +21,6 @@ import torch
 from pine.model import FitResult, PineModel
 from pine.model import fit as fitmod
 from pine.model.features import FORCES, FeatureSpec, force_scale, speed, stack_forces
-from pine.model.module import PineLightning, RepeatBatch
 
 log = logging.getLogger("pine.finetune")
 
@@ -44,8 +41,6 @@ def finetune_pine(base: PineModel, train: pd.DataFrame, val: pd.DataFrame, ship,
     output statistics, prime-system and ship-independent, stay); ``auto`` refits only when some target feature
     lies far outside the base's training range (:func:`inputs_out_of_range`), as UTM positions do for a
     simulation-trained base. ``result.info["inputs"]`` says which was used."""
-    import lightning as L
-
     lc, tc = fitmod._plain(loss_cfg), fitmod._plain(trainer_cfg)
     lambda_d, lambda_p = float(lc.get("lambda_d", 1.0)), float(lc.get("lambda_p", 1.0))
     epochs, val_every = int(tc.get("epochs", 300)), int(tc.get("val_every", 50))
@@ -65,11 +60,7 @@ def finetune_pine(base: PineModel, train: pd.DataFrame, val: pd.DataFrame, ship,
         fitted = Normalization.fit(f_tr, np.zeros((len(f_tr), 3)), norm.outputs, norm.U_floor)
         norm.in_mean, norm.in_std = fitted.in_mean, fitted.in_std
         log.info("fine-tuning with the input standardization refitted on the target data (%s)", f"far outside the base: {far}" if far else "finetune.inputs=refit")
-    if lambda_d > 0:
-        for name, tab in (("train", train), ("val", val)):
-            missing = [c for c in fitmod.EKF_COLUMNS if c not in tab.columns]
-            if missing:
-                raise ValueError(f"{name} table: column {missing[0]!r} (EKF pseudo-label) is needed when loss.lambda_d > 0")
+    fitmod.require_labels(train, val, lambda_d)
     t32 = lambda a: None if a is None else torch.as_tensor(np.asarray(a, dtype=np.float32))  # noqa: E731
 
     def prepare(tab: pd.DataFrame, name: str):
@@ -89,18 +80,7 @@ def finetune_pine(base: PineModel, train: pd.DataFrame, val: pd.DataFrame, ship,
     torch.manual_seed(int(seed))
     net = copy.deepcopy(base.net)
     net.train()
-    module = PineLightning(net, fitmod._optimizer_factory(tc), lambda_d, lambda_p, epochs, val_every, val_data, callbacks, int(tc.get("history_every", 1)))
-    loader = torch.utils.data.DataLoader(RepeatBatch((x_tr, p_tr, e_tr)), batch_size=None, collate_fn=lambda b: b)
-    trainer = L.Trainer(accelerator="cpu", devices=1, max_epochs=1, max_steps=epochs, logger=False, enable_checkpointing=False,
-                        enable_progress_bar=bool(tc.get("progress_bar", False)), enable_model_summary=False, num_sanity_val_steps=0,
-                        limit_val_batches=0, inference_mode=False, deterministic=False, log_every_n_steps=max(epochs, 1))
-    t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger).*")
-        fitmod._quiet_lightning()
-        trainer.fit(module, train_dataloaders=loader)
-    wall = time.perf_counter() - t0
-    net.eval()
+    module, wall = fitmod.train_full_batch(net, tc, lambda_d, lambda_p, epochs, val_every, val_data, callbacks, (x_tr, p_tr, e_tr))
     metrics = dict(module.last_val)
     metrics["train/loss"] = module.history["train/loss"][-1][1]
     metrics["train/wall_s"] = wall

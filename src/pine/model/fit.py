@@ -90,9 +90,6 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
     state at epoch e of a long run is the state of an e-epoch run). With ``log_to_mlflow`` and an active
     MLflow run, the per-epoch history and the final metrics are logged to it.
     """
-    import lightning as L
-    from lightning.pytorch.callbacks import TQDMProgressBar
-
     mc, lc, tc = _plain(model_cfg), _plain(loss_cfg), _plain(trainer_cfg)
     lambda_d, lambda_p = float(lc.get("lambda_d", 1.0)), float(lc.get("lambda_p", 1.0))
     epochs, val_every = int(tc.get("epochs", 3000)), int(tc.get("val_every", 50))
@@ -102,11 +99,7 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
     spec = FeatureSpec(inputs=mc.get("inputs", "paper"), rudder=bool(mc.get("rudder", False)), history=int(mc.get("history", 0)),
                        history_stride=int(mc.get("history_stride", 1)), L=sd["L"], history_frame=str(mc.get("history_frame", "rates")))
     outputs, U_floor = mc.get("outputs", "prime"), float(mc.get("U_floor", 0.5))
-    if lambda_d > 0:
-        for name, tab in (("train", train), ("val", val)):
-            missing = [c for c in EKF_COLUMNS if c not in tab.columns]
-            if missing:
-                raise ValueError(f"{name} table: column {missing[0]!r} (EKF pseudo-label) is needed when loss.lambda_d > 0; run the EKF first or set loss.lambda_d=0")
+    require_labels(train, val, lambda_d)
 
     def prepare(tab: pd.DataFrame, name: str):
         feats = spec.features(tab, f"{name} table")
@@ -133,6 +126,41 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
     torch.manual_seed(int(seed))
     np.random.seed(int(seed) % 2**32)
     net = build_network(len(spec.names), int(mc.get("hidden_layers", 5)), int(mc.get("width", 15)), mc.get("activation", "tanh"), skip=bool(mc.get("skip", False)))
+    module, wall = train_full_batch(net, tc, lambda_d, lambda_p, epochs, val_every, val_data, callbacks, batch)
+    metrics = dict(module.last_val)
+    metrics["train/loss"] = module.history["train/loss"][-1][1]
+    metrics["train/wall_s"] = wall
+    info = {"epochs": epochs, "lambda_d": lambda_d, "lambda_p": lambda_p, "seed": int(seed), "n_train": len(train), "n_val": len(val),
+            "physics": _plain(physics_cfg) or {"derivative": "central"}}
+    model = PineModel(spec, norm, {"hidden_layers": int(mc.get("hidden_layers", 5)), "width": int(mc.get("width", 15)), "activation": mc.get("activation", "tanh"),
+                                   "skip": bool(mc.get("skip", False))},
+                      sd, net=net, info=info)
+    result = FitResult(model, module.history, metrics, wall, info)
+    if log_to_mlflow:
+        log_history(result)
+    log.info("trained PINE (lambda_d=%g) %d epochs in %.1f s: %s", lambda_d, epochs, wall,
+             {k: round(v, 4) for k, v in metrics.items() if k.startswith("val/") and ("nrmse" in k or k == "val/loss")})
+    return result
+
+
+def require_labels(train: pd.DataFrame, val: pd.DataFrame, lambda_d: float) -> None:
+    """L_d (eq. 14) needs the EKF pseudo-labels in both tables."""
+    if lambda_d > 0:
+        for name, tab in (("train", train), ("val", val)):
+            missing = [c for c in EKF_COLUMNS if c not in tab.columns]
+            if missing:
+                raise ValueError(f"{name} table: column {missing[0]!r} (EKF pseudo-label) is needed when loss.lambda_d > 0; run the EKF first or set loss.lambda_d=0")
+
+
+def train_full_batch(net, trainer_cfg: Mapping, lambda_d: float, lambda_p: float, epochs: int, val_every: int, val_data: dict,
+                     callbacks: Sequence[Callable[[int, dict], None]], batch: tuple) -> tuple[PineLightning, float]:
+    """Run the Lightning loop: one full-batch Adam step per epoch on whole tensors ``batch`` =
+    (x, F_phys, F_ekf or None), validation inside the module every ``val_every`` epochs, no checkpoints.
+    Returns (module with its history and last validation, wall time [s]); the network is left in eval mode."""
+    import lightning as L
+    from lightning.pytorch.callbacks import TQDMProgressBar
+
+    tc = trainer_cfg
     module = PineLightning(net, _optimizer_factory(tc), lambda_d, lambda_p, epochs, val_every, val_data, callbacks, int(tc.get("history_every", 1)))
     loader = torch.utils.data.DataLoader(RepeatBatch(batch), batch_size=None, collate_fn=lambda b: b)
     bar = tc.get("progress_bar", "auto")
@@ -150,20 +178,7 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
         trainer.fit(module, train_dataloaders=loader)
     wall = time.perf_counter() - t0
     net.eval()
-    metrics = dict(module.last_val)
-    metrics["train/loss"] = module.history["train/loss"][-1][1]
-    metrics["train/wall_s"] = wall
-    info = {"epochs": epochs, "lambda_d": lambda_d, "lambda_p": lambda_p, "seed": int(seed), "n_train": len(train), "n_val": len(val),
-            "physics": _plain(physics_cfg) or {"derivative": "central"}}
-    model = PineModel(spec, norm, {"hidden_layers": int(mc.get("hidden_layers", 5)), "width": int(mc.get("width", 15)), "activation": mc.get("activation", "tanh"),
-                                   "skip": bool(mc.get("skip", False))},
-                      sd, net=net, info=info)
-    result = FitResult(model, module.history, metrics, wall, info)
-    if log_to_mlflow:
-        log_history(result)
-    log.info("trained PINE (lambda_d=%g) %d epochs in %.1f s: %s", lambda_d, epochs, wall,
-             {k: round(v, 4) for k, v in metrics.items() if k.startswith("val/") and ("nrmse" in k or k == "val/loss")})
-    return result
+    return module, wall
 
 
 def _quiet_lightning():

@@ -39,6 +39,8 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 
+from pine.errors import InputError
+
 log = logging.getLogger("pine.voyage")
 
 LOG_COLUMNS = ["time", "lat", "lon", "sog", "cog", "hdg", "rot"]
@@ -51,17 +53,8 @@ DMA_COLUMNS = {"time": "# Timestamp", "lat": "Latitude", "lon": "Longitude", "so
 DMA_TIME_FORMAT = "%d/%m/%Y %H:%M:%S"
 
 
-class VoyageInputError(ValueError):
+class VoyageInputError(InputError):
     """A voyage input cannot be used. The message names the file and the cause (and the row/column if known)."""
-
-    def __init__(self, source: str, message: str, column: str | None = None, row: int | None = None):
-        where = [f"file {source}"]
-        if column is not None:
-            where.append(f"column {column!r}")
-        if row is not None:
-            where.append(f"row {row}")
-        super().__init__(f"{', '.join(where)}: {message}")
-        self.source, self.column, self.row = source, column, row
 
 
 @dataclass

@@ -1,0 +1,16 @@
+"""Errors about user input that name where the problem is: the file, the column and the row."""
+
+from __future__ import annotations
+
+
+class InputError(ValueError):
+    """An input cannot be used. The message reads ``file F, column 'c', row k: cause`` (column/row when known)."""
+
+    def __init__(self, source: str, message: str, column: str | None = None, row: int | None = None):
+        where = [f"file {source}"]
+        if column is not None:
+            where.append(f"column {column!r}")
+        if row is not None:
+            where.append(f"row {row}")
+        super().__init__(f"{', '.join(where)}: {message}")
+        self.source, self.column, self.row = source, column, row
