@@ -1,34 +1,13 @@
-"""pine simulate: one MMG maneuver -> contract dataset with exact forces, zigzag figures, Fig. 3."""
+"""pine simulate: one MMG maneuver -> contract dataset with exact forces, zigzag figures, Fig. 3. Logic in pine.stages.simulate."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import hydra
-from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from pipelines import CONF_DIR
-from pine import plots, tracking
-from pine.data import write_dataset
-from pine.runtime import log, run_dir
-from pine.simulator import simulate_dataset
-
-
-def run(cfg: DictConfig, out: Path) -> dict:
-    """The stage on a composed config, writing into ``out``. Returns the metrics."""
-    ship, maneuver, sensors = instantiate(cfg.ship), instantiate(cfg.maneuver), instantiate(cfg.sensors)
-    with tracking.stage_run(cfg, "simulate", run_name=f"{ship.name}-{maneuver.name}-{sensors.name}"):
-        table, meta, metrics, _ = simulate_dataset(ship, maneuver, sensors, OmegaConf.to_container(cfg.simulator, resolve=True))
-        path = write_dataset(table, Path(out) / cfg.output, meta)
-        tracking.write_metrics_json(metrics, out)
-        import mlflow
-
-        mlflow.log_artifact(str(path), "data")
-        if cfg.figure:
-            tracking.log_figure(plots.states_figure({maneuver.name: table}, f"{meta['ship_label']} {maneuver.name} ({sensors.name})"), "fig3_states.png")
-        log.info("wrote %s (%d samples); %s", path, len(table), {k: round(v, 3) for k, v in metrics.items() if "overshoot" in k and "time" not in k})
-    return metrics
+from pine.runtime import run_dir
+from pine.stages.simulate import run
 
 
 @hydra.main(config_path=CONF_DIR, config_name="simulate", version_base="1.3")

@@ -15,7 +15,7 @@ SHORT = ["maneuver.duration=200"]
 
 @pytest.mark.slow
 def test_pine_ekf_on_simulated_and_on_a_file(compose, tracking_overrides, mlflow_uri, tmp_path):
-    from pipelines import ekf as stage
+    from pine.stages import ekf as stage
 
     cfg = compose("ekf", [*SHORT, "ekf.smoother=rts", "sensors=realistic", *tracking_overrides])
     out1 = tmp_path / "sim"
@@ -47,7 +47,7 @@ def test_pine_ekf_on_simulated_and_on_a_file(compose, tracking_overrides, mlflow
 
 def test_pine_ekf_bad_dataset_is_a_contract_error(compose, tracking_overrides, tmp_path):
     from pine.data import DatasetError
-    from pipelines import ekf as stage
+    from pine.stages import ekf as stage
 
     bad = tmp_path / "bad.csv"
     bad.write_text("t,u,v,r,x,y\n0,1,0,0,0,0\n1,1,0,0,1,0\n2,1,0,0,2,0\n")
@@ -60,8 +60,8 @@ def test_pine_ekf_bad_dataset_is_a_contract_error(compose, tracking_overrides, t
 def test_pine_ekf_tune_resumes_and_writes_a_usable_config(compose, tracking_overrides, mlflow_uri, tmp_path):
     import optuna
 
-    from pipelines import ekf as ekf_stage
-    from pipelines import ekf_tune as stage
+    from pine.stages import ekf as ekf_stage
+    from pine.stages import ekf_tune as stage
 
     over = [*SHORT, "tune.n_trials=4", "tune.params=[Q.u,Q.X.2,Q.Y.2,Q.N.2]", *tracking_overrides]
     m1 = stage.run(compose("ekf_tune", over), tmp_path / "t1")
