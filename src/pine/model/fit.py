@@ -165,6 +165,7 @@ def train_full_batch(net, trainer_cfg: Mapping, lambda_d: float, lambda_p: float
     loader = torch.utils.data.DataLoader(RepeatBatch(batch), batch_size=None, collate_fn=lambda b: b)
     bar = tc.get("progress_bar", "auto")
     bar = sys.stderr.isatty() if bar == "auto" else bool(bar)
+    _quiet_lightning()  # before the Trainer: it announces accelerators and tips when it is built
     trainer = L.Trainer(
         accelerator="cpu", devices=1, max_epochs=1, max_steps=epochs, logger=False, enable_checkpointing=False,
         enable_progress_bar=bar, callbacks=[TQDMProgressBar(refresh_rate=max(1, epochs // 100))] if bar else None,
@@ -174,7 +175,6 @@ def train_full_batch(net, trainer_cfg: Mapping, lambda_d: float, lambda_p: float
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger).*")
-        _quiet_lightning()
         trainer.fit(module, train_dataloaders=loader)
     wall = time.perf_counter() - t0
     net.eval()

@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-import numpy as np
 import pandas as pd
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -252,6 +251,9 @@ def run(cfg: DictConfig, out: Path) -> dict:
     if "physics/test/X/r2" in metrics:
         print("reference, eq. 1-3 by finite differences of the test run's own states (R^2): "
               + "  ".join(f"{f} {metrics[f'physics/test/{f}/r2']:.4f}" for f in FORCES))
+    if cfg.model.get("inputs") == "paper" and not cfg.model.get("history"):
+        print("note: the paper's inputs [u v r x y psi] do not generalize well from the 10/10 to the 20/20 zigzag; "
+              "compare with `pine simulation experiment=sim_recommended` (README, 'PINE model')")
     print(f"\nrun dir: {out.resolve()}   MLflow run {run_id}   total {metrics['time/total_s']:.1f} s")
     print(f"look at the runs:  mlflow ui --backend-store-uri {uri}")
     return metrics
