@@ -13,6 +13,7 @@ search:
   storage: null               # null = sqlite:///<project>/mlruns/optuna.db; or postgresql://user:pw@host:5432/db
   study_name: null            # null = search.name; same name + storage = same study (resume / share)
   seed: 0                     # sampler seed (every trial trains with the base config's own seed)
+  seed_per_worker: true       # TPE/random: salt the seed with the process id, so parallel workers draw different trials
   heartbeat_interval: 10      # s; a worker that stops beating for grace_period s is dead: its trial is re-run
   grace_period: 30            # s
   max_retry: 3                # re-runs of a cell whose worker died

@@ -67,6 +67,11 @@ def _safe_url(url: str) -> str:
 def make_sampler(scfg: DictConfig, params: Sequence[Param]) -> optuna.samplers.BaseSampler:
     kind = str(scfg.sampler)
     seed = scfg.get("seed")
+    if kind != "grid" and seed is not None and scfg.get("seed_per_worker", True):
+        # Workers with one seed would draw the same random start-up trials: salt it with the process id.
+        import os
+
+        seed = (int(seed) * 1_000_003 + os.getpid()) % 2**32
     if kind == "grid":
         return optuna.samplers.GridSampler(grid_space(params), seed=seed)
     if kind == "tpe":
