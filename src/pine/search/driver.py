@@ -376,7 +376,10 @@ def optimize(study: optuna.Study, objective: Objective, scfg: DictConfig, params
                 break
         if budget() is not None:
             n = min(n, budget())
-        study.optimize(objective, n_trials=n, gc_after_trial=False, show_progress_bar=False)
+        # n_trials counts for the whole study: stop when all workers together have finished that many.
+        stop = [] if str(scfg.sampler) == "grid" else [
+            optuna.study.MaxTrialsCallback(int(scfg.n_trials), states=(TrialState.COMPLETE, TrialState.PRUNED))]
+        study.optimize(objective, n_trials=n, gc_after_trial=False, show_progress_bar=False, callbacks=stop)
         done_here += len(study.get_trials(deepcopy=False)) - n_before
 
 
