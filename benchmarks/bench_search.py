@@ -62,12 +62,16 @@ def main() -> int:
     df = pd.read_csv(d / "worker0" / "search_results.csv")
     last = df.sort_values("epochs").groupby("trial").tail(1)
     n = metrics[0]["search/trainings"]
-    print(f"pine search: {'quick 8-cell' if args.quick else 'paper'} grid, {args.epochs} epochs, {args.workers} worker(s), {os.cpu_count()} CPUs")
+    what = "quick 8-cell grid" if args.quick else "paper grid"
+    if any(e.startswith("search=") for e in args.extra):
+        what = " ".join(args.extra)
+    print(f"pine search: {what}, {args.epochs} epochs, {args.workers} worker(s), {os.cpu_count()} CPUs")
     print(f"  wall time            {wall:8.1f} s  ({wall / 60:.1f} min)")
     print(f"  trainings            {n} (per worker {[m['search/trainings_this_worker'] for m in metrics]}), rows {len(df)}, duplicates {metrics[0]['search/duplicates']}")
     print(f"  data prep per worker {metrics[0]['search/data_time_s']:8.1f} s")
     print(f"  training wall mean   {last['wall_time_s'].mean():8.2f} s  (min {last['wall_time_s'].min():.2f}, max {last['wall_time_s'].max():.2f})")
-    print(f"  -> 100 trainings / {args.workers} workers at that mean: {100 * last['wall_time_s'].mean() / args.workers / 60:.1f} min (extrapolated)")
+    if what != "paper grid":
+        print(f"  -> 100 trainings / {args.workers} workers at that mean: {100 * last['wall_time_s'].mean() / args.workers / 60:.1f} min (extrapolated)")
     best = ", ".join(f"{k.split('/')[-1]}={v}" for k, v in metrics[0].items() if k.startswith("search/best/"))
     print(f"  best cell            {best}: {metrics[0]['search/best_value']:.4f}")
     print(f"  load average         before {load0[0]:.2f}, after {load1[0]:.2f} (1 min)")
