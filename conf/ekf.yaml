@@ -12,6 +12,6 @@ defaults:
 
 data:
   path: null            # contract dataset (.parquet/.csv); null = simulate ship/maneuver/sensors above
-                        # (a key, not data=PATH: conf/data/ is the voyage stage's config group)
+                        # `pine ekf data=PATH` is passed on as data.path=PATH by the pine CLI (conf/data/ is a group)
 output: dataset_ekf.parquet   # labelled dataset in the run dir (.parquet or .csv)
 figure: true                  # Fig. 4-like X, Y, N against the truth, logged to MLflow

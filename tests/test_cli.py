@@ -65,3 +65,14 @@ def test_simulate_multirun_both_ships(tmp_path, mlflow_uri):
     children = [r for r in runs if r.data.tags.get("mlflow.parentRunId")]
     assert len(parents) == 1 and len(children) == 2
     assert {c.data.tags["mlflow.parentRunId"] for c in children} == {parents[0].info.run_id}
+
+
+def test_ekf_accepts_a_dataset_path_as_data():
+    from pine.cli import _expand_path_shorthand
+
+    assert _expand_path_shorthand("ekf", ["data=runs/a.parquet", "ship=kvlcc2"]) == ["data.path=runs/a.parquet", "ship=kvlcc2"]
+    assert _expand_path_shorthand("ekf", ["data=b.csv"]) == ["data.path=b.csv"]
+    assert _expand_path_shorthand("voyage", ["data=ferry_ais"]) == ["data=ferry_ais"]
+    res = _pine("ekf", "data=/tmp/some/where.parquet", "--cfg", "job")
+    assert res.returncode == 0, res.stderr
+    assert "path: /tmp/some/where.parquet" in res.stdout

@@ -23,6 +23,24 @@ STAGES = {
 }
 
 
+# `pine ekf data=run.parquet`: `data` is also a config group (conf/data/), so a file path given to it is
+# passed on as the plain key `data.path`; group choices (no path separator, no dataset suffix) are left alone.
+PATH_SHORTHAND = {"ekf": "data.path", "ekf-tune": "data.path"}
+_DATASET_SUFFIXES = (".parquet", ".csv")
+
+
+def _expand_path_shorthand(stage: str, args: list[str]) -> list[str]:
+    key = PATH_SHORTHAND.get(stage)
+    if key is None:
+        return args
+    out = []
+    for arg in args:
+        if arg.startswith("data=") and ("/" in arg or arg.lower().endswith(_DATASET_SUFFIXES)):
+            arg = f"{key}={arg[len('data='):]}"
+        out.append(arg)
+    return out
+
+
 def usage() -> str:
     lines = ["usage: pine <stage> [hydra overrides]   (pine <stage> --help for its config)", "", "stages:"]
     lines += [f"  {name:<16} {desc}" for name, (_, desc) in STAGES.items()]
@@ -39,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pine: unknown stage {stage!r}\n\n{usage()}", file=sys.stderr)
         return 2
     module = importlib.import_module(STAGES[stage][0])
-    sys.argv = [f"pine {stage}", *rest]
+    sys.argv = [f"pine {stage}", *_expand_path_shorthand(stage, rest)]
     module.main()
     return 0
 
