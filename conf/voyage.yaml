@@ -13,6 +13,7 @@ defaults:
   - tracking: mlflow
   - hydra: default
   - _self_
+  - experiment: null     # conf/experiment/*.yaml, e.g. experiment=voyage_recommended (override keys only)
 
 seed: 0
 figures: true            # Fig. 7 (states), Fig. 8 (loss), Fig. 9 (test forces) and parity (with truth)
