@@ -4,7 +4,7 @@
 # stretch R^2 vs truth X/Y/N): paper inputs -1.43/-3.34/-33.1, no_positions -0.93/0.34/-0.15.
 # On 1 Hz logs this network on raw states stays poor (synthetic voyage, 3000 epochs: -2.42/0.39/-0.99; the
 # forward EKF -0.40/0.50/-0.21): the sensor noise swamps the slow accelerations. data=synthetic_voyage therefore
-# overrides it with the linear body-frame model on smoothed states (0.958/0.988/0.931), the same keys as
+# overrides it with the linear body-frame model on smoothed states (0.956/0.986/0.903), the same keys as
 # conf/experiment/voyage_recommended.yaml for other logs; see benchmarks/bench_voyage_representations.py.
 defaults:
   - pine
