@@ -21,7 +21,6 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
-    import pandas as pd
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 

@@ -8,7 +8,6 @@ MLflow store in tmp; every test uses that model.
 from __future__ import annotations
 
 import json
-import math
 import socket
 import threading
 import time
@@ -136,8 +135,6 @@ def test_real_nmea_log_parses_with_logger_prefix(shared_voyage):
 
 def test_stream_equals_batch_pyfunc_and_writes_lines(trained, voyage_log, tmp_path):
     """The streaming path gives, estimate by estimate, what the pyfunc's voyage schema gives on the same fixes."""
-    from omegaconf import OmegaConf
-
     from pine.deploy.frame import FrameSpec
     from pine.deploy.pyfunc import predict_frame
     from pine.stages.estimate import run

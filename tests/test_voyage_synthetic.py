@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from pine.metrics import r2_score
 from pine.physics import forces_from_motion

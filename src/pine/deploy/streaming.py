@@ -11,7 +11,6 @@ states. The estimate for grid time t_k is written when the first fix at or after
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from dataclasses import dataclass, field

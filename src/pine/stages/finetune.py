@@ -33,8 +33,6 @@ FORCES = ("X", "Y", "N")
 
 def _eval(model, table, prefix: str) -> dict:
     """Force metrics against the truth X, Y, N; ``table`` may be a list of contiguous pieces (predicted one by one)."""
-    import pandas as pd
-
     from pine.metrics import force_metrics
 
     pieces = table if isinstance(table, list) else [table]

@@ -18,7 +18,7 @@ from __future__ import annotations
 import logging
 import math
 from functools import lru_cache
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 import pandas as pd
