@@ -20,3 +20,6 @@ defaults:
 seed: 0
 figures: true            # Fig. 4, 5, 6 and parity plots as MLflow artifacts (and PNGs in the run dir)
 log_models: true         # each trained model logged to MLflow with a signature
+smooth: null             # null | {sigma_s: {u, v, r} [s] or one number, rts_weight: 0..1}: zero-phase smoothing of the
+                         # PINE inputs u, v, r after the EKF (pine.ekf.smoothing.smooth_states); offline estimator then
+labels: ekf              # ekf (forward filter, the paper) | rts (RTS-smoothed EKF forces as L_d labels; ekf.smoother=rts)

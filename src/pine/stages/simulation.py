@@ -92,6 +92,13 @@ def prepare_data(cfg: DictConfig) -> SimulationData:
         truth = _truth(labelled)
         if truth is not None:
             metrics.update(force_metrics(truth, {f: labelled[f"{f}_ekf"].to_numpy(float) for f in FORCES}, f"ekf/{which}"))
+            if "X_rts" in labelled:
+                metrics.update(force_metrics(truth, {f: labelled[f"{f}_rts"].to_numpy(float) for f in FORCES}, f"rts/{which}"))
+        if cfg.get("smooth"):  # the EKF saw the measured states; PINE's inputs and L_p targets are the smoothed ones
+            from pine.ekf.smoothing import smooth_states, with_rts_states
+
+            dt = float(pd.Series(labelled["t"]).diff().median())
+            labelled = smooth_states(with_rts_states(labelled, res), _container(cfg.smooth), dt, key="smooth")
         if truth is not None:  # reference: eq. 1-3 by finite differences of this run's own states (what L_p fits)
             from pine.model import physics_forces
 
@@ -99,6 +106,16 @@ def prepare_data(cfg: DictConfig) -> SimulationData:
             metrics.update(force_metrics(truth, {f: F[:, i] for i, f in enumerate(FORCES)}, f"physics/{which}"))
         tables[which], metas[which], ekf_res[which] = labelled, meta, res
     train, val = chronological_split(tables["train"], float(cfg.data.get("train_fraction", 0.75)))
+    labels = str(cfg.get("labels", "ekf"))
+    if labels not in ("ekf", "rts"):
+        raise ValueError(f"labels must be ekf (forward filter, the paper) or rts (RTS-smoothed EKF), got {labels!r}")
+    if labels == "rts":  # only the pseudo-labels PINE fits change; ekf/* metrics and Fig. 4 stay the forward filter
+        if "X_rts" not in train:
+            raise ValueError("labels=rts needs the RTS smoother: set ekf.smoother=rts")
+        train, val = train.copy(), val.copy()
+        for tab in (train, val):
+            for f in FORCES:
+                tab[f"{f}_ekf"] = tab[f"{f}_rts"]  # the column fit_pine reads as pseudo-label
     return SimulationData(ship, tables["train"], train, val, tables["test"], metrics, metas, ekf_res)
 
 

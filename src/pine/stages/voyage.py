@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -21,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pine import plots, tracking
 from pine.metrics import FORCES, force_metrics
+from pine.ekf.smoothing import smooth_states, with_rts_states  # noqa: F401 (smooth_states: re-exported, its old home)
 from pine.voyage import segments as seg
 from pine.voyage.frames import log_to_states
 from pine.voyage.readers import VoyageInputError, read_log, resolve_path
@@ -167,43 +169,7 @@ def _ekf_label(piece: pd.DataFrame, ship, ekf_cfg, dt: float, source: str) -> pd
 
     res = run_ekf(piece[STATE_COLS].reset_index(drop=True), ship.mass_properties(), ekf_cfg, dt=dt, sensor_sigmas=None, source=source)
     out = res.label(piece.reset_index(drop=True))
-    if res.x_smooth is not None:  # RTS-smoothed u, v, r: one of the two smoothers voyage.smooth can average
-        for c in ("u", "v", "r"):
-            out[f"{c}_rts"] = res.x_smooth[:, res.state_names.index(c)]
-    return out
-
-
-def smooth_states(piece: pd.DataFrame, smooth: Mapping[str, Any] | None, dt: float = 1.0) -> pd.DataFrame:
-    """Copy of one contiguous ``piece`` with u, v, r replaced by smoothed values (zero phase, so non-causal: an
-    offline step); the measured values stay in u_raw, v_raw, r_raw. ``smooth`` = ``voyage.smooth`` (null:
-    unchanged) = {sigma_s: {u, v, r} [s] (or one number), rts_weight: w in [0, 1] (default 0)}: the states are
-    (1 - w) * Gaussian(measured, sigma) + w * the EKF's RTS-smoothed states (columns u_rts, v_rts, r_rts,
-    ekf.smoother=rts).
-
-    Why: at 1 Hz the sensor noise of u, v, r is far larger than the slow voyage accelerations, so the PINE
-    inputs and the eq. 1-3 targets need an average over tens of seconds. Gaussian, not Savitzky-Golay: a
-    savgol-smoothed series still passes noise in its side lobes, which the finite differences of the history
-    features and of L_p amplify (measured on the synthetic voyage, eq. 1-3 by central differences, test R^2
-    X/Y/N: savgol 241/181/121 0.26/0.92/0.80, Gaussian 40/25/15 s 0.94/0.98/0.90, RTS states 0.96/0.98/0.88,
-    their mean 0.955/0.986/0.903: the two smoothers' errors are partly independent)."""
-    if not smooth:
-        return piece
-    from scipy.ndimage import gaussian_filter1d
-
-    sig = smooth["sigma_s"] if isinstance(smooth, Mapping) else smooth
-    w = float(smooth.get("rts_weight", 0.0) or 0.0) if isinstance(smooth, Mapping) else 0.0
-    if not 0.0 <= w <= 1.0:
-        raise ValueError(f"voyage.smooth.rts_weight must be in [0, 1], got {w}")
-    if w > 0 and "u_rts" not in piece:
-        raise ValueError("voyage.smooth.rts_weight > 0 needs the RTS-smoothed states: set ekf.smoother=rts")
-    out = piece.copy()
-    for c in ("u", "v", "r"):
-        s_c = float(sig[c]) if isinstance(sig, Mapping) else float(sig)
-        raw = out[c].to_numpy(float)
-        out[f"{c}_raw"] = raw
-        g = gaussian_filter1d(raw, s_c / dt, mode="nearest") if s_c > 0 else raw
-        out[c] = (1.0 - w) * g + w * out[f"{c}_rts"].to_numpy(float) if w > 0 else g
-    return out
+    return with_rts_states(out, res)  # RTS-smoothed u, v, r: one of the two smoothers voyage.smooth can average
 
 
 def _agreement(ref: Mapping[str, np.ndarray], est: Mapping[str, np.ndarray], prefix: str) -> dict[str, float]:
@@ -213,79 +179,122 @@ def _agreement(ref: Mapping[str, np.ndarray], est: Mapping[str, np.ndarray], pre
     return force_metrics({f: np.asarray(ref[f])[ok] for f in FORCES}, {f: np.asarray(est[f])[ok] for f in FORCES}, prefix)
 
 
+@dataclass
+class VoyageData:
+    """What ``prepare_data`` makes of a voyage, once per process: everything before training.
+
+    ``train``/``val``: the chronological split of the labelled (and, with voyage.smooth, smoothed) longest
+    training stretch, as fit_pine reads it; ``test_pieces``: the labelled contiguous test stretches;
+    ``metrics``/``notes``: ingestion, transform and split counts and the plain-words notes."""
+
+    ship: Any
+    states: pd.DataFrame
+    train_piece: pd.DataFrame
+    train_lab: pd.DataFrame
+    test_pieces: list
+    train: pd.DataFrame
+    val: pd.DataFrame
+    truth: Any
+    has_rts: bool
+    smooth: Any
+    dt: float
+    metrics: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+
+def prepare_data(cfg: DictConfig) -> VoyageData:
+    """Ingest, transform, split, EKF-label (and smooth) the voyage of ``cfg``: the part of ``pine voyage``
+    before training, shared with ``pine search search=voyage_grid``. Logs nothing to MLflow."""
+    ship = load_ship(cfg)
+    vcfg = _plain(cfg.voyage)
+    t_start = time.perf_counter()
+    log_df, report, truth, metrics = ingest(cfg, ship)
+    source = report.source
+    t0 = time.perf_counter()
+    states = log_to_states(log_df, vcfg, source)
+    metrics["time/transform_s"] = time.perf_counter() - t0
+    rep = states.attrs["report"]
+    for k, v in rep["counts"].items():
+        metrics[f"transform/{k}"] = float(v)
+    metrics["transform/segments"] = float(rep["segments"])
+    metrics["transform/samples"] = float(len(states))
+    for i, s in enumerate(rep["segment_seconds"][:20]):
+        metrics[f"transform/segment_{i}_h"] = s / 3600.0
+    metrics["transform/r_from_field"] = 1.0 if states.attrs["r_source"] == "field" else 0.0
+    notes = list(report.notes) + list(rep["notes"])
+    states = attach_truth(states, truth)
+
+    train_all, test_all, split_info = seg.split_train_test(states, vcfg, source)
+    min_len = int(vcfg.get("min_train_samples", 100))
+    dt = float(vcfg["dt"])
+    train_pieces = seg.contiguous_pieces(train_all, min_len)
+    test_pieces = seg.contiguous_pieces(test_all, max(int(vcfg.get("min_test_samples", 20)), 3))
+    if not train_pieces:
+        raise VoyageInputError(source, f"the train range {split_info['train']} has no contiguous stretch of >= voyage.min_train_samples={min_len} samples above "
+                               f"{vcfg.get('min_speed_kn')} kn ({len(train_all)} samples, {int(train_all['low_speed'].sum())} low-speed): the model needs more")
+    if not test_pieces:
+        raise VoyageInputError(source, f"the test range {split_info['test']} has no contiguous stretch above the speed threshold (voyage.min_test_samples)")
+    train_piece = max(train_pieces, key=len)
+    if len(train_pieces) > 1:
+        left = sum(len(p) for p in train_pieces) - len(train_piece)
+        notes.append(f"train range has {len(train_pieces)} contiguous stretches: the longest ({len(train_piece)} samples) is used, {left} samples of the others are not")
+    metrics.update({"split/train_samples": float(len(train_piece)), "split/test_samples": float(sum(len(p) for p in test_pieces)),
+                    "split/test_pieces": float(len(test_pieces)), "split/train_h": len(train_piece) * dt / 3600.0,
+                    "split/test_h": sum(len(p) for p in test_pieces) * dt / 3600.0})
+
+    ekf_cfg = cfg.ekf
+    t0 = time.perf_counter()
+    train_lab = _ekf_label(train_piece, ship, ekf_cfg, dt, f"{source} (train)")
+    test_lab = [_ekf_label(p, ship, ekf_cfg, dt, f"{source} (test piece {i})") for i, p in enumerate(test_pieces)]
+    metrics["time/ekf_s"] = time.perf_counter() - t0
+    metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
+    smooth = vcfg.get("smooth")
+    if smooth:  # the EKF ran on the measured states; PINE sees (and its L_p targets come from) smoothed ones
+        train_lab = smooth_states(train_lab, smooth, dt)
+        test_lab = [smooth_states(p, smooth, dt) for p in test_lab]
+        notes.append(f"voyage.smooth: PINE inputs u, v, r Gaussian-smoothed per contiguous piece ({smooth}); the EKF saw the measured states")
+
+    labels = str(vcfg.get("labels", "ekf"))
+    has_rts = "X_rts" in train_lab
+    if labels == "rts" and not has_rts:
+        raise ValueError("voyage.labels=rts needs the RTS smoother: set ekf.smoother=rts")
+    if labels not in ("ekf", "rts"):
+        raise ValueError(f"voyage.labels must be ekf (forward filter, the paper) or rts (smoothed), got {labels!r}")
+    fit_table = train_lab.copy()
+    if labels == "rts":
+        for f in FORCES:
+            fit_table[f"{f}_ekf"] = fit_table[f"{f}_rts"]  # the column fit_pine reads as pseudo-label
+        notes.append("voyage.labels=rts: PINE pseudo-labels are the RTS-smoothed EKF forces")
+    val_fraction = float(vcfg.get("val_fraction", 0.25))
+    from pine.data import chronological_split
+
+    train, val = chronological_split(fit_table, 1.0 - val_fraction)
+    return VoyageData(ship=ship, states=states, train_piece=train_piece, train_lab=train_lab, test_pieces=test_lab, train=train, val=val,
+                      truth=truth, has_rts=has_rts, smooth=smooth, dt=dt, metrics=metrics, notes=notes)
+
+
+def train_model(cfg: DictConfig, data: VoyageData, name: str = "pine_lp_ld", callbacks=(), log_to_mlflow: bool = True):
+    """Train PINE on ``data`` with cfg.model, cfg.loss, cfg.trainer, cfg.physics and cfg.seed (a FitResult)."""
+    from pine.model import fit_pine
+
+    return fit_pine(data.train, data.val, data.ship, cfg.model, cfg.loss, cfg.trainer, cfg.physics, seed=int(cfg.get("seed", 0)),
+                    callbacks=callbacks, log_to_mlflow=log_to_mlflow)
+
+
 def run_voyage(cfg: DictConfig, out: Path) -> dict:
     """``pine voyage`` on a composed config, writing into ``out``. Returns the metrics."""
-    from pine.model import fit_pine, physics_forces
+    from pine.model import physics_forces
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ship = load_ship(cfg)
-    vcfg = _plain(cfg.voyage)
     data_name = cfg.data.get("name", "voyage")
     with tracking.stage_run(cfg, "voyage", run_name=f"{data_name}-{ship.name}", tags={"pine.data": str(data_name)}):
         t_start = time.perf_counter()
-        log_df, report, truth, metrics = ingest(cfg, ship)
-        source = report.source
-        t0 = time.perf_counter()
-        states = log_to_states(log_df, vcfg, source)
-        metrics["time/transform_s"] = time.perf_counter() - t0
-        rep = states.attrs["report"]
-        for k, v in rep["counts"].items():
-            metrics[f"transform/{k}"] = float(v)
-        metrics["transform/segments"] = float(rep["segments"])
-        metrics["transform/samples"] = float(len(states))
-        for i, s in enumerate(rep["segment_seconds"][:20]):
-            metrics[f"transform/segment_{i}_h"] = s / 3600.0
-        metrics["transform/r_from_field"] = 1.0 if states.attrs["r_source"] == "field" else 0.0
-        notes = list(report.notes) + list(rep["notes"])
-        states = attach_truth(states, truth)
-
-        train_all, test_all, split_info = seg.split_train_test(states, vcfg, source)
-        min_len = int(vcfg.get("min_train_samples", 100))
-        dt = float(vcfg["dt"])
-        train_pieces = seg.contiguous_pieces(train_all, min_len)
-        test_pieces = seg.contiguous_pieces(test_all, max(int(vcfg.get("min_test_samples", 20)), 3))
-        if not train_pieces:
-            raise VoyageInputError(source, f"the train range {split_info['train']} has no contiguous stretch of >= voyage.min_train_samples={min_len} samples above "
-                                   f"{vcfg.get('min_speed_kn')} kn ({len(train_all)} samples, {int(train_all['low_speed'].sum())} low-speed): the model needs more")
-        if not test_pieces:
-            raise VoyageInputError(source, f"the test range {split_info['test']} has no contiguous stretch above the speed threshold (voyage.min_test_samples)")
-        train_piece = max(train_pieces, key=len)
-        if len(train_pieces) > 1:
-            left = sum(len(p) for p in train_pieces) - len(train_piece)
-            notes.append(f"train range has {len(train_pieces)} contiguous stretches: the longest ({len(train_piece)} samples) is used, {left} samples of the others are not")
-        metrics.update({"split/train_samples": float(len(train_piece)), "split/test_samples": float(sum(len(p) for p in test_pieces)),
-                        "split/test_pieces": float(len(test_pieces)), "split/train_h": len(train_piece) * dt / 3600.0,
-                        "split/test_h": sum(len(p) for p in test_pieces) * dt / 3600.0})
-
-        ekf_cfg = cfg.ekf
-        t0 = time.perf_counter()
-        train_lab = _ekf_label(train_piece, ship, ekf_cfg, dt, f"{source} (train)")
-        test_lab = [_ekf_label(p, ship, ekf_cfg, dt, f"{source} (test piece {i})") for i, p in enumerate(test_pieces)]
-        metrics["time/ekf_s"] = time.perf_counter() - t0
-        metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
-        smooth = vcfg.get("smooth")
-        if smooth:  # the EKF ran on the measured states; PINE sees (and its L_p targets come from) smoothed ones
-            train_lab = smooth_states(train_lab, smooth, dt)
-            test_lab = [smooth_states(p, smooth, dt) for p in test_lab]
-            notes.append(f"voyage.smooth: PINE inputs u, v, r Gaussian-smoothed per contiguous piece ({smooth}); the EKF saw the measured states")
-
-        labels = str(vcfg.get("labels", "ekf"))
-        has_rts = "X_rts" in train_lab
-        if labels == "rts" and not has_rts:
-            raise ValueError("voyage.labels=rts needs the RTS smoother: set ekf.smoother=rts")
-        if labels not in ("ekf", "rts"):
-            raise ValueError(f"voyage.labels must be ekf (forward filter, the paper) or rts (smoothed), got {labels!r}")
-        fit_table = train_lab.copy()
-        if labels == "rts":
-            for f in FORCES:
-                fit_table[f"{f}_ekf"] = fit_table[f"{f}_rts"]  # the column fit_pine reads as pseudo-label
-            notes.append("voyage.labels=rts: PINE pseudo-labels are the RTS-smoothed EKF forces")
-        val_fraction = float(vcfg.get("val_fraction", 0.25))
-        from pine.data import chronological_split
-
-        train, val = chronological_split(fit_table, 1.0 - val_fraction)
-        fit = fit_pine(train, val, ship, cfg.model, cfg.loss, cfg.trainer, cfg.physics, seed=int(cfg.get("seed", 0)), log_to_mlflow=True)
+        data = prepare_data(cfg)
+        ship, states, train_piece, train_lab, test_lab = data.ship, data.states, data.train_piece, data.train_lab, data.test_pieces
+        truth, has_rts, smooth, dt, metrics, notes = data.truth, data.has_rts, data.smooth, data.dt, data.metrics, data.notes
+        fit = train_model(cfg, data)
         for k in ("val/loss", "val/loss_d", "val/loss_p", "train/loss", "train/wall_s"):
             if k in fit.metrics:
                 metrics[k] = float(fit.metrics[k])

@@ -1,0 +1,39 @@
+"""simulation `smooth` / `labels` (pine.ekf.smoothing): PINE inputs smoothed after the EKF, EKF input untouched."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+TINY = ["train_maneuver.duration=120", "test_maneuver.duration=120", "simulator.dt=0.1"]
+
+
+def test_smoothing_changes_pine_inputs_not_ekf_input(compose):
+    from pine.stages.simulation import prepare_data
+
+    smooth = prepare_data(compose("simulation", ["experiment=sim_realistic", *TINY]))
+    plain = prepare_data(compose("simulation", ["experiment=sim_realistic", "smooth=null", "labels=ekf", *TINY]))
+    for name in ("train", "val", "test"):
+        s, p = getattr(smooth, name), getattr(plain, name)
+        for c in ("u", "v", "r"):
+            # the measured states are what the EKF saw; PINE's (smoothed) ones differ from them by about the noise
+            np.testing.assert_array_equal(s[f"{c}_raw"].to_numpy(), p[c].to_numpy())
+            assert not np.allclose(s[c].to_numpy(), p[c].to_numpy(), rtol=0, atol=0)
+        for c in ("x", "y", "psi"):
+            np.testing.assert_array_equal(s[c].to_numpy(), p[c].to_numpy())
+    # the smoothed u is closer to the (noise-free) dynamics: less sample-to-sample jitter than the measured u
+    assert np.std(np.diff(smooth.test["u"], 2)) < 0.2 * np.std(np.diff(plain.test["u"], 2))
+    # same EKF input -> same forward-EKF labels and metrics; labels=rts replaces only the training pseudo-labels
+    np.testing.assert_allclose(smooth.test["X_ekf"].to_numpy(), plain.test["X_ekf"].to_numpy())
+    assert smooth.metrics["ekf/test/N/r2"] == pytest.approx(plain.metrics["ekf/test/N/r2"])
+    np.testing.assert_array_equal(smooth.train["X_ekf"].to_numpy(), smooth.train["X_rts"].to_numpy())
+    assert not np.allclose(smooth.train["X_ekf"].to_numpy(), plain.train["X_ekf"].to_numpy())
+
+
+def test_labels_rts_needs_the_smoother(compose):
+    from pine.stages.simulation import prepare_data
+
+    with pytest.raises(ValueError, match="ekf.smoother=rts"):
+        prepare_data(compose("simulation", ["experiment=sim_realistic", "ekf.smoother=none", "smooth.rts_weight=0", *TINY]))
+    with pytest.raises(ValueError, match="labels must be"):
+        prepare_data(compose("simulation", ["experiment=sim_realistic", "labels=truth", *TINY]))
