@@ -31,7 +31,7 @@ def smooth_states(piece: pd.DataFrame, smooth: Mapping[str, Any] | float | None,
     """Copy of one contiguous ``piece`` with u, v, r replaced by smoothed values (zero phase, so non-causal: an
     offline step); the measured values stay in u_raw, v_raw, r_raw. ``smooth`` = the stage's config ``key``
     (``voyage.smooth``, ``simulation.smooth``; null: unchanged) = {sigma_s: {u, v, r} [s] (or one number),
-    rts_weight: w in [0, 1] (default 0)}: the states are (1 - w) * Gaussian(measured, sigma) + w * the EKF's
+    rts_weight: w in [0, 1] (or one per state {u, v, r}; default 0)}: the states are (1 - w) * Gaussian(measured, sigma) + w * the EKF's
     RTS-smoothed states (columns u_rts, v_rts, r_rts, ekf.smoother=rts). ``dt`` [s] is the sample interval.
 
     Why: at 1 Hz the sensor noise of u, v, r is far larger than the slow voyage accelerations, so the PINE
@@ -45,13 +45,16 @@ def smooth_states(piece: pd.DataFrame, smooth: Mapping[str, Any] | float | None,
     from scipy.ndimage import gaussian_filter1d
 
     sig = smooth["sigma_s"] if isinstance(smooth, Mapping) else smooth
-    w = float(smooth.get("rts_weight", 0.0) or 0.0) if isinstance(smooth, Mapping) else 0.0
-    if not 0.0 <= w <= 1.0:
-        raise ValueError(f"{key}.rts_weight must be in [0, 1], got {w}")
-    if w > 0 and "u_rts" not in piece:
+    w_all = (smooth.get("rts_weight", 0.0) or 0.0) if isinstance(smooth, Mapping) else 0.0
+    ws = {c: float((w_all.get(c, 0.0) if isinstance(w_all, Mapping) else w_all) or 0.0) for c in STATES}
+    for c, w in ws.items():
+        if not 0.0 <= w <= 1.0:
+            raise ValueError(f"{key}.rts_weight must be in [0, 1], got {w}" + (f" for {c}" if isinstance(w_all, Mapping) else ""))
+    if max(ws.values()) > 0 and "u_rts" not in piece:
         raise ValueError(f"{key}.rts_weight > 0 needs the RTS-smoothed states: set ekf.smoother=rts")
     out = piece.copy()
     for c in STATES:
+        w = ws[c]
         s_c = float(sig[c]) if isinstance(sig, Mapping) else float(sig)
         raw = out[c].to_numpy(float)
         out[f"{c}_raw"] = raw
