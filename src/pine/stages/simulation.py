@@ -79,7 +79,12 @@ def _truth(table: pd.DataFrame) -> dict | None:
 
 
 def prepare_data(cfg: DictConfig) -> SimulationData:
-    """Ship, the two runs with EKF labels, the chronological split and the EKF metrics (no MLflow calls)."""
+    """Ship, the two runs with EKF labels, the chronological split and the EKF metrics (no MLflow calls).
+
+    ``smooth`` (not null): after the EKF (which always sees the measured states) u, v, r of both runs are
+    replaced by pine.ekf.smoothing.smooth_states (measured values kept in u_raw, v_raw, r_raw), so PINE trains
+    and predicts on smoothed states and ``physics/*`` is eq. 1-3 on them; ``labels=rts``: train/val
+    pseudo-labels X_ekf... are the RTS-smoothed forces (``ekf/*`` metrics stay the forward filter)."""
     ship = instantiate(cfg.ship)
     metrics: dict[str, float] = {}
     tables, metas, ekf_res = {}, {}, {}
