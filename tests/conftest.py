@@ -27,20 +27,24 @@ def _one_thread():
 _one_thread()
 
 
-@pytest.fixture
-def compose():
-    """compose(config_name, overrides) -> DictConfig of the real conf/ tree."""
+def compose_config(config_name: str, overrides: list[str] | None = None):
+    """The real conf/ tree composed with ``overrides`` (usable from module-scoped fixtures too)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    def _compose(config_name: str, overrides: list[str] | None = None):
-        GlobalHydra.instance().clear()
+    GlobalHydra.instance().clear()
+    try:
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             return hydra_compose(config_name=config_name, overrides=list(overrides or []))
+    finally:
+        GlobalHydra.instance().clear()
 
-    yield _compose
-    GlobalHydra.instance().clear()
+
+@pytest.fixture
+def compose():
+    """compose(config_name, overrides) -> DictConfig of the real conf/ tree."""
+    return compose_config
 
 
 @pytest.fixture

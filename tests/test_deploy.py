@@ -19,19 +19,9 @@ import pytest
 
 from pine.deploy.nmea import NmeaAssembler, log_to_nmea, with_checksum
 
+from conftest import compose_config as _compose
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _compose(name: str, overrides: list[str]):
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-            return compose(config_name=name, overrides=overrides)
-    finally:
-        GlobalHydra.instance().clear()
 
 
 @pytest.fixture(scope="module")

@@ -18,21 +18,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import compose_config as _compose
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["train_maneuver.duration=150", "test_maneuver.duration=150", "simulator.dt=0.5", "trainer.epochs=40", "trainer.val_every=20", "figures=false"]
 SERVE_STARTUP_S = 45.0  # bounded wait for the server (it answered after ~16 s on the loaded 2-core machine)
-
-
-def _compose(name, overrides):
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-            return compose(config_name=name, overrides=overrides)
-    finally:
-        GlobalHydra.instance().clear()
 
 
 def _free_port() -> int:
