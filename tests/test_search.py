@@ -175,7 +175,8 @@ def test_tpe_with_pruner_tunes_lr_and_loss_weights(compose, tmp_path, shared_mlf
     space = ("[{name:layers,key:model.hidden_layers,grid:[1,2]},{name:activation,key:model.activation,grid:[tanh,relu]},"
              "{name:lr,key:trainer.optimizer.lr,low:1e-3,high:3e-2,log:true},{name:lambda_d,key:loss.lambda_d,low:0.1,high:10,log:true}]")
     ov = [*search_overrides(tmp_path, epochs=20, val_every=5, report=(5, 10, 15, 20), space=space, study="tpe_tiny", mlflow_uri=shared_mlflow),
-          "search=tpe", "search.n_trials=6", "search.n_startup_trials=2", "search.pruner_startup_trials=1"]
+          "search=tpe", "search.n_trials=6", "search.n_startup_trials=2", "search.pruner_startup_trials=1",
+          "search.seed_per_worker=false"]  # one process: a fixed sampler seed makes the trials reproducible
     cfg = compose("search", ov)
     assert cfg.search.sampler == "tpe" and cfg.search.pruner == "median"
     run_search(cfg, tmp_path / "run")

@@ -297,7 +297,8 @@ class Objective:
             reported[epoch] = value
             wall[str(epoch)] = time.perf_counter() - t0
             trial.report(value if math.isfinite(value) else math.inf, epoch)
-            if self.prune and trial.should_prune():
+            # at the last report nothing is left to save: the trial completes with its full value
+            if self.prune and epoch < max(self.report_epochs) and trial.should_prune():
                 raise optuna.TrialPruned(f"pruned at epoch {epoch} ({self.objective_key}={value:.4g})")
 
         label = ", ".join(f"{k}={v}" for k, v in values.items())
