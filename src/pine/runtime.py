@@ -26,3 +26,12 @@ def setup_threads(n: int | None = None) -> None:
     n = int(os.environ.get("PINE_NUM_THREADS", n or 1))
     if torch.get_num_threads() != n:
         torch.set_num_threads(n)
+
+
+def plain(node) -> dict:
+    """A config node (DictConfig, resolved) or any mapping as a plain dict; None gives {}."""
+    from omegaconf import DictConfig, OmegaConf
+
+    if isinstance(node, DictConfig):
+        return OmegaConf.to_container(node, resolve=True)
+    return dict(node or {})

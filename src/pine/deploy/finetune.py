@@ -21,6 +21,7 @@ import torch
 from pine.model import FitResult, PineModel
 from pine.model import fit as fitmod
 from pine.model.features import FORCES, FeatureSpec, force_scale, speed, stack_forces
+from pine.runtime import plain
 
 log = logging.getLogger("pine.finetune")
 
@@ -41,7 +42,7 @@ def finetune_pine(base: PineModel, train: pd.DataFrame, val: pd.DataFrame, ship,
     output statistics, prime-system and ship-independent, stay); ``auto`` refits only when some target feature
     lies far outside the base's training range (:func:`inputs_out_of_range`), as UTM positions do for a
     simulation-trained base. ``result.info["inputs"]`` says which was used."""
-    lc, tc = fitmod._plain(loss_cfg), fitmod._plain(trainer_cfg)
+    lc, tc = plain(loss_cfg), plain(trainer_cfg)
     lambda_d, lambda_p = float(lc.get("lambda_d", 1.0)), float(lc.get("lambda_p", 1.0))
     epochs, val_every = int(tc.get("epochs", 300)), int(tc.get("val_every", 50))
     if epochs < 1:
@@ -95,7 +96,7 @@ def finetune_pine(base: PineModel, train: pd.DataFrame, val: pd.DataFrame, ship,
 
 def scratch_config(base: PineModel, model_cfg: Mapping | None = None) -> dict:
     """The model config of an equal-architecture scratch run: the base's network and inputs."""
-    mc = dict(fitmod._plain(model_cfg))
+    mc = dict(plain(model_cfg))
     mc.update(base.net_cfg)
     mc.update({k: v for k, v in base.spec.to_dict().items() if k != "L"})
     mc["outputs"], mc["U_floor"] = base.norm.outputs, base.norm.U_floor

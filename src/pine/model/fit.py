@@ -19,6 +19,7 @@ from pine.model.features import FORCES, FeatureSpec, Normalization, force_scale,
 from pine.model.module import PineLightning, RepeatBatch
 from pine.model.network import build_network
 from pine.model.pine_model import PineModel
+from pine.runtime import plain
 
 log = logging.getLogger("pine.model")
 
@@ -36,19 +37,6 @@ class FitResult:
     info: dict[str, Any] = field(default_factory=dict)
 
 
-def _plain(node) -> dict:
-    if node is None:
-        return {}
-    try:
-        from omegaconf import DictConfig, OmegaConf
-
-        if isinstance(node, DictConfig):
-            return OmegaConf.to_container(node, resolve=True)
-    except ImportError:  # pragma: no cover
-        pass
-    return dict(node)
-
-
 def sample_time(table: pd.DataFrame, source: str = "<table>") -> float:
     """The dataset's sample time dt [s] (median step of ``t``)."""
     t = table["t"].to_numpy(dtype=float)
@@ -60,7 +48,7 @@ def sample_time(table: pd.DataFrame, source: str = "<table>") -> float:
 
 def physics_forces(table: pd.DataFrame, ship, physics_cfg: Mapping | None = None) -> np.ndarray:
     """X_k, Y_k, N_k of eq. 1-3 (pine.physics.physics_targets) from the table's u, v, r; array (n, 3) SI."""
-    pc = _plain(physics_cfg)
+    pc = plain(physics_cfg)
     mp = ship.mass_properties()
     X, Y, N = physics.physics_targets(mp["m"], mp["I_zz"], mp["x_G"], table["u"].to_numpy(float), table["v"].to_numpy(float), table["r"].to_numpy(float),
                                       sample_time(table), method=pc.get("derivative", "central"), window=int(pc.get("window", 11)), order=int(pc.get("order", 3)))
@@ -90,7 +78,7 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
     state at epoch e of a long run is the state of an e-epoch run). With ``log_to_mlflow`` and an active
     MLflow run, the per-epoch history and the final metrics are logged to it.
     """
-    mc, lc, tc = _plain(model_cfg), _plain(loss_cfg), _plain(trainer_cfg)
+    mc, lc, tc = plain(model_cfg), plain(loss_cfg), plain(trainer_cfg)
     lambda_d, lambda_p = float(lc.get("lambda_d", 1.0)), float(lc.get("lambda_p", 1.0))
     epochs, val_every = int(tc.get("epochs", 3000)), int(tc.get("val_every", 50))
     if epochs < 1:
@@ -131,7 +119,7 @@ def fit_pine(train: pd.DataFrame, val: pd.DataFrame, ship, model_cfg, loss_cfg, 
     metrics["train/loss"] = module.history["train/loss"][-1][1]
     metrics["train/wall_s"] = wall
     info = {"epochs": epochs, "lambda_d": lambda_d, "lambda_p": lambda_p, "seed": int(seed), "n_train": len(train), "n_val": len(val),
-            "physics": _plain(physics_cfg) or {"derivative": "central"}}
+            "physics": plain(physics_cfg) or {"derivative": "central"}}
     model = PineModel(spec, norm, {"hidden_layers": int(mc.get("hidden_layers", 5)), "width": int(mc.get("width", 15)), "activation": mc.get("activation", "tanh"),
                                    "skip": bool(mc.get("skip", False))},
                       sd, net=net, info=info)

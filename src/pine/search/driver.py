@@ -387,8 +387,6 @@ def optimize(study: optuna.Study, objective: Objective, scfg: DictConfig, params
 def run_search(cfg: DictConfig, out: str | Path, conf_dir: str | Path | None = None,
                prepare: Callable | None = None, train: Callable | None = None) -> dict:
     """The ``pine search`` stage on a composed config, writing into ``out``. Returns the metrics."""
-    import mlflow
-
     import logging
 
     setup_threads()

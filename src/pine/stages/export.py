@@ -16,15 +16,12 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from pine import tracking
+from pine.runtime import plain
 
 log = logging.getLogger("pine.export")
-
-
-def _plain(node) -> dict:
-    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node or {})
 
 
 def unflatten(params: dict) -> dict:
@@ -86,7 +83,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    source = _plain(cfg.source)
+    source = plain(cfg.source)
     # find the model first (in the tracking store), then open the export run
     tracking.configure(cfg.get("tracking"), (cfg.tracking.get("experiment") if cfg.get("tracking") else None) or "pine-export")
     model_dir, prov = registry.fetch_model(source, out / "pine_model")
@@ -95,7 +92,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
     stage = prov.get("stage")
     # pine-<ship> for paper sec. 3 models; pine-<ship>-<stage> otherwise, so a voyage model never takes a simulation model's alias
     name = cfg.get("name") or f"pine-{model.ship.get('name') or 'model'}" + (f"-{stage}" if stage and stage != "simulation" else "")
-    deploy = {"frame": registry.frame_for(model, _plain(cfg.get("frame")), params), "dt": registry.dt_for(model, params, cfg.get("dt")),
+    deploy = {"frame": registry.frame_for(model, plain(cfg.get("frame")), params), "dt": registry.dt_for(model, params, cfg.get("dt")),
               "provenance": prov, "ship": model.ship, "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     config_text = yaml.safe_dump(unflatten(params), sort_keys=True) if params else None
     tags = {"pine.source": prov.get("source", ""), "pine.source_run_id": prov.get("run_id", ""), "pine.source_stage": prov.get("stage") or "",

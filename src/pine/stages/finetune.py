@@ -25,6 +25,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from pine import tracking
+from pine.runtime import plain
 
 log = logging.getLogger("pine.finetune")
 
@@ -72,7 +73,7 @@ def prepare_voyage(cfg: DictConfig):
     from pine.voyage.frames import log_to_states
 
     ship = vs.load_ship(cfg)
-    vcfg = vs._plain(cfg.voyage)
+    vcfg = plain(cfg.voyage)
     log_df, report, truth, metrics = vs.ingest(cfg, ship)
     states = vs.attach_truth(log_to_states(log_df, vcfg, report.source), truth)
     train_all, test_all, _ = seg.split_train_test(states, vcfg, report.source)

@@ -16,12 +16,13 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf import DictConfig, open_dict
 
 from pine import plots, tracking
 from pine.data import chronological_split, read_dataset, write_dataset
 from pine.metrics import FORCES, force_metrics
 from pine.model import FitResult, PineModel, fit_pine
+from pine.runtime import plain
 
 log = logging.getLogger("pine.simulation")
 
@@ -46,10 +47,6 @@ class SimulationData:
     ekf: dict[str, Any] = field(default_factory=dict)
 
 
-def _container(node) -> dict:
-    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node or {})
-
-
 def load_run(cfg: DictConfig, ship, which: str) -> tuple[pd.DataFrame, dict, float]:
     """The ``train`` or ``test`` run: a contract dataset from ``data.<which>`` or a simulation. (table, meta, wall_s)."""
     t0 = time.perf_counter()
@@ -61,7 +58,7 @@ def load_run(cfg: DictConfig, ship, which: str) -> tuple[pd.DataFrame, dict, flo
         from pine.simulator import simulate_dataset
 
         maneuver = instantiate(cfg[f"{which}_maneuver"])
-        table, meta, _, _ = simulate_dataset(ship, maneuver, instantiate(cfg.sensors), _container(cfg.simulator))
+        table, meta, _, _ = simulate_dataset(ship, maneuver, instantiate(cfg.sensors), plain(cfg.simulator))
         meta = {**meta, "source": f"simulated {maneuver.name}"}
     return table, meta, time.perf_counter() - t0
 
@@ -103,7 +100,7 @@ def prepare_data(cfg: DictConfig) -> SimulationData:
             from pine.ekf.smoothing import smooth_states, with_rts_states
 
             dt = float(pd.Series(labelled["t"]).diff().median())
-            labelled = smooth_states(with_rts_states(labelled, res), _container(cfg.smooth), dt, key="smooth")
+            labelled = smooth_states(with_rts_states(labelled, res), plain(cfg.smooth), dt, key="smooth")
         if truth is not None:  # reference: eq. 1-3 by finite differences of this run's own states (what L_p fits)
             from pine.model import physics_forces
 
@@ -204,7 +201,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
     with tracking.stage_run(cfg, "simulation", run_name=f"simulation-{cfg.ship.name}") as parent:
         # EKF (nested run): labels for both runs, Fig. 4
         with mlflow.start_run(run_name="ekf", nested=True, tags={"pine.stage": "simulation", "pine.role": "ekf"}):
-            mlflow.log_params({f"ekf.{k}": str(v)[:500] for k, v in tracking.flatten(_container(cfg.ekf)).items()})
+            mlflow.log_params({f"ekf.{k}": str(v)[:500] for k, v in tracking.flatten(plain(cfg.ekf)).items()})
             data = prepare_data(cfg)
             tracking.log_metrics({k: v for k, v in data.metrics.items()})
             _log_inputs(data)
@@ -225,7 +222,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
             else:
                 with mlflow.start_run(run_name=name, nested=True, tags={"pine.stage": "simulation", "pine.role": "training", "pine.method": name}):
                     mlflow.log_params({f"{g}.{k}": str(v)[:500] for g in ("model", "loss", "trainer", "physics")
-                                       for k, v in tracking.flatten(_container(run_cfg.get(g))).items()} | {"seed": int(cfg.get("seed", 0))})
+                                       for k, v in tracking.flatten(plain(run_cfg.get(g))).items()} | {"seed": int(cfg.get("seed", 0))})
                     fits[name] = train_model(run_cfg, data, name)
                     model_dir = fits[name].model.save(out / "models" / name)
                     if cfg.get("log_models", True):

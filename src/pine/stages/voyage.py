@@ -26,15 +26,12 @@ from pine.ekf.smoothing import smooth_states, with_rts_states  # noqa: F401 (smo
 from pine.voyage import segments as seg
 from pine.voyage.frames import log_to_states
 from pine.voyage.readers import VoyageInputError, read_log, resolve_path
+from pine.runtime import plain
 
 log = logging.getLogger("pine.voyage")
 
 CONF = Path(__file__).resolve().parents[3] / "conf"
 STATE_COLS = ["t", "u", "v", "r", "x", "y", "psi"]
-
-
-def _plain(node) -> dict:
-    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node or {})
 
 
 def load_ship(cfg):
@@ -79,7 +76,7 @@ def write_synthetic(log_df: pd.DataFrame, truth: pd.DataFrame, info: dict, log_p
 def run_simulate_voyage(cfg: DictConfig, out: Path) -> dict:
     """``pine simulate-voyage``: the synthetic voyage log (+ truth file) into the run dir (and ``export_dir``)."""
     ship = load_ship(cfg)
-    syn = _plain(cfg.synthetic)
+    syn = plain(cfg.synthetic)
     with tracking.stage_run(cfg, "simulate_voyage", run_name=f"{ship.name}-{syn.get('name', 'synthetic')}"):
         t0 = time.perf_counter()
         log_df, truth, info = synthetic_voyage(ship, syn)
@@ -121,12 +118,12 @@ def run_simulate_voyage(cfg: DictConfig, out: Path) -> dict:
 def ingest(cfg: DictConfig, ship=None) -> tuple[pd.DataFrame, Any, pd.DataFrame | None, dict]:
     """(log, read report, truth table or None, metrics). Generates the synthetic voyage first when the data
     config asks for it (``data.generate_if_missing``) and the file is not there."""
-    data = _plain(cfg.data)
+    data = plain(cfg.data)
     path = resolve_path(data["path"])
     truth_path = resolve_path(data["truth"]) if data.get("truth") else None
     metrics: dict[str, float] = {}
     if not path.exists() and data.get("generate_if_missing"):
-        syn = _plain(OmegaConf.load(CONF / "synthetic" / f"{data.get('synthetic', 'korea')}.yaml"))
+        syn = plain(OmegaConf.load(CONF / "synthetic" / f"{data.get('synthetic', 'korea')}.yaml"))
         syn.update(data.get("synthetic_overrides") or {})
         log.warning("%s does not exist: simulating the synthetic voyage %r first (pine simulate-voyage)", path, data.get("synthetic", "korea"))
         t0 = time.perf_counter()
@@ -206,7 +203,7 @@ def prepare_data(cfg: DictConfig) -> VoyageData:
     """Ingest, transform, split, EKF-label (and smooth) the voyage of ``cfg``: the part of ``pine voyage``
     before training, shared with ``pine search search=voyage_grid``. Logs nothing to MLflow."""
     ship = load_ship(cfg)
-    vcfg = _plain(cfg.voyage)
+    vcfg = plain(cfg.voyage)
     t_start = time.perf_counter()
     log_df, report, truth, metrics = ingest(cfg, ship)
     source = report.source
