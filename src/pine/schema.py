@@ -25,6 +25,7 @@ TRUE = "_true"  # exact states kept next to the measured ones (simulator)
 RAW = "_raw"  # measured states kept next to the smoothed ones (voyage.smooth / simulation.smooth)
 PINE = "_pine"  # PINE's force estimates (pine voyage's predictions_test.parquet)
 PHYS = "_phys"  # eq. 1-3 by finite differences of the states (the L_p targets)
+STD = "_std"  # standard deviation of an estimate, beside it: X_std, X_ekf_std, X_pine_std (same unit)
 
 
 def suffixed(names: tuple[str, ...], suffix: str) -> tuple[str, ...]:

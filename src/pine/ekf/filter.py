@@ -17,11 +17,12 @@ from pine.ekf.kernel import (
     STATUS_NOT_PD,
     STATUS_OK,
     STATUS_S_NOT_PD,
+    FilterArrays,
     ekf_filter,
     filter_arrays,
     rts_smoother,
 )
-from pine.schema import EKF, FORCES, RTS, STATE_COLUMNS, TIME, TIMED_STATE_COLUMNS
+from pine.schema import EKF, FORCES, RTS, STATE_COLUMNS, STD, TIME, TIMED_STATE_COLUMNS
 
 
 class EKFDivergedError(RuntimeError):
@@ -52,17 +53,33 @@ class EKFResult:
     r_sigma: np.ndarray | None = None
     q_density: np.ndarray | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    # the forward pass with P_k|k, F_k, x_k|k-1 and the step lengths dts (T,) [s], kept by run_ekf(keep_filtered=True)
+    # for the fixed-lag smoother (pine.ekf.fixed_lag)
+    filtered: FilterArrays | None = None
+    dts: np.ndarray | None = None
+
+    def force_std(self, smoothed: bool = False) -> dict[str, np.ndarray]:
+        """Standard deviation [N, N, N m] of each filtered (or RTS-smoothed) force: sqrt of P's diagonal."""
+        Pd = self.P_diag_smooth if smoothed else self.P_diag
+        if Pd is None:
+            raise ValueError("no smoothed covariance: run the EKF with ekf.smoother=rts")
+        return {f: np.sqrt(np.maximum(Pd[:, 6 + i], 0.0)) for i, f in enumerate(FORCES)}
 
     def label(self, table: pd.DataFrame) -> pd.DataFrame:
-        """Copy of ``table`` with pseudo-label columns X_ekf, Y_ekf, N_ekf (+ X_rts, Y_rts, N_rts)."""
+        """Copy of ``table`` with pseudo-label columns X_ekf, Y_ekf, N_ekf (+ X_rts, Y_rts, N_rts), each with its
+        standard deviation beside it (X_ekf_std, ..., X_rts_std, ...: sqrt of the covariance's diagonal)."""
         if len(table) != len(self.x):
             raise ValueError(f"table has {len(table)} rows, the EKF ran on {len(self.x)}")
         out = table.copy()
+        std = self.force_std()
         for f in FORCES:
             out[f + EKF] = self.forces[f]
+            out[f + EKF + STD] = std[f]
         if self.smoothed_forces is not None:
+            std = self.force_std(smoothed=True)
             for f in FORCES:
                 out[f + RTS] = self.smoothed_forces[f]
+                out[f + RTS + STD] = std[f]
         return out
 
 
@@ -92,6 +109,7 @@ def run_ekf(
     dt: float | None = None,
     sensor_sigmas: Mapping | None = None,
     source: str = "<table>",
+    keep_filtered: bool = False,
 ) -> EKFResult:
     """Estimate X, Y, N along a contract table with the EKF of paper sec. 2.3 (+ RTS smoother if configured).
 
@@ -102,6 +120,8 @@ def run_ekf(
         cfg: the ``ekf`` config node (dict or DictConfig), see ``conf/ekf/default.yaml``.
         dt: constant step [s]; None = the steps of ``t``.
         sensor_sigmas: dataset metadata ``sensor_sigmas`` (per channel, SI) for ``R.source=sensors``.
+        keep_filtered: keep the whole forward pass (P_k|k, F_k, x_k|k-1: two (T, n, n) arrays) in the result's
+            ``filtered`` for :func:`pine.ekf.fixed_lag.fixed_lag_smooth`.
     """
     c = model.settings(cfg)
     m, I_zz, x_G = model.check_mass(mass)
@@ -121,7 +141,7 @@ def run_ekf(
     smooth = c["smoother"] == "rts"
     check_pd = bool(c["check_pd"])
 
-    out = filter_arrays(T, n, store_full=smooth)
+    out = filter_arrays(T, n, store_full=smooth or keep_filtered)
     if c["engine"] == "fast":
         engine = ekf_filter
     else:
@@ -156,6 +176,8 @@ def run_ekf(
         r_sigma=rs,
         q_density=q,
         info={"R_source": r_source, "engine": c["engine"], "order": order, "x0": x0},
+        filtered=out if keep_filtered else None,
+        dts=dts,
     )
 
 
