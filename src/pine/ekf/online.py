@@ -1,0 +1,71 @@
+"""The forward EKF one sample at a time, for a stream: the same numbers as :func:`pine.ekf.run_ekf` over the record.
+
+``OnlineEKF.push(t, z)`` returns the filtered states of the samples the push completes. The initial state of
+``run_ekf`` comes from eq. 1-3 on its first ``ekf.init.samples`` samples, so the stream buffers that many (plus
+one, for the sample time) and then filters them at once: the first push after the buffer returns all of them,
+every later push exactly one. Each step calls the batch kernel (:func:`pine.ekf.kernel.ekf_filter`) on two rows,
+a skipped update carrying the previous x_k-1|k-1, P_k-1|k-1 and the new measurement: the same arithmetic as the
+batch loop, so a stream and a batch run agree to the bit (tested).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from pine.ekf import model
+from pine.ekf.filter import _raise_on
+from pine.ekf.kernel import ekf_filter, filter_arrays
+
+
+class OnlineEKF:
+    """``settings``: an ``ekf`` config (R from ``R.source=config`` or ``data``-free: the resolved sigmas);
+    ``mass``: m [kg], I_zz [kg m^2], x_G [m]."""
+
+    def __init__(self, settings: Mapping, mass: Mapping):
+        self.c = model.settings(settings)
+        self.mass = model.check_mass(mass)
+        self.order = model.get_order(self.c)
+        self.n = model.n_states(self.order)
+        self.q = model.q_density(self.c)
+        self.rs, _ = model.r_sigma(self.c, None)
+        self.k_init = int(self.c["init"]["samples"]) + 1
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything (a gap in the stream: the filter starts again from the next samples)."""
+        self._t: list[float] = []
+        self._z: list[np.ndarray] = []
+        self.x: np.ndarray | None = None
+        self.P: np.ndarray | None = None
+        self.t_last: float | None = None
+
+    def _run(self, t: np.ndarray, z: np.ndarray, x0: np.ndarray, P0: np.ndarray) -> np.ndarray:
+        dts = np.concatenate([[0.0], np.diff(t)])
+        out = filter_arrays(len(t), self.n, store_full=True)
+        status, step = ekf_filter(
+            z, dts, x0, P0, self.q, self.rs, self.mass, self.order, bool(self.c["check_pd"]), True, out
+        )
+        _raise_on(status, step, t, "EKF (stream)")
+        self.x, self.P = out.xs[-1].copy(), out.Ps[-1].copy()
+        return out.xs
+
+    def push(self, t: float, z) -> np.ndarray:
+        """Filtered states (m, n) of the samples completed by the measurement ``z`` = [u, v, r, x, y, psi] [SI]
+        at ``t`` [s]: (0, n) while the initial samples are buffered."""
+        z = np.asarray(z, dtype=float)
+        if self.x is None:
+            self._t.append(float(t))
+            self._z.append(z)
+            if len(self._t) < self.k_init:
+                return np.empty((0, self.n))
+            tt, zz = np.asarray(self._t), np.vstack(self._z)
+            x0 = model.initial_state(zz, tt, self.mass, self.c)
+            P0 = np.diag(model.p0_sigma(self.c, self.rs) ** 2)
+            self.t_last = float(tt[-1])
+            return self._run(tt, zz, x0, P0)
+        tt = np.array([self.t_last, float(t)])
+        zz = np.vstack([np.full(len(z), np.nan), z])  # row 0: no update, it only carries x, P
+        self.t_last = float(t)
+        return self._run(tt, zz, self.x, self.P)[1:]
