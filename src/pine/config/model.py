@@ -23,6 +23,19 @@ class ModelConfig:
     # prime: forces / (0.5 rho L d U^2), N / (0.5 rho L^2 d U^2), then standardized | standard: SI standardized
     outputs: str = "prime"
     U_floor: float = 0.5  # [m/s] lower bound of U in the prime system (a ship at rest)
+    # real-time PINE (pine.model.window): None = the pointwise model above; a number = a window model that
+    # estimates the forces at t - lag_s [s] from the measurements up to t (0 = causal); needs outputs=standard
+    lag_s: float | None = None
+    window_s: float = (
+        2.0  # [s] the past before t - lag_s that the window sees: it spans [t - lag_s - window_s, t]
+    )
+    window_step_s: float = 0.5  # [s] spacing of the window's samples (a multiple of the data's dt)
+    # window channels: ekf (the force chain of a causal EKF run inside the model) and measured u, v, r, delta, n
+    window_inputs: list[str] = field(default_factory=lambda: ["ekf"])
+    window_net: str = "mlp"  # mlp (hidden_layers=0: linear FIR) | conv (1-D convolution) | gru
+    # uncertainty of each estimate (pine.model.uncertainty): variance (a variance head fitted on the validation
+    # split's residuals, plus the labels' own variance) | none
+    uncertainty: str = "variance"
 
 
 @dataclass

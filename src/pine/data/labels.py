@@ -11,7 +11,7 @@ from __future__ import annotations
 import pandas as pd
 
 from pine.errors import ConfigError
-from pine.schema import EKF, FORCES, RTS, suffixed
+from pine.schema import EKF, FORCES, RTS, STD, suffixed
 
 LABELS = ("ekf", "rts")
 
@@ -37,4 +37,6 @@ def with_labels(table: pd.DataFrame, labels: str, key: str = "labels") -> pd.Dat
     out = table.copy()
     for f in FORCES:
         out[f + EKF] = out[f + RTS]  # the column fit_pine reads as pseudo-label
+        if f + RTS + STD in out.columns:  # and its standard deviation (the variance head's label error)
+            out[f + EKF + STD] = out[f + RTS + STD]
     return out

@@ -20,8 +20,10 @@ from pine.config import ConfigError, typed
 from pine.config.model import LossConfig, ModelConfig, PhysicsConfig, TrainerConfig
 from pine.model.features import FeatureSpec, Normalization, force_scale, speed, stack_forces
 from pine.model.module import PineLightning, RepeatBatch
-from pine.model.network import build_network
-from pine.model.pine_model import PineModel
+from pine.model.pine_model import PineModel, network_for
+from pine.model.uncertainty import KINDS as UNCERTAINTY
+from pine.model.uncertainty import label_std
+from pine.model.window import ekf_settings, is_window, window_spec
 from pine.runtime import plain
 from pine.schema import EKF_COLUMNS, FORCES
 
@@ -106,16 +108,20 @@ def table_targets(
     outputs,
     U_floor: float,
     lambda_d: float,
+    features: np.ndarray | None = None,
 ) -> TableTargets:
     """Features, scale and scaled targets of ``tab`` (the ``name`` table): the data preparation of every
-    training, from scratch (:func:`fit_pine`) and from a base model (``pine.deploy.finetune``)."""
+    training, from scratch (:func:`fit_pine`) and from a base model (``pine.deploy.finetune``). ``features``:
+    computed by the caller (:func:`split_features`), else from ``tab``."""
     scale = force_scale(outputs, sd, speed(tab), U_floor)
+    feats = spec.features(tab, f"{name} table") if features is None else features
+    rows = np.isfinite(feats).all(axis=1)  # a window model has no features where its lag is still to come
     return TableTargets(
-        features=spec.features(tab, f"{name} table"),
-        scale=scale,
-        phys=physics_forces(tab, ship, physics_cfg) / scale,
-        ekf=stack_forces(tab, EKF_COLUMNS) / scale if lambda_d > 0 else None,
-        truth=stack_forces(tab, FORCES) if all(f in tab.columns for f in FORCES) else None,
+        features=feats[rows],
+        scale=scale[rows],
+        phys=(physics_forces(tab, ship, physics_cfg) / scale)[rows],
+        ekf=(stack_forces(tab, EKF_COLUMNS) / scale)[rows] if lambda_d > 0 else None,
+        truth=stack_forces(tab, FORCES)[rows] if all(f in tab.columns for f in FORCES) else None,
     )
 
 
@@ -150,6 +156,8 @@ def fit_pine(
     seed: int = 0,
     callbacks: Sequence[Callable[[int, dict], None]] = (),
     log_to_mlflow: bool = True,
+    ekf_cfg=None,
+    sensor_sigmas: Mapping | None = None,
 ) -> FitResult:
     """Train PINE on ``train``, validating on ``val`` (contract tables).
 
@@ -157,23 +165,18 @@ def fit_pine(
     val NRMSE/R^2. The learning rate is constant (nothing depends on the total number of epochs, so the
     state at epoch e of a long run is the state of an e-epoch run). With ``log_to_mlflow`` and an active
     MLflow run, the per-epoch history and the final metrics are logged to it. The configs are config nodes or
-    mappings; a key they lack takes its schema's default (pine.config.model).
+    mappings; a key they lack takes its schema's default (pine.config.model). A window model (``model.lag_s``
+    set, pine.model.window) keeps its own causal EKF: ``ekf_cfg`` and the training run's ``sensor_sigmas``.
     """
     mc, lc, tc = typed(ModelConfig, model_cfg), typed(LossConfig, loss_cfg), trainer_config(trainer_cfg)
     pc = typed(PhysicsConfig, physics_cfg)
     sd = ship_dict(ship)
-    spec = FeatureSpec(
-        inputs=mc.inputs,
-        rudder=mc.rudder,
-        history=mc.history,
-        history_stride=mc.history_stride,
-        L=sd["L"],
-        history_frame=mc.history_frame,
-    )
+    spec = model_spec(mc, sd, train, ekf_cfg, sensor_sigmas)
     outputs, U_floor = mc.outputs, mc.U_floor
     require_labels(train, val, lc.lambda_d)
-    tr = table_targets(train, "train", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d)
-    va = table_targets(val, "val", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d)
+    f_tr, f_va = split_features(spec, train, val)
+    tr = table_targets(train, "train", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d, f_tr)
+    va = table_targets(val, "val", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d, f_va)
     norm = Normalization.fit(
         tr.features, tr.phys, outputs, U_floor
     )  # output statistics of the physics targets (always present)
@@ -185,10 +188,13 @@ def fit_pine(
         "width": mc.width,
         "activation": mc.activation,
         "skip": mc.skip,
+        **({"arch": mc.window_net} if is_window(spec) else {}),
     }
-    net = build_network(len(spec.names), **net_cfg)
+    net = network_for(spec, net_cfg)
     info = {**run_info(tc, lc, seed, train, val), "physics": plain(pc)}
     result = train_network(net, net_cfg, spec, norm, sd, (tr, va), tc, lc, callbacks, log_to_mlflow, info)
+    if mc.uncertainty == "variance":
+        result.model.fit_uncertainty(va, label_std(val, lc.lambda_d), lc.lambda_d)
     log.info(
         "trained PINE (lambda_d=%g) %d epochs in %.1f s: %s",
         lc.lambda_d,
@@ -201,6 +207,43 @@ def fit_pine(
         },
     )
     return result
+
+
+def model_spec(mc: ModelConfig, sd: Mapping, train: pd.DataFrame, ekf_cfg=None, sensor_sigmas=None):
+    """The input representation of a ``model`` config: a FeatureSpec (pointwise), or a WindowSpec when
+    ``model.lag_s`` is set (its in-model EKF from ``ekf_cfg`` with R resolved on the training table)."""
+    if mc.uncertainty not in UNCERTAINTY:
+        raise ConfigError(f"model.uncertainty={mc.uncertainty!r}: choose one of {list(UNCERTAINTY)}")
+    if mc.lag_s is None:
+        return FeatureSpec(
+            inputs=mc.inputs,
+            rudder=mc.rudder,
+            history=mc.history,
+            history_stride=mc.history_stride,
+            L=sd["L"],
+            history_frame=mc.history_frame,
+        )
+    settings = ekf_settings(ekf_cfg, sensor_sigmas, train) if "ekf" in mc.window_inputs else None
+    return window_spec(mc, sd, sample_time(train, "train table"), settings)
+
+
+def split_features(
+    spec, train: pd.DataFrame, val: pd.DataFrame
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """A window model's features of a chronological train/val split, computed over the joined record so the
+    validation split's window (and its in-model EKF) carries on from the training split instead of starting
+    cold; the training rows whose lag reaches into the validation split are left out (NaN). (None, None) for a
+    pointwise model or tables that do not join (each is then computed on its own)."""
+    if not is_window(spec) or not len(train) or not len(val):
+        return None, None
+    t_tr, t_va = train["t"].to_numpy(float), val["t"].to_numpy(float)
+    if abs(t_va[0] - t_tr[-1] - spec.dt) > 1e-6 * spec.dt:
+        return None, None
+    feats = spec.features(pd.concat([train, val], ignore_index=True), "train+val table")
+    f_tr, f_va = feats[: len(train)].copy(), feats[len(train) :]
+    if spec.k_lag:
+        f_tr[-spec.k_lag :] = np.nan
+    return f_tr, f_va
 
 
 def trainer_config(trainer_cfg) -> TrainerConfig:
@@ -268,6 +311,8 @@ def train_model(cfg, data, name: str = "pine", callbacks=(), log_to_mlflow: bool
         seed=cfg.seed,
         callbacks=callbacks,
         log_to_mlflow=log_to_mlflow,
+        ekf_cfg=cfg.ekf,
+        sensor_sigmas=(getattr(data, "meta", None) or {}).get("train", {}).get("sensor_sigmas"),
     )
 
 

@@ -12,13 +12,32 @@ import torch
 
 from pine.model.features import FeatureSpec, Normalization
 from pine.model.network import ForceExport, build_network
-from pine.schema import FORCES
+from pine.model.uncertainty import VarianceHead
+from pine.model.window import KIND as WINDOW
+from pine.model.window import WindowSpec, build_window_network, is_window
+from pine.schema import FORCES, STD
 
 FORMAT = "pine-model/1"
 
 
+def network_for(spec, net_cfg: Mapping) -> torch.nn.Module:
+    """The network of ``net_cfg`` for the input representation ``spec`` (pointwise MLP or a window network)."""
+    if is_window(spec):
+        return build_window_network(spec, net_cfg)
+    return build_network(
+        len(spec.names), **{k: net_cfg[k] for k in ("hidden_layers", "width", "activation", "skip")}
+    )
+
+
+def spec_from_dict(d: Mapping):
+    """FeatureSpec or WindowSpec from model.json's ``features``."""
+    return WindowSpec.from_dict(d) if d.get("kind") == WINDOW else FeatureSpec(**d)
+
+
 class PineModel:
-    """Inference object. ``predict(table)`` -> {"X","Y","N"}: arrays (n,) [N, N, N m]."""
+    """Inference object. ``predict(table)`` -> {"X","Y","N"}: arrays (n,) [N, N, N m], plus "X_std", "Y_std",
+    "N_std" when the model has an uncertainty head. A window model's row j estimates the force at t_j from the
+    data up to t_j + lag (NaN in the last rows, whose future has not arrived)."""
 
     def __init__(
         self,
@@ -31,14 +50,22 @@ class PineModel:
     ):
         self.spec = spec
         self.norm = norm
-        self.net_cfg = {k: net_cfg[k] for k in ("hidden_layers", "width", "activation")} | {
-            "skip": bool(net_cfg.get("skip", False))
-        }
+        self.net_cfg = (
+            {k: net_cfg[k] for k in ("hidden_layers", "width", "activation")}
+            | {"skip": bool(net_cfg.get("skip", False))}
+            | ({"arch": str(net_cfg.get("arch", "mlp"))} if is_window(spec) else {})
+        )
         self.ship = {k: float(ship[k]) for k in ("m", "I_zz", "x_G", "L", "d", "rho")} | {
             "name": str(ship.get("name", ""))
         }
-        self.net = net if net is not None else build_network(len(spec.names), **self.net_cfg)
+        self.net = net if net is not None else network_for(spec, self.net_cfg)
         self.info = dict(info or {})
+        self.uncertainty: VarianceHead | None = None
+
+    @property
+    def lag_s(self) -> float | None:
+        """The window model's lag [s] (0 = causal); None for a pointwise model."""
+        return float(self.spec.lag_s) if is_window(self.spec) else None
 
     @property
     def feature_columns(self) -> list[str]:
@@ -56,14 +83,45 @@ class PineModel:
 
     def export_module(self) -> torch.nn.Module:
         """nn.Module: features (n, k) float32 -> SI forces (n, 3), normalization baked in (for ONNX)."""
-        mod = ForceExport(self.net, self.norm, self.ship, self.spec.speed_index())
+        # the speed is read from the features only by the prime system (a window model's outputs are standard)
+        index = self.spec.speed_index() if self.norm.outputs == "prime" else ("U", (0,))
+        mod = ForceExport(self.net, self.norm, self.ship, index)
         return mod.eval()
 
+    def forces(self, feats: np.ndarray) -> np.ndarray:
+        """(n, 3) SI forces of raw features (n, k); rows with a NaN feature give NaN."""
+        feats = np.asarray(feats, dtype=np.float32)
+        ok = np.isfinite(feats).all(axis=1)
+        F = np.full((len(feats), 3), np.nan)
+        if ok.any():
+            with torch.no_grad():
+                F[ok] = (
+                    self.export_module()(torch.from_numpy(np.ascontiguousarray(feats[ok]))).double().numpy()
+                )
+        return F
+
+    def std(self, feats: np.ndarray) -> np.ndarray | None:
+        """(n, 3) standard deviation [N, N, N m] of the estimates of raw features (n, k); None without a head."""
+        if self.uncertainty is None:
+            return None
+        z = (np.asarray(feats, dtype=float) - self.norm.in_mean) / self.norm.in_std
+        return self.uncertainty.std(z)
+
     def predict(self, table: pd.DataFrame, source: str = "<table>") -> dict[str, np.ndarray]:
-        feats = torch.from_numpy(self.features(table, source))
-        with torch.no_grad():
-            F = self.export_module()(feats).double().numpy()
-        return {f: F[:, i] for i, f in enumerate(FORCES)}
+        feats = self.features(table, source)
+        F = self.forces(feats)
+        out = {f: F[:, i] for i, f in enumerate(FORCES)}
+        S = self.std(feats)
+        if S is not None:
+            out.update({f + STD: S[:, i] for i, f in enumerate(FORCES)})
+        return out
+
+    def fit_uncertainty(self, val, label_std: np.ndarray, lambda_d: float) -> None:
+        """Fit the variance head (pine.model.uncertainty) on the validation split's TableTargets ``val``: residuals
+        of the estimates against the pseudo-labels (eq. 1-3 targets when ``lambda_d`` = 0), in SI."""
+        ref = (val.ekf if lambda_d > 0 and val.ekf is not None else val.phys) * val.scale
+        z = (val.features - self.norm.in_mean) / self.norm.in_std
+        self.uncertainty = VarianceHead.fit(z, ref - self.forces(val.features), label_std)
 
     def to_dict(self) -> dict:
         return {
@@ -75,6 +133,7 @@ class PineModel:
             "network": self.net_cfg,
             "ship": self.ship,
             "info": self.info,
+            "uncertainty": self.uncertainty.to_dict() if self.uncertainty is not None else None,
         }
 
     def save(self, directory: str | Path) -> Path:
@@ -95,7 +154,7 @@ class PineModel:
         if meta.get("format") != FORMAT:
             raise ValueError(f"{meta_path}: format {meta.get('format')!r}, expected {FORMAT!r}")
         model = cls(
-            FeatureSpec(**meta["features"]),
+            spec_from_dict(meta["features"]),
             Normalization.from_dict(meta["normalization"]),
             meta["network"],
             meta["ship"],
@@ -103,4 +162,5 @@ class PineModel:
         )
         model.net.load_state_dict(torch.load(directory / "weights.pt", weights_only=True))
         model.net.eval()
+        model.uncertainty = VarianceHead.from_dict(meta.get("uncertainty"))
         return model
