@@ -106,3 +106,62 @@ def loss_figure(
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def bands_figure(
+    t,
+    truth: Mapping[str, np.ndarray] | None,
+    estimates: Mapping[str, Mapping[str, np.ndarray]],
+    title: str = "",
+    z: float = 1.96,
+    t_label: str = "t [s]",
+) -> plt.Figure:
+    """X, Y, N of each method with its nominal 95 % band (estimate +- z std, from the ``<force>_std`` entries)."""
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
+    t = np.asarray(t, dtype=float)
+    for ax, f in zip(axes, FORCES):
+        if truth is not None:
+            ax.plot(t, np.asarray(truth[f]) * FORCE_SCALE[f], "k-", lw=1.4, label="truth")
+        for name, est in estimates.items():
+            e = np.asarray(est[f], dtype=float) * FORCE_SCALE[f]
+            (line,) = ax.plot(t, e, lw=0.9, label=name)
+            if f + "_std" in est:
+                s = z * np.asarray(est[f + "_std"], dtype=float) * FORCE_SCALE[f]
+                ax.fill_between(t, e - s, e + s, color=line.get_color(), alpha=0.2, lw=0)
+        ax.set_ylabel(FORCE_LABELS[f])
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel(t_label)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def tradeoff_figure(metrics: Mapping[str, float], lags_s: Sequence[float], title: str = "") -> plt.Figure:
+    """R^2 and NRMSE per force against the lag: forward EKF / fixed-lag smoother and PINE, the batch RTS
+    smoother as a line (metric names of :mod:`pine.tradeoff`)."""
+    from pine.tradeoff import lag_key
+
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+    lags = [float(v) for v in lags_s]
+    x = [max(v, 0.3) for v in lags]  # log axis: lag 0 drawn at 0.3 s
+    for col, f in enumerate(FORCES):
+        for row, what in enumerate(("r2", "nrmse")):
+            ax = axes[row, col]
+            kf = [
+                metrics.get(f"{'ekf' if v == 0 else 'fixed_lag/' + lag_key(v)}/{f}/{what}", np.nan)
+                for v in lags
+            ]
+            pn = [metrics.get(f"pine/{lag_key(v)}/{f}/{what}", np.nan) for v in lags]
+            ax.semilogx(x, kf, "o-", label="EKF / fixed-lag smoother")
+            ax.semilogx(x, pn, "s-", label="PINE")
+            if f"rts/{f}/{what}" in metrics:
+                ax.axhline(metrics[f"rts/{f}/{what}"], color="k", ls="--", lw=1, label="batch RTS")
+            ax.set_title(f"{f}: {'R²' if what == 'r2' else 'NRMSE'}")
+            ax.grid(alpha=0.3, which="both")
+            if row == 1:
+                ax.set_xlabel("lag [s] (0 drawn at 0.3)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

@@ -94,6 +94,12 @@ STAGES: tuple[Stage, ...] = (
         "pine.stages.finetune:run",
         "fine-tune a registered model on another ship's data",
     ),
+    Stage(
+        "lag-study",
+        "lag_study",
+        "pine.stages.lag_study:run",
+        "real-time PINE vs the fixed-lag smoother at each lag: R^2, NRMSE, 95 % coverage",
+    ),
 )
 
 

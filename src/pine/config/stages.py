@@ -229,6 +229,19 @@ class FinetuneStage(_Study):
     register: RegisterConfig = field(default_factory=RegisterConfig)
 
 
+@dataclass
+class LagStudyStage(_Study):
+    """pine lag-study: window models (real-time PINE) at each lag against the forward EKF, the fixed-lag
+    smoother of the same lag and the batch RTS smoother, on simulated runs or a voyage data config."""
+
+    voyage: VoyageConfig = MISSING
+    data: Any = MISSING  # data=simulated (SimulatedData) or a voyage log config (VoyageLog) with a truth
+    lags_s: list[float] = field(default_factory=lambda: [0.0, 1.0, 2.0, 5.0, 10.0, 30.0])  # [s]; batch = RTS
+    figures: bool = True  # tradeoff.png (R^2, NRMSE vs lag) and bands_lag_<l>.png, logged to MLflow
+    band_lags_s: list[float] = field(default_factory=lambda: [0.0, 5.0])  # lags drawn with their 95 % bands
+    band_samples: int = 3000  # samples of the test stretch drawn in the band figures (the start of it)
+
+
 # config name (conf/<name>.yaml) -> schema, stored as <name>_schema
 STAGE_SCHEMAS = {
     "simulate": SimulateStage,
@@ -241,4 +254,5 @@ STAGE_SCHEMAS = {
     "export": ExportStage,
     "estimate": EstimateStage,
     "finetune": FinetuneStage,
+    "lag_study": LagStudyStage,
 }

@@ -1,0 +1,15 @@
+# @package _global_
+# Real-time PINE on a 1 Hz voyage log (README "Real-time PINE"): a window model over the last model.window_s
+# seconds of a causal EKF run inside the model (the voyage force noise of ekf/voyage, the measured states only),
+# estimating the forces at t - model.lag_s. The data config's offline parts stay for training only: L_d on the
+# RTS-smoothed forces, L_p on eq. 1-3 of the smoothed states (voyage.smooth). Chosen on the validation part of
+# the training stretch. `pine voyage experiment=voyage_realtime`, `pine lag-study data=synthetic_voyage
+# experiment=voyage_realtime`.
+model:
+  lag_s: 0.0
+  window_s: 20.0
+  window_step_s: 1.0
+  window_inputs: [ekf]
+  window_net: mlp
+  hidden_layers: 0
+  outputs: standard

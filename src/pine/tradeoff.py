@@ -1,0 +1,156 @@
+"""The lag-accuracy trade-off: real-time PINE against the classical estimator of the same lag.
+
+For test stretches with a truth, :func:`classical_estimates` gives the forward EKF (lag 0), the fixed-lag
+smoother at each lag (:mod:`pine.ekf.fixed_lag`) and the batch RTS smoother, each with its standard deviation
+(the covariance), all from the measured states; :func:`score` turns estimates into R^2, NRMSE and the coverage
+of the nominal 95 % band per force on one common set of samples (where every method has its estimate: a lag-l
+estimate of the last l seconds of a record does not exist yet), so the numbers of one table compare.
+
+Metric names: ``<method>/lag_<l>/<force>/<r2|nrmse|cov95>`` with method ``fixed_lag`` or ``pine`` and l in
+seconds (``%g``); ``ekf/...`` (the forward filter, lag 0) and ``rts/...`` (batch) without a lag.
+Used by ``pine lag-study`` and the simulation study of a window model (``experiment=sim_realtime``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pine.metrics import nrmse, r2_score
+from pine.model.uncertainty import coverage
+from pine.model.window import lag_samples, measured
+from pine.schema import FORCES, STD, TIMED_STATE_COLUMNS
+
+Estimate = dict  # force name -> (n,) array, and force name + "_std" -> (n,) array
+
+
+def lag_key(lag_s: float) -> str:
+    return f"lag_{float(lag_s):g}"
+
+
+def classical_estimates(
+    piece: pd.DataFrame,
+    mass: Mapping,
+    ekf_cfg,
+    sensor_sigmas: Mapping | None,
+    lags_s: Sequence[float],
+    dt: float,
+) -> dict:
+    """{"ekf": forward filter, "rts": batch RTS smoother, "fixed_lag": {lag_s: fixed-lag smoother}} of one
+    contiguous ``piece`` (its measured states: ``u_raw`` ... where the table was smoothed), each an Estimate."""
+    from pine.ekf import run_ekf
+    from pine.ekf.fixed_lag import fixed_lag_smooth
+    from pine.ekf.model import settings
+
+    z = pd.DataFrame({c: measured(piece, c) for c in TIMED_STATE_COLUMNS})
+    cfg = {**settings(ekf_cfg), "smoother": "rts"}
+    res = run_ekf(z, mass, cfg, sensor_sigmas=sensor_sigmas, keep_filtered=True, source="test piece")
+    lags = [lag_samples(float(lag), dt, "lags_s") for lag in lags_s]
+    fl = fixed_lag_smooth(res, lags)
+    std, std_s = res.force_std(), res.force_std(smoothed=True)
+    out = {
+        "ekf": {**res.forces, **{f + STD: std[f] for f in FORCES}},
+        "rts": {**res.smoothed_forces, **{f + STD: std_s[f] for f in FORCES}},
+        "fixed_lag": {float(lag_s): fl[k] for lag_s, k in zip(lags_s, lags)},
+    }
+    res.filtered = None  # the (T, n, n) arrays are not needed any more
+    return out
+
+
+def concat(estimates: Sequence[Estimate]) -> Estimate:
+    """One Estimate of several pieces, end to end."""
+    keys = estimates[0].keys()
+    return {k: np.concatenate([np.asarray(e[k], dtype=float) for e in estimates]) for k in keys}
+
+
+def common_rows(truth: Estimate, estimates: Sequence[Estimate]) -> np.ndarray:
+    """Mask of the samples where the truth and every estimate exist (finite)."""
+    ok = np.ones(len(truth[FORCES[0]]), dtype=bool)
+    for e in [truth, *estimates]:
+        for f in FORCES:
+            ok &= np.isfinite(np.asarray(e[f], dtype=float))
+    return ok
+
+
+def score(truth: Estimate, est: Estimate, rows: np.ndarray, prefix: str) -> dict[str, float]:
+    """``{prefix}/{force}/{r2,nrmse}`` on ``rows`` and, when ``est`` carries standard deviations, ``cov95``."""
+    out = {}
+    for f in FORCES:
+        tv, ev = np.asarray(truth[f])[rows], np.asarray(est[f])[rows]
+        out[f"{prefix}/{f}/r2"] = r2_score(tv, ev)
+        out[f"{prefix}/{f}/nrmse"] = nrmse(tv, ev)
+        if f + STD in est:
+            out[f"{prefix}/{f}/cov95"] = coverage(tv, ev, np.asarray(est[f + STD])[rows])
+    return out
+
+
+def table(metrics: Mapping[str, float], lags_s: Sequence[float], what: str = "r2") -> str:
+    """Markdown table: one row per lag (and batch), X / Y / N of the fixed-lag smoother and of PINE."""
+    head = f"| lag [s] | fixed-lag smoother {what} X / Y / N | PINE {what} X / Y / N |"
+    rows = [head, "|---|---|---|"]
+
+    def cell(prefix: str) -> str:
+        vals = [metrics.get(f"{prefix}/{f}/{what}") for f in FORCES]
+        if any(v is None for v in vals):
+            return "–"
+        return " / ".join(f"{v:.4f}" if what != "cov95" else f"{v:.3f}" for v in vals)
+
+    for lag in lags_s:
+        key = lag_key(lag)
+        classical = "ekf" if float(lag) == 0 else f"fixed_lag/{key}"
+        rows.append(
+            f"| {float(lag):g}{' (forward EKF)' if float(lag) == 0 else ''} | {cell(classical)} | {cell(f'pine/{key}')} |"
+        )
+    rows.append(f"| batch (RTS) | {cell('rts')} | – |")
+    return "\n".join(rows)
+
+
+@dataclass
+class Prepared:
+    """A stage's data for the trade-off: ``data`` (what train_model reads: SimulationData or VoyageData), the
+    contiguous test ``pieces``, the test run's sensor sigmas (None: R from the config), the sample time and a
+    name for titles."""
+
+    data: Any
+    pieces: list
+    sensor_sigmas: Mapping | None
+    dt: float
+    name: str
+
+
+def prepare(cfg) -> Prepared:
+    """The data of ``cfg`` as its owning stage prepares it: a voyage data config (it names a log ``reader``) by
+    :func:`pine.voyage.prepare.prepare_voyage` (test = its contiguous test pieces), else the simulation study's
+    :func:`pine.data.simulated.prepare_simulation` (test = the test run). The test stretches must carry a truth."""
+    from pine.errors import ConfigError
+
+    if "reader" in cfg.data:
+        from pine.voyage.prepare import prepare_voyage
+
+        data = prepare_voyage(cfg)
+        prepared = Prepared(
+            data, list(data.test_pieces), None, float(data.dt), f"{cfg.data.name}, {data.ship.name}"
+        )
+    else:
+        from pine.data.simulated import prepare_simulation
+        from pine.model.fit import sample_time
+
+        data = prepare_simulation(cfg)
+        meta = data.meta["test"]
+        name = f"{meta.get('source', 'test run')}, {meta.get('sensors', '')} sensors, {data.ship.name}"
+        prepared = Prepared(
+            data, [data.test], meta.get("sensor_sigmas"), sample_time(data.test, "test run"), name
+        )
+    if not all(all(f in p.columns for f in FORCES) for p in prepared.pieces):
+        raise ConfigError(
+            "the lag study scores against the true forces: the test data have no X, Y, N columns"
+        )
+    return prepared
+
+
+def truth_of(piece: pd.DataFrame) -> Estimate:
+    return {f: piece[f].to_numpy(dtype=float) for f in FORCES}
