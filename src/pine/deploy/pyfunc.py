@@ -11,7 +11,10 @@ Input: a DataFrame in one of two schemas, told apart by their columns:
 - ``voyage``: ``time`` (POSIX s, or ISO/datetime), ``lat, lon`` [deg], ``sog`` [kn], ``cog, hdg`` [deg],
   ``rot`` [deg/min] (NaN/absent: from the heading); the voyage frame transform is applied inside.
 
-Output: a DataFrame ``X, Y`` [N], ``N`` [N m], one row per input row.
+Output: a DataFrame ``X, Y`` [N], ``N`` [N m], one row per input row, and ``X_std, Y_std, N_std`` (one standard
+deviation of each estimate) for a model with an uncertainty head. A window model (real-time PINE, ``lag_s``)
+takes a contiguous series at its sample time: row j is the estimate for t_j from the rows up to t_j + lag, so the
+last rows, whose future is not in the request, are NaN.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ try:
 except ImportError:  # pragma: no cover - the package works without MLflow for the stream
     PythonModel = object
 
-from pine.schema import FORCES, LOG_COLUMNS, LOG_REQUIRED, STATE_COLUMNS, TIME
+from pine.schema import FORCES, LOG_COLUMNS, LOG_REQUIRED, STATE_COLUMNS, STD, TIME
 
 ARTIFACT = "pine_model"
 
@@ -93,7 +96,10 @@ def signature_and_example(model, example_states: pd.DataFrame):
 
     names = list(dict.fromkeys([*model.feature_columns, TIME, *STATE_COLUMNS, *LOG_COLUMNS]))
     inputs = Schema([ColSpec("double", n, required=False) for n in names])
-    outputs = Schema([ColSpec("double", f) for f in FORCES])
+    with_std = getattr(model, "uncertainty", None) is not None
+    outputs = Schema(
+        [ColSpec("double", f) for f in (*FORCES, *((f + STD for f in FORCES) if with_std else ()))]
+    )
     cols = [
         c
         for c in dict.fromkeys([*model.feature_columns, *STATE_COLUMNS, TIME])

@@ -343,7 +343,10 @@ def load_registered(uri: str, dst: str | Path | None = None) -> tuple[Any, dict,
 
 
 def dt_for(model, params: Mapping | None, dt_cfg: float | None = None) -> float | None:
-    """The model's sample time [s]: the config, else the training run's (voyage.dt, simulator.dt, data dt)."""
+    """The model's sample time [s]: the config, else the training run's (voyage.dt, simulator.dt, data dt); a
+    window model's is the one its window and lag are counted in."""
+    if getattr(model, "lag_s", None) is not None:
+        return float(model.spec.dt)
     if dt_cfg:
         return float(dt_cfg)
     for key in ("voyage.dt", "simulator.dt", "data.dt", "dt"):

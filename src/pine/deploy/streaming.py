@@ -108,7 +108,8 @@ class ForceStep:
 class StreamingEstimator:
     """Fixes -> estimates on the model's grid. ``dt``: grid step [s] (None: one estimate per fix).
 
-    ``on_estimate(t, X, Y, N)`` is called for every estimate the moment it exists.
+    ``on_estimate(t, X, Y, N[, X_std, Y_std, N_std])`` is called for every estimate the moment it exists (the
+    standard deviations when the model has an uncertainty head).
     """
 
     def __init__(
@@ -133,7 +134,11 @@ class StreamingEstimator:
         self.max_gap_s = float(max_gap_s) if max_gap_s else (10.0 * self.dt if self.dt else None)
         self.step = ForceStep(model, backend, onnx_path)
         spec = getattr(model, "spec", None)
-        self.window = (spec.history * spec.history_stride + 1) if spec is not None else 1
+        # a window model (real-time PINE) keeps its own filter and window: pine.model.window.WindowStream
+        self.window_stream = window_stream(spec, self.dt)
+        self.window = (
+            (spec.history * spec.history_stride + 1) if self.window_stream is None and spec is not None else 1
+        )
         self._grid: deque = deque(maxlen=self.window)
         self._prev: dict | None = None
         self._t0: float | None = None
@@ -145,6 +150,8 @@ class StreamingEstimator:
     def _restart(self) -> None:
         self._grid.clear()
         self._t0 = None
+        if self.window_stream is not None:
+            self.window_stream.reset()
 
     def estimates(self, lines: Iterable[str | bytes], assembler: NmeaAssembler) -> Iterator[tuple]:
         """(t, X, Y, N) for every estimate the NMEA ``lines`` complete, as each completes (bad lines are counted in
@@ -152,8 +159,10 @@ class StreamingEstimator:
         for fix in assembler.feed_many(lines):
             yield from self.push_fix(fix)
 
-    def push_fix(self, fix) -> list[tuple[float, float, float, float]]:
-        """Consume one fix; return the estimates (t, X, Y, N) it completes (0, 1 or a few)."""
+    def push_fix(self, fix) -> list[tuple]:
+        """Consume one fix; return the estimates (t, X, Y, N[, X_std, Y_std, N_std]) it completes (0, 1 or a
+        few; a window model's estimate is for t - lag, and its first ones come together once its filter has its
+        initial samples)."""
         self.stats.fixes += 1
         if (
             self._last_fix_t is not None
@@ -172,18 +181,18 @@ class StreamingEstimator:
             return []
         prev, self._prev = self._prev, state
         if self.dt is None:
-            return [self._estimate(state)]
+            return self._estimate(state)
         if self._t0 is None:  # the grid t0 + k dt starts at the first state (or the first after a gap)
             self._t0, self._k = state["t"], 0
-            return [self._estimate_at(state["t"], prev, state)]
+            return self._estimate_at(state["t"], prev, state)
         out = []
         tol = 1e-6 * self.dt  # k dt, not a running sum: no drift over a long voyage
         while self._t0 + (self._k + 1) * self.dt <= state["t"] + tol:
             self._k += 1
-            out.append(self._estimate_at(min(self._t0 + self._k * self.dt, state["t"]), prev, state))
+            out.extend(self._estimate_at(min(self._t0 + self._k * self.dt, state["t"]), prev, state))
         return out
 
-    def _estimate_at(self, t: float, a: dict | None, b: dict) -> tuple:
+    def _estimate_at(self, t: float, a: dict | None, b: dict) -> list[tuple]:
         if a is None or b["t"] <= a["t"]:
             row = dict(b, t=t)
         else:
@@ -192,7 +201,9 @@ class StreamingEstimator:
             row["t"] = t
         return self._estimate(row)
 
-    def _estimate(self, row: dict) -> tuple:
+    def _estimate(self, row: dict) -> list[tuple]:
+        if self.window_stream is not None:
+            return self._window_estimates(row)
         t0 = time.perf_counter()
         self._grid.append([row[k] for k in TIMED_STATE_COLUMNS])
         window = np.asarray(self._grid, dtype=np.float64)
@@ -201,9 +212,41 @@ class StreamingEstimator:
         except (AttributeError, TypeError):  # a feature code that needs a real DataFrame
             feats = self.model.features(pd.DataFrame(window, columns=list(TIMED_STATE_COLUMNS)))[-1:]
         X, Y, N = self.step(feats)[0]
+        return [self._emit((float(row["t"]), float(X), float(Y), float(N), *self._std(feats)), t0)]
+
+    def _std(self, feats: np.ndarray) -> tuple:
+        """(X_std, Y_std, N_std) of one feature row when the model has an uncertainty head, else ()."""
+        std = getattr(self.model, "std", None)
+        S = std(np.asarray(feats, dtype=float).reshape(1, -1)) if std is not None else None
+        return tuple(float(v) for v in S[0]) if S is not None else ()
+
+    def _window_estimates(self, row: dict) -> list[tuple]:
+        """The estimates for t - lag that the state ``row`` at t completes (with their standard deviations)."""
+        t0 = time.perf_counter()
+        out = []
+        for t_est, feats in self.window_stream.push(row):
+            F = self.step(feats[None, :].astype(np.float32))[0]
+            out.append(self._emit((t_est, *(float(v) for v in F), *self._std(feats)), t0))
+            t0 = time.perf_counter()
+        return out
+
+    def _emit(self, est: tuple, t0: float) -> tuple:
         self.stats.step_s.append(time.perf_counter() - t0)
         self.stats.estimates += 1
-        est = (float(row["t"]), float(X), float(Y), float(N))
         if self.on_estimate is not None:
             self.on_estimate(*est)
         return est
+
+
+def window_stream(spec, dt: float | None):
+    """A WindowStream for a window model's ``spec`` (None for a pointwise model); the grid step must be the
+    sample time the model was trained at."""
+    from pine.model.window import WindowStream, is_window
+
+    if not is_window(spec):
+        return None
+    if dt is None or abs(dt - spec.dt) > 1e-6 * spec.dt:
+        raise ConfigError(
+            f"dt={dt}: a window model estimates on the grid it was trained on, dt = {spec.dt:g} s (resample=true, dt=null)"
+        )
+    return WindowStream(spec)

@@ -1,4 +1,5 @@
-"""Estimate writers: one line per estimate, flushed at once (CSV or JSON lines: time, X, Y, N)."""
+"""Estimate writers: one line per estimate, flushed at once (CSV or JSON lines: time, X, Y, N and, for a model with
+an uncertainty head, X_std, Y_std, N_std beside them)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import IO
 from pine.errors import ConfigError
 
 FIELDS = ("time", "X", "Y", "N")
+STD_FIELDS = ("X_std", "Y_std", "N_std")
 
 
 def format_time(t: float, time_format: str) -> str | float:
@@ -27,9 +29,16 @@ class EstimateWriter:
     """Writes ``time, X, Y, N`` ([ISO 8601 UTC or POSIX s], [N], [N], [N m]) to a file or stdout.
 
     ``fmt``: ``csv`` (header first) or ``jsonl``. Every line is flushed so a reader downstream sees it at once.
+    ``with_std``: the columns X_std, Y_std, N_std [N, N, N m] follow (one standard deviation of each estimate).
     """
 
-    def __init__(self, fmt: str = "csv", path: str | Path | None = None, time_format: str = "iso"):
+    def __init__(
+        self,
+        fmt: str = "csv",
+        path: str | Path | None = None,
+        time_format: str = "iso",
+        with_std: bool = False,
+    ):
         if fmt not in ("csv", "jsonl"):
             raise ConfigError(f"output.format={fmt!r}: choose csv or jsonl")
         if time_format not in ("iso", "posix"):
@@ -40,16 +49,18 @@ class EstimateWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh: IO[str] = open(self.path, "w", encoding="utf-8") if self.path else sys.stdout
         self.count = 0
+        self.fields = FIELDS + (STD_FIELDS if with_std else ())
         if fmt == "csv":
-            self._fh.write(",".join(FIELDS) + "\n")
+            self._fh.write(",".join(self.fields) + "\n")
             self._fh.flush()
 
-    def write(self, t: float, X: float, Y: float, N: float) -> None:
+    def write(self, t: float, X: float, Y: float, N: float, *std: float) -> None:
         ts = format_time(t, self.time_format)
+        values = (X, Y, N, *std)[: len(self.fields) - 1]
         if self.fmt == "csv":
-            self._fh.write(f"{ts},{X:.9g},{Y:.9g},{N:.9g}\n")
+            self._fh.write(f"{ts}," + ",".join(f"{v:.9g}" for v in values) + "\n")
         else:
-            self._fh.write(json.dumps({"time": ts, "X": float(X), "Y": float(Y), "N": float(N)}) + "\n")
+            self._fh.write(json.dumps(dict(zip(self.fields, (ts, *(float(v) for v in values))))) + "\n")
         self._fh.flush()
         self.count += 1
 

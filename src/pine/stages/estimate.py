@@ -65,6 +65,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
         oc.format,
         None if to_stdout else (out / oc.path if not Path(str(oc.path)).is_absolute() else oc.path),
         oc.time_format,
+        with_std=getattr(model, "uncertainty", None) is not None,
     )
     est = StreamingEstimator(
         model,

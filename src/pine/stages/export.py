@@ -47,6 +47,7 @@ def onnx_check(model, onnx_path: Path, tables) -> dict:
 
     session = OnnxForces(onnx_path)
     feats = np.concatenate([model.features(t) for t in tables])
+    feats = feats[np.isfinite(feats).all(axis=1)]  # a window model's last rows wait for their lag
     with torch.no_grad():
         ref = model.export_module()(torch.from_numpy(feats)).double().numpy()
     got = session(feats).astype(np.float64)
@@ -60,10 +61,13 @@ def onnx_check(model, onnx_path: Path, tables) -> dict:
 
 
 def probe_states(model, n: int = 2000, seed: int = 0):
-    """States spread over +-3 training std around the training mean (the ONNX check's input)."""
+    """States spread over +-3 training std around the training mean (the ONNX check's input); for a window
+    model (real-time PINE) a turning trajectory at its sample time, which its in-model EKF can follow."""
     import pandas as pd
 
     rng = np.random.default_rng(seed)
+    if getattr(model, "lag_s", None) is not None:
+        return probe_trajectory(model.spec.dt, n, rng)
     names, mean, std = model.feature_names, np.asarray(model.norm.in_mean), np.asarray(model.norm.in_std)
     cols = {}
     for c in ("u", "v", "r", "x", "y", "psi"):
@@ -75,6 +79,25 @@ def probe_states(model, n: int = 2000, seed: int = 0):
     tab = pd.DataFrame(cols)
     tab["t"] = np.arange(n, dtype=float)
     return tab
+
+
+def probe_trajectory(dt: float, n: int, rng):
+    """A ship turning to and fro at about 7 m/s, sampled every ``dt`` s, with realistic sensor noise."""
+    import pandas as pd
+
+    t = np.arange(n) * dt
+    period = 120.0
+    r = 0.01 * np.sin(2 * np.pi * t / period)
+    v = -0.6 * np.sin(2 * np.pi * t / period + 0.3)
+    u = 7.0 - 0.5 * (1 - np.cos(4 * np.pi * t / period))
+    psi = np.cumsum(r) * dt
+    x = np.cumsum(u * np.cos(psi) - v * np.sin(psi)) * dt
+    y = np.cumsum(u * np.sin(psi) + v * np.cos(psi)) * dt
+    noise = {"u": 0.05, "v": 0.05, "r": 8.7e-4, "x": 1.5, "y": 1.5, "psi": 3.5e-3}
+    cols = {"t": t, "u": u, "v": v, "r": r, "x": x, "y": y, "psi": psi}
+    for c, s in noise.items():
+        cols[c] = cols[c] + s * rng.standard_normal(n)
+    return pd.DataFrame(cols)
 
 
 def run(cfg: DictConfig, out: Path) -> dict:
@@ -142,7 +165,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
             got = loaded.predict(probe)
             want = model.predict(probe)
             metrics["pyfunc/max_abs_diff"] = float(
-                max(np.max(np.abs(got[f].to_numpy() - want[f])) for f in FORCES)
+                max(np.nanmax(np.abs(got[f].to_numpy() - want[f])) for f in FORCES)
             )
         metrics["time/total_s"] = time.perf_counter() - t0
         result = {
