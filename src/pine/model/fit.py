@@ -23,7 +23,7 @@ from pine.model.module import PineLightning, RepeatBatch
 from pine.model.pine_model import PineModel, network_for
 from pine.model.uncertainty import KINDS as UNCERTAINTY
 from pine.model.uncertainty import label_std
-from pine.model.window import ekf_settings, is_window, window_spec
+from pine.model.window import EKF_CHANNEL, EKF_RATES, ekf_settings, is_window, window_spec
 from pine.runtime import plain
 from pine.schema import EKF_COLUMNS, FORCES
 
@@ -223,7 +223,8 @@ def model_spec(mc: ModelConfig, sd: Mapping, train: pd.DataFrame, ekf_cfg=None, 
             L=sd["L"],
             history_frame=mc.history_frame,
         )
-    settings = ekf_settings(ekf_cfg, sensor_sigmas, train) if "ekf" in mc.window_inputs else None
+    uses_ekf = any(c in (EKF_CHANNEL, EKF_RATES) for c in mc.window_inputs)
+    settings = ekf_settings(ekf_cfg, sensor_sigmas, train) if uses_ekf else None
     return window_spec(mc, sd, sample_time(train, "train table"), settings)
 
 

@@ -6,6 +6,10 @@ Its input channels (``model.window_inputs``) are
 - ``ekf``: the state of a causal EKF run inside the model (``pine.ekf``, the configuration the training run's
   labels were made with, its R resolved and stored): the forces X, Y, N and their Gauss-Markov derivatives at
   each sample, filtered from the measured t, u, v, r, x, y, psi only, so eq. 1-3 are inside the input;
+- ``ekf_rates``: the rates of that filter's u, v, r and of the products v r, u r of eq. 1-2 over each window
+  step (a rate, not the value: the maneuver's amplitude is then no extrapolation of a level);
+- ``delta_rate``: the rudder's rate over each window step (the steering gear's rate limit bounds it on every
+  maneuver, where the rudder angle itself doubles from the 10/10 to the 20/20 zigzag);
 - dataset columns: the measured ``u``, ``v``, ``r`` (a smoothed training table keeps the measured values in
   ``u_raw`` ...: those are read), ``delta`` and ``n`` when a dataset has them.
 
@@ -38,8 +42,12 @@ from pine.errors import ConfigError
 from pine.model.network import ACTIVATIONS, build_network
 from pine.schema import RAW, STATE_COLUMNS, TIME, TIMED_STATE_COLUMNS, VELOCITIES
 
-EKF_CHANNEL = "ekf"
+EKF_CHANNEL = "ekf"  # the in-model EKF's force chain: X, Y, N and their Gauss-Markov derivatives
+EKF_RATES = "ekf_rates"  # rates of its kinematics: u, v, r and the products v r, u r of eq. 1-2
+DELTA_RATE = "delta_rate"  # the rudder's rate (differences of delta over the window step)
 DATA_CHANNELS = ("u", "v", "r", "delta", "n")
+CHANNELS = (EKF_CHANNEL, EKF_RATES, DELTA_RATE, *DATA_CHANNELS)
+KINEMATICS = ("u", "v", "r", "vr", "ur")
 NETS = ("mlp", "conv", "gru")
 KIND = "window"
 
@@ -74,14 +82,14 @@ class WindowSpec:
 
     def __post_init__(self):
         self.inputs = [str(c) for c in self.inputs]
-        bad = [c for c in self.inputs if c != EKF_CHANNEL and c not in DATA_CHANNELS]
-        if bad or not self.inputs:
+        bad = [c for c in self.inputs if c not in CHANNELS]
+        if bad or not self.inputs or len(set(self.inputs)) < len(self.inputs):
             raise ConfigError(
-                f"model.window_inputs={self.inputs}: choose from {[EKF_CHANNEL, *DATA_CHANNELS]} (at least one)"
+                f"model.window_inputs={self.inputs}: choose from {list(CHANNELS)} (at least one, each once)"
             )
-        if EKF_CHANNEL in self.inputs and (self.ekf is None or self.mass is None):
+        if self.uses_ekf and (self.ekf is None or self.mass is None):
             raise ConfigError(
-                "model.window_inputs has 'ekf': the window model needs the EKF settings and mass"
+                "model.window_inputs uses the EKF: the window model needs the EKF settings and mass"
             )
         self.k_lag = lag_samples(float(self.lag_s), self.dt, "model.lag_s")
         self.k_step = lag_samples(float(self.step_s), self.dt, "model.window_step_s")
@@ -98,9 +106,25 @@ class WindowSpec:
                 from pine.ekf.model import state_names
 
                 chans += [f"{EKF_CHANNEL}:{s}" for s in state_names(int(self.ekf["order"]))[6:]]
+            elif c == EKF_RATES:
+                chans += [f"{EKF_CHANNEL}:d({q})" for q in KINEMATICS]
+            elif c == DELTA_RATE:
+                chans.append("d(delta)")
             else:
                 chans.append(c)
         self.channels = chans
+        # the base values each sample contributes (the filter's whole state, the data columns) before the rates
+        self.base = [*(("ekf",) if self.uses_ekf else ()), *self.data_columns]
+
+    @property
+    def uses_ekf(self) -> bool:
+        return EKF_CHANNEL in self.inputs or EKF_RATES in self.inputs
+
+    @property
+    def data_columns(self) -> list[str]:
+        """Dataset columns read as they are (the data channels, and delta for its rate)."""
+        cols = [c for c in self.inputs if c in DATA_CHANNELS]
+        return cols + (["delta"] if DELTA_RATE in self.inputs and "delta" not in cols else [])
 
     # --- the interface FeatureSpec also has -------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -127,8 +151,8 @@ class WindowSpec:
     @property
     def columns(self) -> list[str]:
         """Dataset columns needed: the timed states for the in-model EKF, plus the data channels."""
-        need = list(TIMED_STATE_COLUMNS) if EKF_CHANNEL in self.inputs else [TIME]
-        return list(dict.fromkeys([*need, *(c for c in self.inputs if c != EKF_CHANNEL)]))
+        need = list(TIMED_STATE_COLUMNS) if self.uses_ekf else [TIME]
+        return list(dict.fromkeys([*need, *self.data_columns]))
 
     @property
     def history_samples(self) -> int:
@@ -153,8 +177,8 @@ class WindowSpec:
                     "(its window and lag are counted in samples): resample the data to the model's dt"
                 )
 
-    def channel_values(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
-        """(T, C) the channels at each sample: the in-model EKF's state and the data columns."""
+    def base_values(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
+        """(T, B) what each sample contributes: the in-model EKF's whole state (causal), then the data columns."""
         from pine.model.features import FeatureError
 
         missing = [c for c in self.columns if c not in table.columns]
@@ -163,21 +187,43 @@ class WindowSpec:
                 f"{source}: column {missing[0]!r} is needed by the window model (inputs {self.inputs}; have {list(table.columns)})"
             )
         self.check_dt(table, source)
-        cols = []
-        for c in self.inputs:
-            if c == EKF_CHANNEL:
-                cols.append(self.filter_states(table, source))
-            else:
-                cols.append(measured(table, c)[:, None])
+        cols = [self.filter_states(table, source)] if self.uses_ekf else []
+        cols += [measured(table, c)[:, None] for c in self.data_columns]
         return np.concatenate(cols, axis=1)
 
     def filter_states(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
-        """(T, 3 order) the in-model EKF's forces and their derivatives at each sample (causal)."""
+        """(T, n) the in-model EKF's state x_k|k at each sample (causal)."""
         from pine.ekf import run_ekf
 
         z = pd.DataFrame({c: measured(table, c) for c in TIMED_STATE_COLUMNS})
-        res = run_ekf(z, self.mass, self.ekf, source=source)
-        return res.x[:, len(STATE_COLUMNS) :]
+        return run_ekf(z, self.mass, self.ekf, source=source).x
+
+    def derive(self, now: np.ndarray, back: np.ndarray) -> np.ndarray:
+        """(m, C) channel values from the base values (m, B) of samples i (``now``) and i - step (``back``)."""
+        n_ekf = len(STATE_COLUMNS) + 3 * int(self.ekf["order"]) if self.uses_ekf else 0
+        col = {c: n_ekf + i for i, c in enumerate(self.data_columns)}
+        h = self.k_step * self.dt
+        out = []
+        for c in self.inputs:
+            if c == EKF_CHANNEL:
+                out.append(now[:, len(STATE_COLUMNS) : n_ekf])
+            elif c == EKF_RATES:
+                kin = []
+                for x in (now, back):
+                    u, v, r = x[:, 0], x[:, 1], x[:, 2]
+                    kin.append(np.column_stack([u, v, r, v * r, u * r]))
+                out.append((kin[0] - kin[1]) / h)
+            elif c == DELTA_RATE:
+                out.append(((now[:, col["delta"]] - back[:, col["delta"]]) / h)[:, None])
+            else:
+                out.append(now[:, [col[c]]])
+        return np.concatenate(out, axis=1)
+
+    def channel_values(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
+        """(T, C) the channels at each sample; the first rates look back to the first sample."""
+        base = self.base_values(table, source)
+        back = base[np.maximum(np.arange(len(base)) - self.k_step, 0)]
+        return self.derive(base, back)
 
     def windows(self, values: np.ndarray) -> np.ndarray:
         """(T, k) the window ending at each row of the channel values (T, C); the first rows repeat row 0."""
@@ -311,7 +357,7 @@ class WindowStream:
     def __init__(self, spec: WindowSpec):
         self.spec = spec
         self.ekf = None
-        if EKF_CHANNEL in spec.inputs:
+        if spec.uses_ekf:
             from pine.ekf.online import OnlineEKF
 
             self.ekf = OnlineEKF(spec.ekf, spec.mass)
@@ -321,6 +367,8 @@ class WindowStream:
     def reset(self) -> None:
         """Start again (after a gap): no past, a fresh filter."""
         self._pending: deque = deque()  # rows waiting for the filter's initial samples
+        self._base: deque = deque(maxlen=self.spec.k_step + 1)  # base values of the latest step
+        self._first_base: np.ndarray | None = None
         self._rows: deque = deque(maxlen=self.size)  # channel values of the latest samples
         self._times: deque = deque(maxlen=self.size)
         self._seen = 0
@@ -328,10 +376,14 @@ class WindowStream:
             self.ekf.reset()
 
     def _channels(self, row: Mapping, state: np.ndarray | None) -> np.ndarray:
-        vals = []
-        for c in self.spec.inputs:
-            vals.extend(state if c == EKF_CHANNEL else [float(row[c])])
-        return np.asarray(vals, dtype=float)
+        base = np.concatenate(
+            [state if state is not None else [], [float(row[c]) for c in self.spec.data_columns]]
+        )
+        self._base.append(base)
+        if self._first_base is None:
+            self._first_base = base
+        back = self._base[0] if len(self._base) > self.spec.k_step else self._first_base
+        return self.spec.derive(base[None, :], back[None, :])[0]
 
     def _window(self) -> np.ndarray:
         spec, rows, P = self.spec, self._rows, self.spec.n_points
@@ -347,7 +399,7 @@ class WindowStream:
         else:
             self._pending.append(row)
             states = self.ekf.push(row[TIME], [row[c] for c in STATE_COLUMNS])
-            done = [(self._pending.popleft(), s[len(STATE_COLUMNS) :]) for s in states]
+            done = [(self._pending.popleft(), s) for s in states]
         out = []
         for r, state in done:
             self._rows.append(self._channels(r, state))
