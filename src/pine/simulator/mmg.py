@@ -201,9 +201,12 @@ class MMGModel:
         def surge(n):
             return float(self.accelerations(U, 0.0, 0.0, 0.0, n)[0])
 
-        lo, hi = 0.05, 10.0
+        # bracket by advance ratio U / (n D_P) from 100 down to 0.05, so a 7 m model (~12 rps) and a 320 m
+        # tanker (~1.75 rps) are both inside
+        rate = U / float(self.ship.D_P)
+        lo, hi = 0.01 * rate, 20.0 * rate
         if surge(lo) * surge(hi) > 0:
             raise ValueError(
-                f"ship {self.ship.name!r}: no self-propulsion point in n = {lo}..{hi} rps at U = {U:.3f} m/s"
+                f"ship {self.ship.name!r}: no self-propulsion point in n = {lo:.3g}..{hi:.3g} rps at U = {U:.3f} m/s"
             )
         return float(brentq(surge, lo, hi, xtol=1e-12, rtol=1e-14))
