@@ -112,7 +112,9 @@ def test_voyage_ekf_noise_has_one_home():
         d: compose_config("voyage", [f"data={d}"]).ekf
         for d in ("synthetic_voyage", "ferry_ais", "nbp1406_nmea")
     }
-    assert all(list(e.Q.X) == [0.1, 0.1, 1.0] and e.R.source == "config" for e in ekf.values())
+    assert all(
+        list(e.Q.X) == [9.118e-09, 1.87e-07, 3.836e-05] and e.R.source == "config" for e in ekf.values()
+    )
     assert compose_config("voyage", ["ekf=voyage"]).ekf.Q.X == compose_config("voyage").ekf.Q.X
 
 

@@ -110,10 +110,11 @@ def test_psi_innovation_is_wrapped(zz_ideal, kass):
         out = filter_arrays(T, n, store_full=False)
         x0 = np.zeros(n)
         x0[:6] = zz[0]
-        P0 = np.diag(model.p0_sigma(cfg, rs) ** 2)
+        scale = model.PrimeScale.of(kass)
+        P0 = np.diag(model.p0_sigma(cfg, rs, scale) ** 2)
         mass = (mp["m"], mp["I_zz"], mp["x_G"])
         status, _ = ekf_filter(
-            zz, np.full(T, 0.1), x0, P0, model.q_density(cfg), rs, mass, 3, True, False, out
+            zz, np.full(T, 0.1), x0, P0, model.q_density(cfg, scale), rs, mass, 3, True, False, out
         )
         assert status == 0
         outs.append(out)
@@ -130,7 +131,7 @@ def test_engines_agree(zz_realistic, kass):
     for engine in ("fast", "filterpy"):
         out[engine] = run_ekf(
             tab,
-            kass.mass_properties(),
+            kass,
             ekf_cfg(engine=engine, smoother="rts"),
             sensor_sigmas=meta["sensor_sigmas"],
         )
@@ -147,7 +148,7 @@ def test_engines_agree(zz_realistic, kass):
 def test_ekf_tracks_truth_and_smoother_improves(zz_ideal, kass):
     """Default (hand-set) Q on an ideal 10/10 zigzag beats the paper's EKF (R^2 0.572 / 0.976 / 0.948); RTS >= EKF."""
     table, meta = zz_ideal
-    res = run_ekf(table, kass.mass_properties(), ekf_cfg(smoother="rts"), sensor_sigmas=meta["sensor_sigmas"])
+    res = run_ekf(table, kass, ekf_cfg(smoother="rts"), sensor_sigmas=meta["sensor_sigmas"])
     r2 = {f: r2_score(table[f], res.forces[f]) for f in "XYN"}
     r2s = {f: r2_score(table[f], res.smoothed_forces[f]) for f in "XYN"}
     assert r2["X"] > 0.9 and r2["Y"] > 0.976 and r2["N"] > 0.9, r2
@@ -164,7 +165,7 @@ def test_ekf_tracks_truth_and_smoother_improves(zz_ideal, kass):
 
 def test_initial_forces_from_eq_1_3(zz_ideal, kass):
     table, meta = zz_ideal
-    res = run_ekf(table.iloc[:50], kass.mass_properties(), ekf_cfg(), sensor_sigmas=meta["sensor_sigmas"])
+    res = run_ekf(table.iloc[:50], kass, ekf_cfg(), sensor_sigmas=meta["sensor_sigmas"])
     x0 = res.info["x0"]
     np.testing.assert_allclose(x0[:6], table[["u", "v", "r", "x", "y", "psi"]].iloc[0].to_numpy())
     from pine.physics import physics_targets
@@ -188,7 +189,7 @@ def test_missing_measurements_skip_update(zz_realistic, kass):
     tab = table.iloc[:1000].copy()
     tab.loc[200:249, "u"] = np.nan
     tab.loc[600, "psi"] = np.nan
-    res = run_ekf(tab, kass.mass_properties(), ekf_cfg(), sensor_sigmas=meta["sensor_sigmas"])
+    res = run_ekf(tab, kass, ekf_cfg(), sensor_sigmas=meta["sensor_sigmas"])
     assert res.metrics["ekf/skipped_updates"] == 51
     assert res.metrics["ekf/missing_updates"] == 51
     assert np.all(np.isfinite(res.x))
@@ -198,32 +199,48 @@ def test_missing_measurements_skip_update(zz_realistic, kass):
 
 
 def test_R_sources(zz_realistic, zz_ideal, kass):
+    """R.source=auto (default): the dataset's sigmas, else estimated; floored in prime units; recorded."""
     table, meta = zz_realistic
     sig = meta["sensor_sigmas"]
-    res = run_ekf(table.iloc[:300], kass.mass_properties(), ekf_cfg(), sensor_sigmas=sig)
+    res = run_ekf(table.iloc[:300], kass, ekf_cfg(), sensor_sigmas=sig)
     np.testing.assert_allclose(res.r_sigma, [sig[c] for c in STATE_COLUMNS])
+    assert res.info["R_source"] == "sensors" and res.metrics["ekf/R/source/sensors"] == 1.0
     ideal, imeta = zz_ideal
-    res = run_ekf(ideal.iloc[:300], kass.mass_properties(), ekf_cfg(), sensor_sigmas=imeta["sensor_sigmas"])
+    res = run_ekf(ideal.iloc[:300], kass, ekf_cfg(), sensor_sigmas=imeta["sensor_sigmas"])
     floor = ekf_cfg()["R"]["floor"]
-    np.testing.assert_allclose(res.r_sigma, [floor[c] for c in STATE_COLUMNS])
+    unit = model.PrimeScale.of(kass).measured()  # u, v by U0, r by U0/L, x, y by L
+    np.testing.assert_allclose(res.r_sigma, [floor[c] * unit[i] for i, c in enumerate(STATE_COLUMNS)])
     est = model.estimate_sigmas(table[list(STATE_COLUMNS)].to_numpy())
     for c in ("u", "v", "x", "y", "psi", "r"):
-        assert est[c] == pytest.approx(sig[c], rel=0.15), (c, est[c], sig[c])
-    cfg = ekf_cfg()
-    cfg["R"]["source"] = "data"
-    res = run_ekf(table.iloc[:2000], kass.mass_properties(), cfg)
-    assert res.info["R_source"] == "data"
+        assert est[c] == pytest.approx(sig[c], rel=0.05), (c, est[c], sig[c])
+    # at 0.5 Hz the signal leaks into low-order differences; the smallest of orders 3-6 stays close
+    est = model.estimate_sigmas(table[list(STATE_COLUMNS)].to_numpy()[::20])
+    assert all(est[c] == pytest.approx(sig[c], rel=0.15) for c in STATE_COLUMNS), est
+    # no sigmas in the file: auto estimates them (never the config's sea-going preset), sensors falls back
+    res = run_ekf(table.iloc[:2000], kass, ekf_cfg())
+    assert res.info["R_source"] == "data" and res.metrics["ekf/R/source/data"] == 1.0
     assert res.r_sigma[3] == pytest.approx(sig["x"], rel=0.15)
+    res = run_ekf(ideal.iloc[:2000], kass, ekf_cfg())  # clean data: the floor
+    assert res.r_sigma[3] == pytest.approx(floor["x"] * kass.L)
+    res = run_ekf(table.iloc[:300], kass, ekf_cfg(), sensor_sigmas={"x": 2.0, "y": 2.0})
+    assert res.info["R_source"] == "sensors+data" and res.r_sigma[3] == 2.0
+    cfg = ekf_cfg()
+    cfg["R"]["source"] = "sensors"
+    res = run_ekf(table.iloc[:300], kass, cfg)
+    assert res.info["R_source"].startswith("config") and res.r_sigma[3] == cfg["R"]["sigma"]["x"]
+    cfg["R"]["source"] = "preset"
+    with pytest.raises(EKFConfigError, match="ekf.R.source must be one of auto, sensors, data, config"):
+        run_ekf(table.iloc[:50], kass, cfg)
 
 
 def test_order_is_configurable(zz_ideal, kass):
     table, meta = zz_ideal
     cfg = ekf_cfg(order=2)
     cfg["Q"] = {**cfg["Q"], "X": [10.0, 100.0], "Y": [100.0, 1000.0], "N": [1e3, 1e4]}
-    res = run_ekf(table.iloc[:500], kass.mass_properties(), cfg, sensor_sigmas=meta["sensor_sigmas"])
+    res = run_ekf(table.iloc[:500], kass, cfg, sensor_sigmas=meta["sensor_sigmas"])
     assert res.x.shape == (500, 12) and res.state_names[-1] == "dN"
     with pytest.raises(EKFConfigError, match=r"ekf.Q.X has 2 value"):
-        run_ekf(table.iloc[:50], kass.mass_properties(), {**cfg, "order": 3, "P0": ekf_cfg()["P0"]})
+        run_ekf(table.iloc[:50], kass, {**cfg, "order": 3, "P0": ekf_cfg()["P0"]})
 
 
 @pytest.mark.parametrize(
@@ -244,11 +261,13 @@ def test_bad_noise_config_names_the_entry(zz_ideal, kass, path, value, match):
     for key in path[:-1]:
         node = node[key]
     node[path[-1]] = value
+    if path[:2] == ("R", "sigma"):
+        cfg["R"]["source"] = "config"  # R.sigma is read only where it is used
     with pytest.raises(EKFConfigError, match=match):
-        run_ekf(table.iloc[:50], kass.mass_properties(), cfg)
+        run_ekf(table.iloc[:50], kass, cfg)
     if path[:2] == ("R", "sigma"):  # the same check on sigmas that come with the dataset
         with pytest.raises(EKFConfigError, match=r"dataset sensor_sigmas\.u"):
-            run_ekf(table.iloc[:50], kass.mass_properties(), ekf_cfg(), sensor_sigmas={"u": value})
+            run_ekf(table.iloc[:50], kass, ekf_cfg(), sensor_sigmas={"u": value})
 
 
 def test_bad_ship_and_data(zz_ideal, kass):
@@ -258,6 +277,17 @@ def test_bad_ship_and_data(zz_ideal, kass):
         run_ekf(table.iloc[:50], {"m": mp["m"], "x_G": 0.0}, ekf_cfg())
     with pytest.raises(ShipConfigError, match="'m' must be positive"):
         run_ekf(table.iloc[:50], {**mp, "m": 0.0}, ekf_cfg())
+    # the prime-system noise needs L, d, rho and U0: a mapping without them, or a ship config lacking one
+    with pytest.raises(ShipConfigError, match="'L' must be a positive number.*ekf.units=si"):
+        run_ekf(table.iloc[:50], mp, ekf_cfg())
+    assert run_ekf(table.iloc[:50], mp, ekf_cfg(units="si")).info["prime_scale"] is None
+    import dataclasses
+
+    for key, bad_value in (("d", None), ("U0_kn", None), ("rho", 0.0)):
+        with pytest.raises(ShipConfigError, match=f"ship config 'kass': '{key}' must be a positive number"):
+            run_ekf(table.iloc[:50], dataclasses.replace(kass, **{key: bad_value}), ekf_cfg())
+    # a mapping with the scale works too
+    mp = {**mp, "L": kass.L, "d": kass.d, "rho": kass.rho, "U0": kass.U0}
     with pytest.raises(DatasetError, match="column 'psi'"):
         run_ekf(table.iloc[:50].drop(columns=["psi"]), mp, ekf_cfg())
     bad = table.iloc[:50].copy()
@@ -280,4 +310,4 @@ def test_divergence_is_an_error_naming_the_step(zz_ideal, kass):
     bad = table.iloc[:200].copy()
     bad.loc[120, "u"] = 1e200  # finite, so the contract passes; the filter cannot survive it
     with pytest.raises(EKFDivergedError, match=r"EKF diverged at step 12\d \(t = "):
-        run_ekf(bad, kass.mass_properties(), ekf_cfg())
+        run_ekf(bad, kass, ekf_cfg())

@@ -1,19 +1,20 @@
 # Q tuned by pine ekf-tune (Optuna TPE, 300 trials) on the first 75 % of the KASS-proxy 10/10 zigzag, sensors=realistic,
 # minimising the innovation negative log-likelihood only (no ground truth); the rest is ekf/default (the schema).
-# Reproduce with:
-#   pine ekf-tune sensors=realistic tune.n_trials=300
+# The study ran in SI units (before ekf.units existed); these are its values converted to the prime system at the
+# KASS-proxy's L, d and U0 (pine.ekf.model.PrimeScale, 4 significant digits). The schema's default Q is this
+# result with the kinematic entries rounded (README "EKF"), so the two filters differ by < 0.01 in R^2.
 # Use: pine ekf ekf=tuned_realistic   (or '- ekf: tuned_realistic' in a stage's defaults list)
 defaults:
   - schema
   - _self_
 
 Q:
-  u: 1.5416375861139488e-06
-  v: 1.163242160799074e-05
-  r: 5.477512476724028e-08
-  x: 4.268954028178342e-05
-  y: 0.005442962216843395
-  psi: 1.9999493198102292e-07
-  X: [471.83903922183833, 1.4950412131347361, 63.03933589509551]
-  Y: [3444.170504406719, 9074.537904963561, 70.0786496215762]
-  N: [38683.39743564588, 257.60898004770144, 143270.02390974204]
+  u: 8.756e-07
+  v: 6.607e-06
+  r: 5.088e-06
+  x: 1.182e-06
+  y: 0.0001507
+  psi: 9.058e-07
+  X: [4.302e-05, 2.796e-06, 0.002418]
+  Y: [0.000314, 0.01697, 0.002688]
+  N: [2.157e-05, 2.946e-06, 0.0336]

@@ -1,7 +1,7 @@
 # @package _global_
 # Recommended for simulation data with realistic sensors (README "PINE model", realistic sensors): the linear
-# body-frame model of sim_recommended on smoothed states. The EKF (Q of tuned_realistic: pine ekf-tune on the
-# innovations, no truth) sees the measured states and is the reported EKF baseline; PINE's inputs u, v, r and its
+# body-frame model of sim_recommended on smoothed states. The EKF (the default, prime-unit noise) sees the
+# measured states and is the reported EKF baseline; PINE's inputs u, v, r and its
 # eq. 1-3 targets are (1 - w) * a zero-phase Gaussian of the measured states + w * the EKF's RTS-smoothed states,
 # on the training and the test run alike, and L_d fits the RTS-smoothed EKF forces. Zero phase = non-causal: in
 # this mode PINE is an offline estimator (the estimate at t uses ~2 sigma, here <= 8 s, of the future and the RTS
@@ -9,7 +9,6 @@
 defaults:
   - sim_recommended
   - override /sensors: realistic
-  - override /ekf: tuned_realistic
   - _self_
 
 smooth:

@@ -1,9 +1,16 @@
 """Schema of the ``ekf`` group (``conf/ekf/``, :func:`pine.ekf.run_ekf`): paper sec. 2.3, eq. 6-8.
 
 State [u v r x y psi X Y N X' Y' N' X'' Y'' N''] (eq. 6). Process noise diagonal: Q_k = diag(q^2) dt_k with q a
-density [signal unit / sqrt(s)], so one config serves 10 Hz simulation and 1 Hz voyage data. Scaled per signal:
-r (rad/s) is ~1e-3 of u (m/s), N (N m) ~1e2 of X (N). Forces: one value per level [F, F', F''] (length = order).
-Measurement noise diagonal R = diag(sigma^2), z = [u v r x y psi] (eq. 8).
+density per sqrt(time), so one config serves 10 Hz simulation and 1 Hz voyage data. Forces: one value per level
+[F, F', F''] (length = order). Measurement noise diagonal R = diag(sigma^2), z = [u v r x y psi] (eq. 8).
+
+**Units** (``units``). ``prime`` (default): Q, P0 and the R floor are in the MMG prime system of the ship at its
+speed U0 (Yasukawa & Yoshimura 2015): forces by 1/2 rho L d U0^2, the moment by 1/2 rho L^2 d U0^2, time by
+L/U0 (so force level j by F/(L/U0)^j and a density per sqrt(L/U0)), u, v by U0, r by U0/L, x, y by L, psi in
+rad. :class:`pine.ekf.model.PrimeScale` converts them per ship, so one config serves a 7 m model and a 320 m
+tanker. ``si``: every value in SI units, for EKF files written before prime units existed (``pine ekf-tune``
+output in old run dirs) and for a user who knows the noise in SI. The R sigmas (``R.sigma``, a dataset's
+``sensor_sigmas``) are always SI: they describe sensors, not the ship.
 """
 
 from __future__ import annotations
@@ -13,24 +20,28 @@ from dataclasses import dataclass, field
 
 @dataclass
 class ProcessNoise:
-    """q per state: kinematics [m/s, rad/s, m, rad per sqrt(s)]; forces one value per Gauss-Markov level."""
+    """q per state, in ``ekf.units``: kinematics per sqrt(time); forces one value per Gauss-Markov level.
 
-    u: float = 1.0e-4  # eq. 1-3 are exact given the forces, so the kinematics get little
-    v: float = 1.0e-4
-    r: float = 1.0e-6
-    x: float = 1.0e-3
-    y: float = 1.0e-3
-    psi: float = 1.0e-5
-    X: list[float] = field(
-        default_factory=lambda: [1.0e1, 1.0e1, 1.0e2]
-    )  # N/sqrt(s), N/s/sqrt(s), N/s^2/sqrt(s)
-    Y: list[float] = field(default_factory=lambda: [1.0e2, 1.0e2, 1.0e3])
-    N: list[float] = field(default_factory=lambda: [1.0e3, 1.0e3, 1.0e4])  # N m ...
+    The prime defaults are the noise ``pine ekf-tune`` found on the KASS-proxy 10/10 zigzag with realistic
+    sensors (innovation likelihood, no ground truth; ``conf/ekf/tuned_realistic.yaml``), converted to the prime
+    system at the KASS-proxy's scale; the kinematic entries, to which the forces are insensitive (eq. 1-3 are
+    exact given the forces), rounded to one value per kind. The same numbers serve every ship of the cross-ship
+    benchmark (README "Cross-ship benchmark")."""
+
+    u: float = 3.0e-6
+    v: float = 3.0e-6
+    r: float = 5.0e-6
+    x: float = 1.0e-5
+    y: float = 1.0e-5
+    psi: float = 1.0e-6
+    X: list[float] = field(default_factory=lambda: [4.0e-5, 3.0e-6, 2.4e-3])
+    Y: list[float] = field(default_factory=lambda: [3.0e-4, 1.7e-2, 2.7e-3])
+    N: list[float] = field(default_factory=lambda: [2.0e-5, 3.0e-6, 3.4e-2])
 
 
 @dataclass
 class Channels:
-    """One value per measured channel [SI]: u, v [m/s], r [rad/s], x, y [m], psi [rad]."""
+    """One value per measured channel: u, v, r, x, y, psi."""
 
     u: float
     v: float
@@ -42,28 +53,37 @@ class Channels:
 
 @dataclass
 class MeasurementNoise:
-    """R = diag(sigma^2). ``source``: sensors (the dataset's sensor_sigmas, else ``sigma``) | config (``sigma``) |
-    data (estimated from the measurements); every channel floored at ``floor``."""
+    """R = diag(sigma^2). ``source``:
 
-    source: str = "sensors"
-    # used by source=config, and by source=sensors when the dataset carries no sigmas (0.2 deg heading, 0.05 deg/s ROT)
+    - ``auto`` (default): the dataset's ``sensor_sigmas`` for the channels it gives, the rest estimated from
+      the measurements (:func:`pine.ekf.model.estimate_sigmas`): never a preset the data did not choose;
+    - ``sensors``: the dataset's sigmas, ``sigma`` for the channels it lacks (an error-prone fallback: a
+      preset of sea-going sensors on clean data costs N R^2 0.9 on KVLCC2);
+    - ``data``: estimated from the measurements; ``config``: ``sigma``.
+
+    Every channel is then floored at ``floor`` (ideal sensors have sigma 0, and R = 0 makes the EKF
+    differentiate round-off). The source used goes to the metrics (``ekf/R/source/<source>``) and metadata."""
+
+    source: str = "auto"
+    # SI [m/s, m/s, rad/s, m, m, rad], for source=config (and sensors' fallback): merchant-ship sensors
+    # (SOG-derived speed 0.05 m/s, ROT 0.05 deg/s, GNSS 1.5 m, gyro 0.2 deg)
     sigma: Channels = field(
         default_factory=lambda: Channels(u=0.05, v=0.05, r=8.7e-4, x=1.5, y=1.5, psi=3.5e-3)
     )
-    # smallest sigma: ideal sensors have 0, and R = 0 makes the EKF differentiate round-off
+    # smallest sigma, in ekf.units (prime: u, v / U0, r L / U0, x, y / L, psi rad)
     floor: Channels = field(
-        default_factory=lambda: Channels(u=1.0e-3, v=1.0e-3, r=1.0e-5, x=1.0e-2, y=1.0e-2, psi=1.0e-4)
+        default_factory=lambda: Channels(u=1.25e-4, v=1.25e-4, r=2.0e-4, x=6.0e-5, y=6.0e-5, psi=1.0e-4)
     )
 
 
 @dataclass
 class ForceLevels:
-    """Prior sigma of X, Y [N] and N [N m] and their derivatives, one value per level (length = order);
+    """Prior sigma of X, Y, N and their derivatives, in ``ekf.units``, one value per level (length = order);
     the kinematic states take their R sigma."""
 
-    X: list[float] = field(default_factory=lambda: [1.0e5, 1.0e3, 1.0e2])
-    Y: list[float] = field(default_factory=lambda: [1.0e6, 1.0e4, 1.0e3])
-    N: list[float] = field(default_factory=lambda: [1.0e7, 1.0e5, 1.0e4])
+    X: list[float] = field(default_factory=lambda: [2.0e-3, 4.0e-4, 8.0e-4])
+    Y: list[float] = field(default_factory=lambda: [2.0e-2, 4.0e-3, 8.0e-3])
+    N: list[float] = field(default_factory=lambda: [1.2e-3, 2.5e-4, 5.0e-4])
 
 
 @dataclass
@@ -77,12 +97,32 @@ class InitialForces:
 
 
 @dataclass
+class AutoTune:
+    """``ekf.tune``: automatic noise tuning inside every stage that runs the EKF (pine.ekf.tune.auto_tune).
+
+    ``mode: auto`` runs an Optuna TPE study (in memory) over log-scaled Q within +-``decades`` of the config,
+    minimising the mean innovation negative log-likelihood (no ground truth) on the stage's training data, then
+    filters every run with the best Q. Bounded by ``n_trials`` (deterministic with ``seed``) and by
+    ``timeout_s`` (a cap: when it is hit, the result depends on the machine's speed)."""
+
+    mode: str = "off"  # off | auto
+    n_trials: int = 40
+    timeout_s: float = 60.0
+    decades: float = 1.0
+    seed: int = 0
+    # None = the force chains' top levels and the kinematic q (pine.ekf.tune.auto_params); or names like Q.X.2
+    params: list[str] | None = None
+
+
+@dataclass
 class EKFConfig:
     engine: str = "fast"  # fast (numba kernel) | filterpy (reference on filterpy's ExtendedKalmanFilter)
     smoother: str = "none"  # none | rts (extended Rauch-Tung-Striebel over the filtered run)
     order: int = 3  # Gauss-Markov order of each force: d^order F / dt^order = white noise (eq. 7)
     check_pd: bool = True  # stop with an error naming the step when P loses positive definiteness
+    units: str = "prime"  # prime (per ship and speed: transfers between ships) | si (backward compatibility)
     Q: ProcessNoise = field(default_factory=ProcessNoise)
     R: MeasurementNoise = field(default_factory=MeasurementNoise)
     P0: ForceLevels = field(default_factory=ForceLevels)
     init: InitialForces = field(default_factory=InitialForces)
+    tune: AutoTune = field(default_factory=AutoTune)

@@ -102,11 +102,12 @@ def load_run(cfg: DictConfig, ship, which: str) -> tuple[pd.DataFrame, dict, flo
     return table, {**meta, "source": source}, time.perf_counter() - t0
 
 
-def label_with_ekf(cfg: DictConfig, ship, table: pd.DataFrame, meta: dict):
-    """Run the EKF (pine.ekf.run_ekf) and return (labelled table with X_ekf, Y_ekf, N_ekf, EKF result)."""
+def label_with_ekf(ekf_cfg, ship, table: pd.DataFrame, meta: dict):
+    """Run the EKF (pine.ekf.run_ekf) with the ``ekf`` config ``ekf_cfg`` and return (labelled table with X_ekf,
+    Y_ekf, N_ekf, EKF result)."""
     from pine.ekf import run_ekf
 
-    res = run_ekf(table, ship.mass_properties(), cfg.ekf, sensor_sigmas=meta.get("sensor_sigmas"))
+    res = run_ekf(table, ship, ekf_cfg, sensor_sigmas=meta.get("sensor_sigmas"))
     return res.label(table), res
 
 
@@ -116,15 +117,23 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
     ``smooth`` (not null): after the EKF (which always sees the measured states) u, v, r of both runs are
     replaced by pine.ekf.smoothing.smooth_states (measured values kept in u_raw, v_raw, r_raw), so PINE trains
     and predicts on smoothed states and ``physics/*`` is eq. 1-3 on them; ``labels=rts``: train/val
-    pseudo-labels X_ekf... are the RTS-smoothed forces (``ekf/*`` metrics stay the forward filter)."""
+    pseudo-labels X_ekf... are the RTS-smoothed forces (``ekf/*`` metrics stay the forward filter).
+    ``ekf.tune.mode=auto``: the noise is tuned on the training run's innovations (no truth) and both runs are
+    filtered with the result (``ekf/tune/*`` metrics)."""
+    from pine.ekf.tune import auto_tune
+
     ship = instantiate(cfg.ship)
     metrics: dict[str, float] = {}
     tables, metas, ekf_res = {}, {}, {}
+    ekf_cfg = cfg.ekf
     for which in ("train", "test"):
         table, meta, wall = load_run(cfg, ship, which)
         metrics[f"time/load_{which}_s"] = wall
         t0 = time.perf_counter()
-        labelled, res = label_with_ekf(cfg, ship, table, meta)
+        if which == "train":
+            ekf_cfg, tune_metrics = auto_tune(table, ship, cfg.ekf, meta.get("sensor_sigmas"))
+            metrics.update(tune_metrics)
+        labelled, res = label_with_ekf(ekf_cfg, ship, table, meta)
         metrics[f"time/ekf_{which}_s"] = time.perf_counter() - t0
         truth = truth_of(labelled)
         if truth is not None:

@@ -87,7 +87,7 @@ def _measurements(table: pd.DataFrame, source: str) -> tuple[np.ndarray, np.ndar
 
 def run_ekf(
     table: pd.DataFrame,
-    mass: Mapping,
+    ship: Any,
     cfg: Any,
     dt: float | None = None,
     sensor_sigmas: Mapping | None = None,
@@ -98,13 +98,15 @@ def run_ekf(
     Args:
         table: contract DataFrame, columns t [s], u, v [m/s], r [rad/s], x, y [m], psi [rad] (T rows);
             NaN in a state column = missing measurement (update skipped and counted).
-        mass: {"m" [kg], "I_zz" [kg m^2], "x_G" [m]} (``Ship.mass_properties()``).
-        cfg: the ``ekf`` config node (dict or DictConfig), see ``conf/ekf/default.yaml``.
+        ship: a :class:`pine.ship.Ship`, or a mapping {"m" [kg], "I_zz" [kg m^2], "x_G" [m]} (with "L", "d" [m],
+            "rho" [kg/m^3] and "U0" [m/s] for ``ekf.units=prime``, whose noise is converted at that scale).
+        cfg: the ``ekf`` config node (dict or DictConfig), see ``conf/ekf/default.yaml``. ``ekf.tune`` is not
+            applied here: a stage tunes first (:func:`pine.ekf.tune.auto_tune`) and passes the tuned config.
         dt: constant step [s]; None = the steps of ``t``.
-        sensor_sigmas: dataset metadata ``sensor_sigmas`` (per channel, SI) for ``R.source=sensors``.
+        sensor_sigmas: dataset metadata ``sensor_sigmas`` (per channel, SI) for ``R.source=auto|sensors``.
     """
     c = model.settings(cfg)
-    m, I_zz, x_G = model.check_mass(mass)
+    (m, I_zz, x_G), scale = model.ship_numbers(ship, c["units"])
     order = model.get_order(c)
     n = model.n_states(order)
     t, z, n_missing = _measurements(table, source)
@@ -114,10 +116,10 @@ def run_ekf(
     else:
         dt = model._positive(dt, "dt")
         dts = np.full(T, dt)
-    q = model.q_density(c)
-    rs, r_source = model.r_sigma(c, sensor_sigmas, z)
+    q = model.q_density(c, scale)
+    rs, r_source = model.r_sigma(c, sensor_sigmas, z, scale)
     x0 = model.initial_state(z, t, (m, I_zz, x_G), c)
-    P0 = np.diag(model.p0_sigma(c, rs) ** 2)
+    P0 = np.diag(model.p0_sigma(c, rs, scale) ** 2)
     smooth = c["smoother"] == "rts"
     check_pd = bool(c["check_pd"])
 
@@ -141,6 +143,7 @@ def run_ekf(
     metrics = innovation_metrics(out.innov, out.nis, out.nll, out.updated, rs, prefix="ekf")
     metrics["ekf/steps"] = float(T)
     metrics["ekf/missing_updates"] = float(n_missing)
+    metrics.update(r_metrics(rs, r_source))
     return EKFResult(
         forces={f: out.xs[:, 6 + i].copy() for i, f in enumerate(FORCES)},
         smoothed_forces=smoothed,
@@ -155,8 +158,23 @@ def run_ekf(
         P_diag_smooth=Pd_sm,
         r_sigma=rs,
         q_density=q,
-        info={"R_source": r_source, "engine": c["engine"], "order": order, "x0": x0},
+        info={
+            "R_source": r_source,
+            "units": c["units"],
+            "prime_scale": None if scale is None else vars(scale),
+            "engine": c["engine"],
+            "order": order,
+            "x0": x0,
+        },
     )
+
+
+def r_metrics(rs: np.ndarray, source: str, prefix: str = "ekf") -> dict[str, float]:
+    """The R the filter used as metrics: ``{prefix}/R/sigma/<ch>`` [SI] and ``{prefix}/R/source/<source>`` = 1
+    (a number, so that MLflow takes it; the key names where R came from)."""
+    out = {f"{prefix}/R/sigma/{ch}": float(rs[i]) for i, ch in enumerate(STATE_COLUMNS)}
+    out[f"{prefix}/R/source/{source.split(' ')[0]}"] = 1.0
+    return out
 
 
 def _raise_on(status: int, step: int, t: np.ndarray, what: str) -> None:

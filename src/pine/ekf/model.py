@@ -1,22 +1,25 @@
 """EKF configuration -> the numbers of the filter: state layout, Q, R, P0, initial state.
 
-Config node ``ekf`` (``conf/ekf/default.yaml``)::
+Config node ``ekf`` (``conf/ekf/default.yaml``, schema :class:`pine.config.ekf.EKFConfig`)::
 
-    Q:  process-noise densities q per state, Q = diag(q^2) dt  [signal unit / sqrt(s)]
+    units: prime | si  (Q, P0 and R.floor in the MMG prime system of the ship at U0, or in SI)
+    Q:  process-noise densities q per state, Q = diag(q^2) dt
         u, v, r, x, y, psi: scalars; X, Y, N: lists of ``order`` values, one per level
         (the force, its 1st, ..., (order-1)-th time derivative).
-    R:  source: sensors | config | data; sigma: per channel (u, v, r, x, y, psi) [SI];
+    R:  source: auto | sensors | data | config; sigma: per channel (u, v, r, x, y, psi) [SI];
         floor: per channel, the smallest sigma used (ideal sensors have sigma 0).
     P0: sigma of the prior: X, Y, N lists like Q; the kinematic states take their R sigma.
 
-Every default is the schema's (:class:`pine.config.ekf.EKFConfig`): :func:`settings` reads a config node or a
-mapping through it, and the other functions here take what it returns (a plain dict with every key).
+Every default is the schema's: :func:`settings` reads a config node or a mapping through it, and the other
+functions here take what it returns (a plain dict with every key). :class:`PrimeScale` converts prime values
+to SI for one ship; the filter itself works in SI.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -26,6 +29,9 @@ from pine.config.ekf import EKFConfig
 from pine.runtime import plain
 from pine.schema import FORCES, STATE_COLUMNS
 from pine.ship import ShipConfigError
+
+UNITS = ("prime", "si")
+R_SOURCES = ("auto", "sensors", "data", "config")
 
 
 class EKFConfigError(ValueError):
@@ -53,6 +59,90 @@ def get_order(cfg: Mapping) -> int:
     return order
 
 
+@dataclass(frozen=True)
+class PrimeScale:
+    """The MMG prime system of one ship at speed U0 (Yasukawa & Yoshimura 2015): L [m], d [m], rho [kg/m^3],
+    U0 [m/s]. One prime unit of a force is 1/2 rho L d U0^2 [N], of the moment 1/2 rho L^2 d U0^2 [N m], of
+    time L/U0 [s], of u, v U0 [m/s], of r U0/L [rad/s], of x, y L [m]; psi is in rad."""
+
+    L: float
+    d: float
+    rho: float
+    U0: float
+
+    @property
+    def force(self) -> float:
+        return 0.5 * self.rho * self.L * self.d * self.U0**2
+
+    @property
+    def moment(self) -> float:
+        return self.force * self.L
+
+    @property
+    def time(self) -> float:
+        return self.L / self.U0
+
+    def measured(self) -> np.ndarray:
+        """(6,) SI size of one prime unit of u, v, r, x, y, psi."""
+        return np.array([self.U0, self.U0, self.U0 / self.L, self.L, self.L, 1.0])
+
+    def states(self, order: int) -> np.ndarray:
+        """(n,) SI size of one prime unit of each state: the measured ones, then force level j of X, Y, N as
+        force (moment) / time^j."""
+        s = np.empty(n_states(order))
+        s[:6] = self.measured()
+        for j in range(order):
+            s[6 + 3 * j : 9 + 3 * j] = np.array([self.force, self.force, self.moment]) / self.time**j
+        return s
+
+    @classmethod
+    def of(cls, ship: Any) -> PrimeScale:
+        """From a :class:`pine.ship.Ship` (U0 from ``U0_kn``) or a mapping with L, d, rho and U0 [m/s]; a
+        missing or non-positive value is a ShipConfigError naming the key."""
+        if isinstance(ship, Mapping):
+            name, get = ship.get("name", "<mapping>"), ship.get
+            values = {"L": get("L"), "d": get("d"), "rho": get("rho"), "U0": get("U0")}
+            keys = {"U0": "U0"}
+        else:
+            name = getattr(ship, "name", "<ship>")
+            kn = getattr(ship, "U0_kn", None)
+            from pine.schema import KNOT
+
+            values = {
+                "L": getattr(ship, "L", None),
+                "d": getattr(ship, "d", None),
+                "rho": getattr(ship, "rho", None),
+                "U0": None if kn is None else float(kn) * KNOT,
+            }
+            keys = {"U0": "U0_kn"}
+        for k, v in values.items():
+            key = keys.get(k, k)
+            try:
+                ok = v is not None and float(v) > 0 and math.isfinite(float(v))
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise ShipConfigError(
+                    f"ship config {name!r}: '{key}' must be a positive number, got {v!r} (ekf.units=prime "
+                    "scales the EKF noise by the ship's L, d, rho and U0; or set ekf.units=si)"
+                )
+        return cls(**{k: float(v) for k, v in values.items()})
+
+
+def ship_numbers(ship: Any, units: str) -> tuple[tuple[float, float, float], PrimeScale | None]:
+    """((m, I_zz, x_G), prime scale or None for units=si) of a :class:`pine.ship.Ship` or of a mapping with
+    m, I_zz, x_G (and L, d, rho, U0 [m/s] for units=prime)."""
+    mass = ship if isinstance(ship, Mapping) else ship.mass_properties()
+    numbers = check_mass(mass)
+    return numbers, (PrimeScale.of(ship) if units == "prime" else None)
+
+
+def unit_scales(c: Mapping, scale: PrimeScale | None) -> np.ndarray:
+    """(n,) SI value of one config unit of each state: ones for units=si."""
+    order = get_order(c)
+    return np.ones(n_states(order)) if scale is None else scale.states(order)
+
+
 def _positive(value, name: str) -> float:
     try:
         v = float(value)
@@ -74,8 +164,17 @@ def _levels(node: Mapping, group: str, f: str, order: int) -> list[float]:
     return [_positive(v, f"{group}.{f}[{j}]") for j, v in enumerate(vals[:order])]
 
 
-def q_density(cfg: Mapping) -> np.ndarray:
-    """(n,) process-noise densities from ``ekf.Q``; Q_k = diag(q^2) dt_k."""
+def q_density(cfg: Mapping, scale: PrimeScale | None = None) -> np.ndarray:
+    """(n,) SI process-noise densities from ``ekf.Q``; Q_k = diag(q^2) dt_k. With a prime ``scale`` the config
+    values are prime densities per sqrt(L/U0): q_SI = q' s / sqrt(L/U0) for a state of SI size s per unit."""
+    q = config_q(cfg)
+    if scale is None:
+        return q
+    return q * unit_scales(cfg, scale) / math.sqrt(scale.time)
+
+
+def config_q(cfg: Mapping) -> np.ndarray:
+    """(n,) process-noise densities as written in ``ekf.Q`` (in ``ekf.units``)."""
     order = get_order(cfg)
     Q = cfg["Q"]
     q = np.empty(n_states(order))
@@ -87,55 +186,73 @@ def q_density(cfg: Mapping) -> np.ndarray:
     return q
 
 
-def estimate_sigmas(z: np.ndarray) -> dict[str, float]:
-    """Measurement noise per channel estimated from the data (no model needed).
+NOISE_ORDERS = (3, 4, 5, 6)  # difference orders of estimate_sigmas
 
-    The third difference of a smooth signal sampled fast is ~0, while of white noise of variance
-    sigma^2 it has variance 20 sigma^2: sigma = 1.4826 MAD(diff3) / sqrt(20) (robust to manoeuvres).
+
+def estimate_sigmas(z: np.ndarray) -> dict[str, float]:
+    """Measurement noise per channel estimated from the data (no model needed): (6,) columns of ``z``
+    [u, v, r, x, y, psi] -> sigma per channel [SI].
+
+    The k-th difference of a smooth signal sampled fast is ~0, while of white noise of variance sigma^2 it has
+    variance C(2k, k) sigma^2, so each order gives sigma_k = 1.4826 MAD(diff_k) / sqrt(C(2k, k)) (robust to
+    manoeuvres and outliers). On white noise every order estimates the same sigma; where the signal itself
+    leaks into a difference (a slow sample rate for the ship's time scale L/U0, e.g. a 7 m model at 0.5 Hz) the
+    low orders overestimate, so the smallest of orders 3-6 is taken (measured on 10 Hz, 1 Hz and 0.5 Hz
+    zigzags of four ships: within 8 % of the true sigma where order 3 alone was up to 3.6 times too high).
+    Noise correlated between samples (fixes interpolated onto a finer grid) is underestimated: give R then.
     """
     out = {}
     for i, ch in enumerate(STATE_COLUMNS):
         col = z[:, i]
         col = col[np.isfinite(col)]
-        if len(col) < 8:
+        if len(col) <= 2 * max(NOISE_ORDERS):  # too short to tell noise from signal: the floor
             out[ch] = 0.0
             continue
-        d3 = np.diff(col, 3)
-        out[ch] = float(1.4826 * np.median(np.abs(d3 - np.median(d3))) / math.sqrt(20.0))
+        sig = []
+        for k in NOISE_ORDERS:
+            dk = np.diff(col, k)
+            sig.append(1.4826 * np.median(np.abs(dk - np.median(dk))) / math.sqrt(math.comb(2 * k, k)))
+        out[ch] = float(min(sig))
     return out
 
 
 def r_sigma(
-    cfg: Mapping, sensor_sigmas: Mapping | None, z: np.ndarray | None = None
+    cfg: Mapping,
+    sensor_sigmas: Mapping | None,
+    z: np.ndarray | None = None,
+    scale: PrimeScale | None = None,
 ) -> tuple[np.ndarray, str]:
-    """(6,) measurement sigmas [SI] and a word on where they came from.
+    """(6,) measurement sigmas [SI] and the source they came from (``auto`` resolves to ``sensors``, ``data``
+    or ``sensors+data``; ``sensors`` without dataset sigmas to ``config (no sensor sigmas in the dataset)``).
 
-    ``R.source``: ``sensors`` = the dataset's sensor sigmas (falling back to ``R.sigma`` for channels it
-    lacks), ``config`` = ``R.sigma``, ``data`` = estimated from ``z``; every channel then floored at
-    ``R.floor`` (ideal sensors give 0, and a zero R makes the filter a differentiator of round-off).
+    ``R.source``: ``auto`` = the dataset's sensor sigmas for the channels it gives, the others estimated from
+    ``z``; ``sensors`` = the dataset's sigmas, ``R.sigma`` for the channels it lacks; ``data`` = estimated from
+    ``z``; ``config`` = ``R.sigma``. Every channel is then floored at ``R.floor`` (in ``ekf.units``; ideal
+    sensors give 0, and a zero R makes the filter a differentiator of round-off).
     """
     R = cfg["R"]
-    source, sigma_cfg, floor = R["source"], R["sigma"], R["floor"]
-    out = np.empty(6)
-    origin = {ch: "ekf.R.sigma" for ch in STATE_COLUMNS}
-    if source == "data":
+    source, sigma_cfg = R["source"], R["sigma"]
+    if source not in R_SOURCES:
+        raise EKFConfigError(f"ekf.R.source must be one of {', '.join(R_SOURCES)}, got {source!r}")
+    given = {k: v for k, v in (sensor_sigmas or {}).items() if k in STATE_COLUMNS and v is not None}
+    base: dict = dict(sigma_cfg)
+    origin = dict.fromkeys(STATE_COLUMNS, "ekf.R.sigma")
+    if source in ("auto", "data"):
         if z is None:
-            raise EKFConfigError("ekf.R.source=data needs the measurements")
+            raise EKFConfigError(f"ekf.R.source={source} needs the measurements")
         base = estimate_sigmas(z)
-    elif source == "sensors":
-        base = dict(sigma_cfg)
-        if sensor_sigmas:
-            given = {k: v for k, v in sensor_sigmas.items() if k in STATE_COLUMNS and v is not None}
-            base.update(given)
-            origin.update(dict.fromkeys(given, "dataset sensor_sigmas"))
-        else:
-            source = "config (no sensor sigmas in the dataset)"
-    elif source == "config":
-        base = dict(sigma_cfg)
-    else:
-        raise EKFConfigError(f"ekf.R.source must be sensors, config or data, got {source!r}")
+        origin = dict.fromkeys(STATE_COLUMNS, "estimated sigma")
+    if source in ("auto", "sensors") and given:
+        base.update(given)
+        origin.update(dict.fromkeys(given, "dataset sensor_sigmas"))
+    if source == "auto":
+        source = "sensors" if len(given) == 6 else ("sensors+data" if given else "data")
+    elif source == "sensors" and not given:
+        source = "config (no sensor sigmas in the dataset)"
+    scales = np.ones(6) if scale is None else scale.measured()
+    out = np.empty(6)
     for i, ch in enumerate(STATE_COLUMNS):
-        fl = _positive(floor[ch], f"ekf.R.floor.{ch}")
+        fl = _positive(R["floor"][ch], f"ekf.R.floor.{ch}") * scales[i]
         try:
             b = float(base[ch])
         except (TypeError, ValueError):
@@ -174,7 +291,9 @@ def check_mass(mass: Mapping) -> tuple[float, float, float]:
     return vals["m"], vals["I_zz"], x_G
 
 
-def p0_sigma(cfg: Mapping, rs: np.ndarray) -> np.ndarray:
+def p0_sigma(cfg: Mapping, rs: np.ndarray, scale: PrimeScale | None = None) -> np.ndarray:
+    """(n,) SI prior sigmas: the R sigmas ``rs`` (SI) for the kinematic states, ``ekf.P0`` (in ``ekf.units``)
+    converted for the force levels."""
     order = get_order(cfg)
     P0 = cfg["P0"]
     s = np.empty(n_states(order))
@@ -182,6 +301,7 @@ def p0_sigma(cfg: Mapping, rs: np.ndarray) -> np.ndarray:
     for c, f in enumerate(FORCES):
         for j, v in enumerate(_levels(P0, "ekf.P0", f, order)):
             s[6 + 3 * j + c] = v
+    s[6:] *= unit_scales(cfg, scale)[6:]
     return s
 
 
@@ -229,5 +349,9 @@ def settings(cfg: Any) -> dict:
         raise EKFConfigError(f"ekf.engine must be 'fast' or 'filterpy', got {c['engine']!r}")
     if c["smoother"] not in ("none", "rts"):
         raise EKFConfigError(f"ekf.smoother must be 'none' or 'rts', got {c['smoother']!r}")
+    if c["units"] not in UNITS:
+        raise EKFConfigError(f"ekf.units must be 'prime' or 'si', got {c['units']!r}")
+    if c["tune"]["mode"] not in ("off", "auto"):
+        raise EKFConfigError(f"ekf.tune.mode must be 'off' or 'auto', got {c['tune']['mode']!r}")
     get_order(c)
     return c

@@ -3,14 +3,19 @@
 The objective is the mean negative log-likelihood of the innovations,
 ``0.5 (y^T S^-1 y + log det S + 6 log 2 pi)`` per update, on the training data only: it needs no ground
 truth, so it runs on voyage data as well. Parameter names address the ``ekf`` config: ``Q.u`` ...
-``Q.psi``, ``Q.X.2`` (level 2 of X, i.e. X''), ``R.u`` ... ``R.psi`` (measurement sigma). Each function takes the
-``ekf`` config as a node or a mapping and reads it through :func:`pine.ekf.model.settings` (the schema's defaults).
+``Q.psi``, ``Q.X.2`` (level 2 of X, i.e. X''), ``R.u`` ... ``R.psi`` (measurement sigma). Q values are in the
+config's ``ekf.units`` (prime by default), R sigmas in SI. Each function takes the ``ekf`` config as a node or a
+mapping and reads it through :func:`pine.ekf.model.settings` (the schema's defaults).
+
+Two users: ``pine ekf-tune`` (a stage with a persistent, resumable study) and :func:`auto_tune`, the
+``ekf.tune.mode=auto`` option of every stage that runs the EKF (an in-memory study bounded in trials and time).
 """
 
 from __future__ import annotations
 
 import copy
 import math
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -57,10 +62,14 @@ def base_values(cfg: Mapping, params: Sequence[str], r_sigma: np.ndarray) -> dic
     return out
 
 
-def apply_params(cfg: Mapping, values: Mapping[str, float], r_sigma: np.ndarray) -> dict:
+def apply_params(
+    cfg: Mapping, values: Mapping[str, float], r_sigma: np.ndarray, scale: model.PrimeScale | None = None
+) -> dict:
     """A copy of the ``ekf`` config with the parameters set. Tuning any R entry switches R.source to
-    ``config`` with the resolved sigmas (the tuned ones replaced) so the result is self-contained."""
+    ``config`` with the resolved sigmas [SI] (the tuned ones replaced) so the result is self-contained; a
+    tuned sigma below the floor lowers the floor (``R.floor`` is in ``ekf.units``: ``scale`` converts)."""
     out = copy.deepcopy(model.settings(cfg))
+    units = np.ones(6) if scale is None or out["units"] == "si" else scale.measured()
     if any(k.startswith("R.") for k in values):
         out["R"]["source"] = "config"
         out["R"]["sigma"] = {ch: float(r_sigma[i]) for i, ch in enumerate(STATE_COLUMNS)}
@@ -74,17 +83,23 @@ def apply_params(cfg: Mapping, values: Mapping[str, float], r_sigma: np.ndarray)
             out["Q"][parts[1]] = levels
         else:
             out["R"]["sigma"][parts[1]] = float(v)
-            out["R"]["floor"][parts[1]] = min(float(out["R"]["floor"][parts[1]]), float(v))
+            unit = float(units[STATE_COLUMNS.index(parts[1])])
+            out["R"]["floor"][parts[1]] = min(float(out["R"]["floor"][parts[1]]), float(v) / unit)
     return out
 
 
 def innovation_nll(
-    table: pd.DataFrame, mass: Mapping, cfg: Mapping, sensor_sigmas: Mapping | None = None
+    table: pd.DataFrame,
+    ship: Any,
+    cfg: Mapping,
+    sensor_sigmas: Mapping | None = None,
+    dt: float | None = None,
 ) -> float:
-    """Mean innovation negative log-likelihood of the EKF with ``cfg`` on ``table`` (inf if it diverges)."""
+    """Mean innovation negative log-likelihood of the EKF with ``cfg`` on ``table`` (inf if it diverges);
+    ``ship`` as :func:`pine.ekf.run_ekf` takes it."""
     c = {**model.settings(cfg), "smoother": "none"}
     try:
-        res = run_ekf(table, mass, c, sensor_sigmas=sensor_sigmas)
+        res = run_ekf(table, ship, c, dt=dt, sensor_sigmas=sensor_sigmas)
     except EKFDivergedError:
         return math.inf
     v = res.metrics["ekf/innovation/nll"]
@@ -94,15 +109,18 @@ def innovation_nll(
 def optimize(
     study,
     table: pd.DataFrame,
-    mass: Mapping,
+    ship: Any,
     cfg: Mapping,
     params: Sequence[str],
     n_trials: int,
     decades: float,
     sensor_sigmas: Mapping | None = None,
     callbacks: Sequence = (),
+    timeout_s: float | None = None,
+    dt: float | None = None,
 ) -> dict:
-    """Run the study until it holds ``n_trials`` finished trials (resumable: finished ones count).
+    """Run the study until it holds ``n_trials`` finished trials (resumable: finished ones count), or for at
+    most ``timeout_s`` seconds.
 
     The search space of each parameter is log-uniform over ``decades`` either side of its config value;
     the config itself is enqueued as the first trial, so the best is never worse than the hand-set Q.
@@ -111,7 +129,8 @@ def optimize(
     import optuna
 
     cfg = model.settings(cfg)
-    _, r_sig = _resolved_r(table, cfg, sensor_sigmas)
+    _, r_sig = _resolved_r(table, cfg, sensor_sigmas, ship)
+    _, scale = model.ship_numbers(ship, cfg["units"])
     base = base_values(cfg, params, r_sig)
     floors = cfg["R"]["floor"]
     space = {}
@@ -131,26 +150,93 @@ def optimize(
 
     def objective(trial):
         values = {p: trial.suggest_float(p, lo, hi, log=True) for p, (lo, hi) in space.items()}
-        nll = innovation_nll(table, mass, apply_params(cfg, values, r_sig), sensor_sigmas)
+        nll = innovation_nll(table, ship, apply_params(cfg, values, r_sig, scale), sensor_sigmas, dt)
         if not math.isfinite(nll):
             raise optuna.TrialPruned("EKF diverged")
         return nll
 
     remaining = max(0, int(n_trials) - len(done))
     if remaining:
-        study.optimize(objective, n_trials=remaining, callbacks=list(callbacks), gc_after_trial=False)
+        study.optimize(
+            objective, n_trials=remaining, timeout=timeout_s, callbacks=list(callbacks), gc_after_trial=False
+        )
     return dict(study.best_params)
 
 
-def _resolved_r(table: pd.DataFrame, cfg: Mapping, sensor_sigmas: Mapping | None):
+def _resolved_r(table: pd.DataFrame, cfg: Mapping, sensor_sigmas: Mapping | None, ship: Any):
     z = table[list(STATE_COLUMNS)].to_numpy(dtype=float)
-    rs, src = model.r_sigma(model.settings(cfg), sensor_sigmas, z)
+    c = model.settings(cfg)
+    _, scale = model.ship_numbers(ship, c["units"])
+    rs, src = model.r_sigma(c, sensor_sigmas, z, scale)
     return src, rs
 
 
-def resolved_r_sigma(table: pd.DataFrame, cfg: Mapping, sensor_sigmas: Mapping | None = None) -> np.ndarray:
-    """The R sigmas (6,) run_ekf would use on ``table``."""
-    return _resolved_r(table, cfg, sensor_sigmas)[1]
+def resolved_r_sigma(
+    table: pd.DataFrame, cfg: Mapping, ship: Any, sensor_sigmas: Mapping | None = None
+) -> np.ndarray:
+    """The R sigmas (6,) [SI] run_ekf would use on ``table``."""
+    return _resolved_r(table, cfg, sensor_sigmas, ship)[1]
+
+
+def auto_params(order: int) -> list[str]:
+    """What ``ekf.tune.mode=auto`` tunes by default: every level of the three force chains (3 order values).
+    The kinematic q hardly matter (eq. 1-3 are exact given the forces; a decade on all six moved the cross-ship
+    R^2 by < 1e-4), so a small trial budget goes to the forces."""
+    return [f"Q.{f}.{j}" for j in range(order) for f in FORCES]
+
+
+def auto_tune(
+    table: pd.DataFrame,
+    ship: Any,
+    cfg: Any,
+    sensor_sigmas: Mapping | None = None,
+    dt: float | None = None,
+) -> tuple[dict, dict[str, float]]:
+    """``ekf.tune``: the ``ekf`` config to filter with, and the tuning's metrics.
+
+    ``mode: off``: the config as it is, no metrics. ``mode: auto``: an in-memory Optuna TPE study (seeded)
+    over ``ekf.tune.params`` (default :func:`auto_params`) within +-``decades`` of the config, minimising the
+    innovation NLL of the EKF on ``table`` (the stage's training data; no ground truth), for ``n_trials``
+    trials or ``timeout_s`` seconds, whichever comes first; the result has the best Q and ``tune.mode: off``.
+    Metrics: ``ekf/tune/{trials, base_nll, best_nll, wall_s, timed_out}``.
+    """
+    import optuna
+
+    c = model.settings(cfg)
+    tc = c["tune"]
+    if tc["mode"] == "off":
+        return c, {}
+    params = list(tc["params"]) if tc["params"] else auto_params(model.get_order(c))
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(
+        direction="minimize", sampler=optuna.samplers.TPESampler(seed=int(tc["seed"]), multivariate=True)
+    )
+    t0 = time.perf_counter()
+    best = optimize(
+        study,
+        table,
+        ship,
+        c,
+        params,
+        int(tc["n_trials"]),
+        float(tc["decades"]),
+        sensor_sigmas,
+        timeout_s=float(tc["timeout_s"]),
+        dt=dt,
+    )
+    wall = time.perf_counter() - t0
+    _, scale = model.ship_numbers(ship, c["units"])
+    tuned = apply_params(c, best, resolved_r_sigma(table, c, ship, sensor_sigmas), scale)
+    tuned["tune"] = {**tuned["tune"], "mode": "off"}
+    finished = [t for t in study.trials if t.value is not None]
+    metrics = {
+        "ekf/tune/trials": float(len(finished)),
+        "ekf/tune/base_nll": float(study.trials[0].value) if study.trials[0].value is not None else math.inf,
+        "ekf/tune/best_nll": float(study.best_value),
+        "ekf/tune/wall_s": wall,
+        "ekf/tune/timed_out": float(len(study.trials) < int(tc["n_trials"])),
+    }
+    return tuned, metrics
 
 
 def storage_url(tracking_cfg: Mapping | None, explicit: str | None = None) -> str:

@@ -9,24 +9,25 @@ from omegaconf import DictConfig
 from pine import plots, tracking
 from pine.data import write_dataset
 from pine.data.simulated import data_path, load_dataset, truth_of
-from pine.ekf import run_ekf
+from pine.ekf import model, run_ekf
+from pine.ekf.tune import auto_tune
 from pine.metrics import force_metrics
 from pine.runtime import log
 
 
 def run(cfg: DictConfig, out: Path) -> dict:
     """The stage on a composed config, writing into ``out``. Returns the metrics."""
+    import mlflow
+
     out = Path(out)
     table, meta, ship, label = load_dataset(cfg)
+    # a ship the noise cannot be scaled to is one line before any run
+    model.ship_numbers(ship, model.settings(cfg.ekf)["units"])
     with tracking.stage_run(cfg, "ekf", run_name=f"{ship.name}-{label}-{cfg.ekf.engine}"):
-        res = run_ekf(
-            table,
-            ship.mass_properties(),
-            cfg.ekf,
-            sensor_sigmas=meta.get("sensor_sigmas"),
-            source=data_path(cfg) or label,
-        )
-        metrics = dict(res.metrics)
+        sigmas = meta.get("sensor_sigmas")
+        ekf_cfg, tune_metrics = auto_tune(table, ship, cfg.ekf, sigmas)  # ekf.tune.mode=auto: on this run
+        res = run_ekf(table, ship, ekf_cfg, sensor_sigmas=sigmas, source=data_path(cfg) or label)
+        metrics = {**res.metrics, **tune_metrics}
         truth = truth_of(table)
         estimates = {"EKF": res.forces}
         if res.smoothed_forces is not None:
@@ -43,12 +44,15 @@ def run(cfg: DictConfig, out: Path) -> dict:
                 "smoother": cfg.ekf.smoother,
                 "R_source": res.info["R_source"],
                 "R_sigma": res.r_sigma.tolist(),
-                "Q_density": res.q_density.tolist(),
+                "Q_density": res.q_density.tolist(),  # SI
+                "units": res.info["units"],
+                "prime_scale": res.info["prime_scale"],
+                "tuned_Q": dict(ekf_cfg["Q"]) if tune_metrics else None,
             },
         }
+        mlflow.set_tag("pine.ekf.R_source", res.info["R_source"])
         path = write_dataset(res.label(table), out / cfg.output, meta)
         tracking.write_metrics_json(metrics, out)
-        import mlflow
 
         mlflow.log_artifact(str(path), "data")
         if cfg.figure:

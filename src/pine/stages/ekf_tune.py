@@ -23,7 +23,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
     out = Path(out)
     table, meta, ship, label = load_dataset(cfg)
     ekf_cfg = model.settings(cfg.ekf)
-    mass, sigmas = ship.mass_properties(), meta.get("sensor_sigmas")
+    sigmas = meta.get("sensor_sigmas")
     train, _ = chronological_split(table, float(cfg.train_fraction))
     t_cfg = cfg.tune
     params = (
@@ -54,7 +54,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
         best = ekf_tune.optimize(
             study,
             train,
-            mass,
+            ship,
             ekf_cfg,
             params,
             int(t_cfg.n_trials),
@@ -62,8 +62,9 @@ def run(cfg: DictConfig, out: Path) -> dict:
             sigmas,
             [log_trial],
         )
-        r_sig = ekf_tune.resolved_r_sigma(train, ekf_cfg, sigmas)
-        best_cfg = ekf_tune.apply_params(ekf_cfg, best, r_sig)
+        r_sig = ekf_tune.resolved_r_sigma(train, ekf_cfg, ship, sigmas)
+        _, scale = model.ship_numbers(ship, ekf_cfg["units"])
+        best_cfg = ekf_tune.apply_params(ekf_cfg, best, r_sig, scale)
         best_cfg["smoother"] = ekf_cfg["smoother"]
         header = (
             f"EKF noise tuned by pine ekf-tune: study {study_name!r} in {storage}, {len(study.trials)} trials,\n"
@@ -86,7 +87,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
         truth = truth_of(table)
         for tag, c in (("base", ekf_cfg), ("tuned", best_cfg)):
             c = {**c, "smoother": "none"}
-            res = run_ekf(table, mass, c, sensor_sigmas=sigmas)
+            res = run_ekf(table, ship, c, sensor_sigmas=sigmas)
             metrics[f"{tag}/ekf/innovation/nll"] = res.metrics["ekf/innovation/nll"]
             if truth is not None:
                 metrics.update({f"{tag}/{k}": v for k, v in force_metrics(truth, res.forces, "ekf").items()})

@@ -117,7 +117,7 @@ def label_piece(piece: pd.DataFrame, ship, ekf_cfg, dt: float, source: str) -> p
 
     res = run_ekf(
         piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True),
-        ship.mass_properties(),
+        ship,
         ekf_cfg,
         dt=dt,
         sensor_sigmas=None,
@@ -235,9 +235,14 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     dt = float(vcfg.dt)
 
     t0 = time.perf_counter()
-    train_lab = label_piece(train_piece, ship, cfg.ekf, dt, f"{source} (train)")
+    from pine.ekf.tune import auto_tune  # ekf.tune.mode=auto: tuned on the training stretch's innovations
+
+    states_train = train_piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True)
+    ekf_cfg, tune_metrics = auto_tune(states_train, ship, cfg.ekf, dt=dt)
+    metrics.update(tune_metrics)
+    train_lab = label_piece(train_piece, ship, ekf_cfg, dt, f"{source} (train)")
     test_lab = [
-        label_piece(p, ship, cfg.ekf, dt, f"{source} (test piece {i})") for i, p in enumerate(test_pieces)
+        label_piece(p, ship, ekf_cfg, dt, f"{source} (test piece {i})") for i, p in enumerate(test_pieces)
     ]
     metrics["time/ekf_s"] = time.perf_counter() - t0
     metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
