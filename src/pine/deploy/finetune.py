@@ -59,7 +59,7 @@ def finetune_pine(
     simulation-trained base. ``result.info["inputs"]`` says which was used."""
     lc, tc = typed(LossConfig, loss_cfg), fitmod.trainer_config(trainer_cfg)
     sd = fitmod.ship_dict(ship)
-    spec = FeatureSpec(**{**base.spec.to_dict(), "L": sd["L"]})
+    spec = FeatureSpec(**{**base.spec.to_dict(), "L": sd["L"], "x_G": sd["x_G"]})
     norm = copy.deepcopy(base.norm)
     if inputs not in ("auto", "base", "refit"):
         raise ConfigError(f"finetune.inputs={inputs!r}: choose auto, base or refit")

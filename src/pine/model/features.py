@@ -13,9 +13,12 @@ and a short history window (``model.history`` > 0):
   A rate rather than the raw lagged value keeps the information (it is a linear map of the window) while
   making it O(1) after standardization; dividing by dt keeps a model usable at another sample time.
   The first j s rows of a table, which have no past, repeat the first row (rate 0).
-  ``history_frame: body`` turns the u, v rates into the body-frame accelerations du - v r, dv + u r (what an
-  accelerometer at the origin measures); with them eq. 1-3 are linear in the features (the network then
-  learns the mass matrix: this is close to eq. 1-3 by backward differences, not a static state->force map).
+  ``history_frame: body`` turns the u, v rates into the body-frame accelerations of the centre of gravity
+  du - v r - x_G r^2, dv + u r (what an accelerometer at G measures, less the x_G dr of the sway, which is
+  linear in the dr rate); with them eq. 1-3 are linear in the features (the network then learns the mass
+  matrix: this is close to eq. 1-3 by backward differences, not a static state->force map). Without the
+  x_G r^2 term a linear model misses that part of eq. 1 on a ship with x_G != 0 (KVLCC2 L7 20/20: X R^2 0.961
+  by least squares on the exact states, 0.9985 with it).
 
 Normalization, statistics of the training split only, stored with the model:
 
@@ -61,6 +64,7 @@ class FeatureSpec:
     history_stride: int = 1
     L: float = 1.0  # ship length [m], for r L / U
     history_frame: str = "rates"  # rates | body
+    x_G: float = 0.0  # [m] centre of gravity forward of midship, for the body-frame surge acceleration of G
 
     def __post_init__(self):
         if self.inputs not in INPUTS:
@@ -81,6 +85,7 @@ class FeatureSpec:
             "history_stride": self.history_stride,
             "L": float(self.L),
             "history_frame": self.history_frame,
+            "x_G": float(self.x_G),
         }
 
     @property
@@ -155,7 +160,7 @@ class FeatureSpec:
                     past = np.concatenate([np.full(min(lag, len(q)), q[0]), q[: max(len(q) - lag, 0)]])
                     rate = (q - past) / (lag * dt)
                     if self.history_frame == "body" and c in ("u", "v"):
-                        rate = rate - v * r if c == "u" else rate + u * r
+                        rate = rate - v * r - self.x_G * r * r if c == "u" else rate + u * r
                     cols.append(rate * rate_scale[c])
         return np.column_stack(cols)
 

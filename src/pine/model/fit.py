@@ -169,6 +169,7 @@ def fit_pine(
         history_stride=mc.history_stride,
         L=sd["L"],
         history_frame=mc.history_frame,
+        x_G=sd["x_G"],
     )
     outputs, U_floor = mc.outputs, mc.U_floor
     require_labels(train, val, lc.lambda_d)
