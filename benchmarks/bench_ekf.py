@@ -57,7 +57,7 @@ def main() -> None:
     print(f"simulated {len(table)} samples in {time.perf_counter() - t0:.1f} s (not part of the timing)")
     cfg = OmegaConf.to_container(load_option("ekf", "default"))
     cfg["check_pd"] = True
-    mass, sig = meta["mass_properties"], meta["sensor_sigmas"]
+    mass, sig = instantiate(load_option("ship", meta["ship"])), meta["sensor_sigmas"]  # noise scales with it
 
     run_ekf(table.iloc[:200], mass, {**cfg, "engine": "fast"}, sensor_sigmas=sig)  # compile / load cache
     t0 = time.perf_counter()

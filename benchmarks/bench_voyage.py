@@ -54,7 +54,7 @@ def main() -> None:
     for _, seg in states.groupby("segment"):
         run_ekf(
             seg[list(TIMED_STATE_COLUMNS)].reset_index(drop=True),
-            ship.mass_properties(),
+            ship,
             ekf_cfg,
             dt=float(vcfg["dt"]),
         )

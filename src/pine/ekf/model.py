@@ -237,7 +237,7 @@ def r_sigma(
     given = {k: v for k, v in (sensor_sigmas or {}).items() if k in STATE_COLUMNS and v is not None}
     base: dict = dict(sigma_cfg)
     origin = dict.fromkeys(STATE_COLUMNS, "ekf.R.sigma")
-    if source in ("auto", "data"):
+    if source == "data" or (source == "auto" and len(given) < 6):
         if z is None:
             raise EKFConfigError(f"ekf.R.source={source} needs the measurements")
         base = estimate_sigmas(z)
