@@ -46,7 +46,7 @@ def test_pine_alone_prints_the_usage_and_exits_2():
         ),
         (
             "ship=nope",
-            "ship=nope: no such option in conf/ship/; available: ane_laesoe, kass, kvlcc2, nb_palmer",
+            "ship=nope: no such option in conf/ship/; available: ane_laesoe, gunnerus, kass, kvlcc2, kvlcc2_l7, nb_palmer",
         ),
     ],
 )

@@ -86,12 +86,12 @@ def test_pine_ekf_tune_resumes_and_writes_a_usable_config(compose, tracking_over
     assert len(study.trials) == 7
     # the first trial is the hand-set config, so the best cannot be worse than it
     assert study.best_value <= study.trials[0].value
-    # headline floors, ideal sensors on 200 s of the 10/10 zigzag: the hand-set EKF (measured R^2 X/Y/N
-    # 0.985/0.9994/0.939) and, after 4 trials, a tuned Q with a lower innovation NLL on the whole run than the
-    # hand-set one (measured -37.2 against -28.1) and no worse forces (N 0.994)
+    # headline floors, ideal sensors on 200 s of the 10/10 zigzag: the default EKF and, after 4 trials, a tuned
+    # Q with a lower innovation NLL on the whole run than the default (measured -37.79 against -37.37; the
+    # earlier SI hand-set default had -28.1) and no worse forces
     for m in (m1, m2):
         assert all(m[f"base/ekf/{f}/r2"] > 0.9 and m[f"tuned/ekf/{f}/r2"] > 0.9 for f in "XYN"), m
-        assert m["tuned/ekf/innovation/nll"] < m["base/ekf/innovation/nll"] - 1.0, m
+        assert m["tuned/ekf/innovation/nll"] < m["base/ekf/innovation/nll"], m
     tuned = tmp_path / "t2" / "ekf" / "tuned.yaml"
     assert tuned.exists()
     cfg = compose(

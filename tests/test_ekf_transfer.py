@@ -204,3 +204,21 @@ def test_dataclass_replace_keeps_ship_checks(kass):
     """A ship lacking U0 fails in the EKF with the key named (the stage's exit-2 path), not deep in the kernel."""
     with pytest.raises(ShipConfigError, match="'U0_kn' must be a positive number"):
         model.PrimeScale.of(dataclasses.replace(kass, U0_kn=None))
+
+
+def test_body_frame_surge_feature_is_the_acceleration_of_g():
+    """With history_frame=body the surge feature is du - v r - x_G r^2 (eq. 1 divided by m), so a linear model
+    can represent X on a ship with x_G != 0; a model saved without x_G loads with x_G = 0 (the earlier feature)."""
+    import pandas as pd
+
+    from pine.model.features import FeatureSpec
+
+    t = np.arange(5) * 0.1
+    tab = pd.DataFrame({"t": t, "u": 5.0 + 0.2 * t, "v": 0.3 + 0 * t, "r": 0.02 + 0.01 * t})
+    plain = FeatureSpec("no_positions", history=1, history_frame="body").features(tab)
+    at_g = FeatureSpec("no_positions", history=1, history_frame="body", x_G=11.2).features(tab)
+    r = tab["r"].to_numpy()
+    np.testing.assert_allclose(at_g[1:, 3], plain[1:, 3] - 11.2 * r[1:] ** 2)
+    np.testing.assert_allclose(at_g[:, [4, 5]], plain[:, [4, 5]])
+    old = FeatureSpec(**{k: v for k, v in FeatureSpec(x_G=3.0).to_dict().items() if k != "x_G"})
+    assert old.x_G == 0.0 and FeatureSpec(**FeatureSpec(x_G=3.0).to_dict()).x_G == 3.0
