@@ -31,8 +31,10 @@ GROUP_STAGE = {
     "synthetic": ("simulate_voyage", "synthetic"),
 }
 DATA_STAGE = {
-    "simulated": ("simulation", "finetune")
+    "simulated": ("simulation", "finetune"),
+    "auto": ("voyage",),  # any log, no ship config: pine voyage derives the ship from the log
 }  # the other data options are voyage logs: voyage, finetune
+DATA_REQUIRED = {"auto": ["data.path=any.nmea"]}  # the path is what the user gives
 EXPERIMENT_STAGE = {"voyage_recommended": "voyage"}  # the others are for the simulation study
 INSTANTIATED = {"ship", "maneuver", "sensors"}  # _target_ nodes: the schema's keys must fit the constructor
 
@@ -67,7 +69,8 @@ def test_every_group_option_composes(group, option):
     stage, key = GROUP_STAGE[group]
     stages = DATA_STAGE.get(option, ("voyage", "finetune")) if group == "data" else (stage,)
     for name in stages:
-        cfg = compose_config(name, [f"{key}={option}"])
+        extra = DATA_REQUIRED.get(option, []) if group == "data" else []
+        cfg = compose_config(name, [f"{key}={option}", *extra])
         node = cfg[key] if group != "maneuver" else cfg.maneuver
         assert OmegaConf.is_config(node) and not OmegaConf.is_missing(cfg, key)
         if group in INSTANTIATED:

@@ -24,15 +24,33 @@ _NO_CHECK = ("help", "hydra_help", "version", "shell_completion", "info", "exper
 _MAX_SWEEP_CHECKS = 64
 
 
+# `pine voyage data.path=FILE` (or `data=FILE`) with no data config: the log is read by data=auto (format, sample
+# time, ship detected from the file); a data option named as well (`data=ferry_ais data.path=...`) is kept.
+AUTO_DATA = {"voyage": "auto"}
+
+
+def _is_path(value: str) -> bool:
+    return "/" in value or value.lower().endswith(
+        (*_DATASET_SUFFIXES, ".nmea", ".txt", ".log", ".raw", ".n2k")
+    )
+
+
 def _expand_path_shorthand(stage: str, args: list[str]) -> list[str]:
     key = PATH_SHORTHAND.get(stage)
-    if key is None:
+    auto = AUTO_DATA.get(stage)
+    if key is None and auto is None:
         return args
     out = []
     for arg in args:
-        if arg.startswith("data=") and ("/" in arg or arg.lower().endswith(_DATASET_SUFFIXES)):
-            arg = f"{key}={arg[len('data=') :]}"
+        if arg.startswith("data=") and _is_path(arg[len("data=") :]):
+            arg = f"{key or 'data.path'}={arg[len('data=') :]}"
         out.append(arg)
+    if (
+        auto is not None
+        and any(a.startswith("data.path=") for a in out)
+        and not any(a.startswith("data=") for a in out)
+    ):
+        out.insert(0, f"data={auto}")
     return out
 
 

@@ -38,10 +38,26 @@ OPTIONAL_COLUMNS = (RUDDER, PROPELLER, *FORCES, *EKF_COLUMNS)
 # --- voyage log (pine.voyage.readers output, a deployed model's voyage input) ------------------------------
 LOG_COLUMNS = ("time", "lat", "lon", "sog", "cog", "hdg", "rot")
 LOG_REQUIRED = LOG_COLUMNS[:-1]  # rot may be absent (NaN): the yaw rate then comes from the heading
+# optional log columns, read when a log has them (later work: maneuvering-model identification, currents):
+# speed through water, rudder angle (+ turns the bow to starboard), propeller / shaft speed (- astern)
+LOG_OPTIONAL = ("stw", "rudder", "rpm")
 # the unit of each log column (time: UTC); a table log in other units names them in data.units
-LOG_UNITS = {"lat": "deg", "lon": "deg", "sog": "kn", "cog": "deg", "hdg": "deg", "rot": "deg/min"}
+LOG_UNITS = {
+    "lat": "deg",
+    "lon": "deg",
+    "sog": "kn",
+    "cog": "deg",
+    "hdg": "deg",
+    "rot": "deg/min",
+    "stw": "kn",
+    "rudder": "deg",
+    "rpm": "rev/min",
+}
+# the states table's names of the optional log columns (dataset contract units: m/s, rad, rps)
+STW = "stw"
 
 # --- unit factors: SI value = edge value * factor ----------------------------------------------------------
 KNOT = 1852.0 / 3600.0  # m/s per knot (one nautical mile, 1852 m, per hour)
 DEG = math.pi / 180.0  # rad per degree
 DEG_PER_MIN = DEG / 60.0  # rad/s per deg/min (rate of turn)
+RPS_PER_RPM = 1.0 / 60.0  # rev/s per rev/min (propeller speed n)

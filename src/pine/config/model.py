@@ -59,3 +59,6 @@ class PhysicsConfig:
     derivative: str = "central"  # central | savgol
     window: int = 11  # savgol only: odd window [samples]
     order: int = 3  # savgol only: polynomial order
+    # pine voyage, savgol only: the window as a time instead [s], or ship (one ship length of travel, L / U0):
+    # converted to samples at the voyage's dt (pine.voyage.prepare.fit_windows). Typed Any for the word ship.
+    window_s: Any = None

@@ -146,6 +146,9 @@ class VoyageStage(_Training):
 
     voyage: VoyageConfig = MISSING
     data: VoyageLog = MISSING
+    # None (data=auto chooses no ship option): the ship's particulars come from the log's AIS static data, else
+    # they are estimated from its speeds (pine.voyage.vessel; every assumption in voyage_notes.txt)
+    ship: ShipConfig | None = None
     figures: bool = True  # Fig. 7 (states), Fig. 8 (loss), Fig. 9 (test forces) and parity (with truth)
 
 

@@ -49,7 +49,9 @@ class VoyageConfig:
     # grid: psi = HDG + meridian convergence, so dx/dt = u cos psi - v sin psi holds in the UTM grid |
     # true_north: psi = HDG (the paper)
     heading: str = "grid"
-    dt: float | None = 1.0  # [s] resample step inside a segment (paper: 1 s); None = the log's own times
+    # [s] resample step inside a segment (paper: 1 s); auto = from the fixes' median interval
+    # (pine.voyage.frames.sample_time_of); None = the log's own times. Typed Any for the word auto.
+    dt: Any = 1.0
     max_gap: float = 60.0  # [s] a longer gap between fixes ends a segment; never interpolated across
     min_segment: float = 300.0  # [s] shorter segments are dropped (warned, counted)
     min_speed_kn: float = 2.0  # [kn] below: COG undefined, samples flagged low_speed and kept out of training
@@ -86,10 +88,13 @@ class VoyageLog:
     config for your own log sets ``reader`` and the reader's own keys (and a typo in any key is refused)."""
 
     name: str = "voyage"
-    reader: str = "table"  # table (CSV/Parquet) | dma_ais | nmea | ais_nmea
+    # auto (detected from the file, pine.voyage.detect) | table (CSV/Parquet) | dma_ais | nmea | ais_nmea | n2k
+    reader: str = "auto"
     path: str = MISSING  # absolute or relative to the project root
     truth: str | None = None  # a file with time, X, Y, N (+ exact states): scores against the truth
-    mmsi: int | None = None  # dma_ais, ais_nmea, table: the vessel (needed when the file holds several)
+    # dma_ais, ais_nmea, table: the vessel (needed when the file holds several; the error lists them); with an
+    # NMEA 0183 stream that also carries AIS, data.mmsi reads that AIS target instead of the own ship
+    mmsi: int | None = None
     # nmea: the options of pine.voyage.nmea.NmeaAssembler (readers.NMEA_OPTIONS), the parser pine estimate streams with
     max_age_s: float = 1.5  # HDT/VTG/ROT within this many seconds of the position fix
     # auto: the logger time stamp before each sentence when present, else the sentences' UTC | sentence | logger
@@ -97,6 +102,9 @@ class VoyageLog:
     require_checksum: bool = True  # a sentence without *hh counts as bad
     max_sog_kn: float = 60.0  # sentinel limits: larger values count as bad
     max_rot_deg_min: float = 720.0
+    # nmea, n2k: the talker / NMEA 2000 source per quantity ({pos: GP, hdg: "52/yaw", clock: GP, ...}); a quantity
+    # not named takes the talker with the most readings in the file (the others are counted, not mixed)
+    sources: dict[str, str] | None = None
     # table: log column -> file column (time, lat, lon, sog, cog, hdg, rot; rot may be None), units and time format
     columns: dict[str, str | None] | None = None
     units: dict[str, str] | None = None  # sog kn|m/s|km/h, cog/hdg deg|rad, rot deg/min|deg/s|rad/s

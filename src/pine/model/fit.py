@@ -221,6 +221,7 @@ def run_info(tc: TrainerConfig, lc: LossConfig, seed: int, train: pd.DataFrame, 
         "seed": int(seed),
         "n_train": len(train),
         "n_val": len(val),
+        "dt": sample_time(train) if len(train) > 1 else None,  # [s] the sample time it was trained at
     }
 
 

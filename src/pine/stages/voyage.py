@@ -44,13 +44,17 @@ def run_voyage(cfg: DictConfig, out: Path) -> dict:
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    ship = load_ship(cfg)
+    ship = load_ship(cfg)  # None without a ship config: prepare_voyage derives it from the log
     data_name = cfg.data.name
     with tracking.stage_run(
-        cfg, "voyage", run_name=f"{data_name}-{ship.name}", tags={"pine.data": str(data_name)}
-    ):
+        cfg,
+        "voyage",
+        run_name=f"{data_name}-{ship.name if ship is not None else 'ship-from-log'}",
+        tags={"pine.data": str(data_name)},
+    ) as run:
         t_start = time.perf_counter()
         data = prepare_voyage(cfg)
+        _log_info(data, run)
         ship, states, train_piece, train_lab, test_lab = (
             data.ship,
             data.states,
@@ -126,22 +130,41 @@ def run_voyage(cfg: DictConfig, out: Path) -> dict:
             }
         )  # a model trained on smoothed states needs them upstream too
         if cfg.figures:
-            _figures(cfg, ship, states, train_piece, test, fit, truth is not None, out)
+            _figures(cfg, ship, states, train_piece, test, fit, truth is not None, out, dt)
         metrics = {k: v for k, v in metrics.items() if isinstance(v, (int, float))}
         tracking.write_metrics_json(metrics, out)
         for n in notes:
             log.info("note: %s", n)
         summary = {k: round(v, 4) for k, v in metrics.items() if k.endswith("/r2") and k.startswith("test/")}
         log.info(
-            "pine voyage %s: %d train / %d test samples, val/loss %.4g, %s; %.1f s",
+            "pine voyage %s: %d samples in %d segments at dt %g s, %d train / %d test samples, sources %s, "
+            "val/loss %.4g, %s; %.1f s",
             data_name,
+            len(states),
+            int(metrics.get("transform/segments", 0)),
+            dt,
             len(train_piece),
             len(test),
+            data.info.get("sources") or "-",
             metrics.get("val/loss", float("nan")),
             summary,
             metrics["time/total_s"],
         )
     return metrics
+
+
+def _log_info(data, run) -> None:
+    """What the log decided, as MLflow params and tags: the ship derived from the log (``ship_from_log.*``), the
+    source used per quantity (``pine.source.<quantity>``) and the sample time."""
+    import mlflow
+
+    if run is None:
+        return
+    params = data.info.get("ship_from_log")
+    if params:
+        mlflow.log_params(params)
+        mlflow.set_tag("pine.ship", params["ship_from_log.name"])
+    mlflow.set_tags({f"pine.source.{q}": str(t) for q, t in data.info.get("sources", {}).items()})
 
 
 def _break_gaps(tab: pd.DataFrame, gap_s: float) -> pd.DataFrame:
@@ -155,8 +178,8 @@ def _break_gaps(tab: pd.DataFrame, gap_s: float) -> pd.DataFrame:
     return pd.concat([tab, filler]).sort_values("t", kind="stable").reset_index(drop=True)
 
 
-def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, out: Path) -> None:
-    gap = 3.0 * float(cfg.voyage.dt)
+def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, out: Path, dt: float) -> None:
+    gap = 3.0 * float(dt)
     step = max(1, len(states) // 20000)  # 66 h at 1 s: thin the lines, not the data
 
     def hours(tab):

@@ -26,7 +26,8 @@ import pandas as pd
 
 from pine.config import typed
 from pine.config.voyage import HeadingRate, VoyageConfig
-from pine.schema import DEG_PER_MIN, KNOT
+from pine.errors import ConfigError
+from pine.schema import DEG, DEG_PER_MIN, KNOT, PROPELLER, RPS_PER_RPM, RUDDER, STW
 from pine.voyage import segments as seg
 
 log = logging.getLogger("pine.voyage")
@@ -121,15 +122,25 @@ def rot_to_r(rot_deg_min) -> np.ndarray:
     return np.asarray(rot_deg_min, dtype=float) * DEG_PER_MIN
 
 
-def _heading_rate(psi: np.ndarray, t: np.ndarray, deriv: HeadingRate) -> np.ndarray:
+def _heading_rate(
+    psi: np.ndarray, t: np.ndarray, deriv: HeadingRate, counts: dict | None = None
+) -> np.ndarray:
+    """d psi / dt of one segment; a Savitzky-Golay window longer than the segment is shortened to it (counted
+    ``heading_rate_window_shortened``), a segment too short for any window gets central differences."""
     from pine.physics import time_derivative
 
+    counts = {} if counts is None else counts
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     uniform = len(t) > 2 and np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-9)
     if len(t) < 3:
         return np.zeros_like(psi)
-    if deriv.method == "savgol" and uniform and len(t) >= deriv.window:
-        return time_derivative(psi, dt, "savgol", deriv.window, deriv.order)
+    if deriv.method == "savgol" and uniform:
+        window = deriv.window if len(t) >= deriv.window else len(t) - (1 - len(t) % 2)
+        if window > deriv.order:
+            if window < deriv.window:
+                counts["heading_rate_window_shortened"] = counts.get("heading_rate_window_shortened", 0) + 1
+            return time_derivative(psi, dt, "savgol", window, deriv.order)
+        counts["heading_rate_central"] = counts.get("heading_rate_central", 0) + 1
     return np.gradient(psi, t, edge_order=2 if len(t) > 2 else 1)
 
 
@@ -143,6 +154,41 @@ def _moving_average(a: np.ndarray, w: int) -> np.ndarray:
     den = np.convolve(ok.astype(float), k, mode="same")
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 0, num / np.maximum(den, 1), np.nan)
+
+
+# optional log columns -> (states column, factor to the dataset contract's unit: m/s, rad, rps)
+OPTIONAL_STATES = {"stw": (STW, KNOT), "rudder": (RUDDER, DEG), "rpm": (PROPELLER, RPS_PER_RPM)}
+_NICE_STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
+
+
+def sample_time_of(times: pd.Series) -> float:
+    """``voyage.dt=auto``: the median interval [s] of the fixes, rounded to the nearest 1, 2, 2.5 or 5 x 10^k
+    (10 s AIS -> 10, a 1 Hz gyro log -> 1, a 4 Hz NMEA 2000 fix rate -> 0.25)."""
+    t = (
+        (pd.to_datetime(times, utc=True) - pd.to_datetime(times, utc=True).iloc[0])
+        .dt.total_seconds()
+        .to_numpy()
+    )
+    steps = np.diff(t)
+    steps = steps[steps > 0]
+    if not len(steps):
+        return 1.0
+    raw = float(np.median(steps))
+    decade = 10.0 ** math.floor(math.log10(raw))
+    return min((step * decade for step in _NICE_STEPS), key=lambda c: abs(math.log(c / raw)))
+
+
+def resolve_dt(dt, log_df: pd.DataFrame) -> float | None:
+    """The sample time of ``voyage.dt``: a number [s], None (the log's own times) or ``auto`` (from the fixes)."""
+    if isinstance(dt, str):
+        if dt.strip().lower() != "auto":
+            raise ConfigError(f"voyage.dt={dt!r}: a sample time in seconds, auto or null")
+        return sample_time_of(log_df["time"])
+    if dt is None:
+        return None
+    if not float(dt) > 0:
+        raise ConfigError(f"voyage.dt={dt!r}: must be > 0 s")
+    return float(dt)
 
 
 def rot_field_is_informative(r_field: np.ndarray, r_heading: np.ndarray) -> tuple[bool, str]:
@@ -188,7 +234,7 @@ def log_to_states(
             rot [deg/min] (optional, NaN = missing).
         voyage_cfg: the ``voyage`` config node or a mapping; a key it lacks takes the default of
             :class:`pine.config.voyage.VoyageConfig`: ``crs`` (None: zone of the first fix), ``dt`` [s] (1.0; None =
-            keep the log's own times), ``max_gap`` [s] (60), ``min_segment`` [s] (300), ``min_speed_kn`` (2.0),
+            keep the log's own times; ``auto``: :func:`sample_time_of`), ``max_gap`` [s] (60), ``min_segment`` [s] (300), ``min_speed_kn`` (2.0),
             ``rot`` (``auto`` | ``field`` | ``heading``), ``heading_rate`` ({method: central|savgol (savgol), window
             (11), order (2)}), ``heading`` (``grid`` (default): psi = HDG + meridian convergence of the CRS |
             ``true_north``: psi = HDG as in the paper).
@@ -197,8 +243,9 @@ def log_to_states(
     Returns:
         DataFrame, one row per sample: ``t`` [s since the first fix], ``time`` (UTC), ``u``, ``v`` [m/s] (eq. 4-5),
         ``r`` [rad/s], ``x`` [m North], ``y`` [m East], ``psi`` [rad, unwrapped over the voyage], ``sog`` [m/s],
-        ``low_speed`` (bool: SOG < min_speed_kn, COG meaningless, kept out of training), ``segment`` (int).
-        ``attrs`` holds ``crs``, ``epoch`` (UTC of t = 0), ``r_source`` and ``report`` (counts, notes).
+        ``low_speed`` (bool: SOG < min_speed_kn, COG meaningless, kept out of training), ``segment`` (int);
+        when the log has them, ``stw`` [m/s], ``delta`` [rad] (rudder) and ``n`` [rps] (propeller).
+        ``attrs`` holds ``crs``, ``dt`` (the sample time used), ``epoch`` (UTC of t = 0), ``r_source`` and ``report`` (counts, notes).
     """
     from pine.voyage.readers import VoyageInputError
 
@@ -208,7 +255,10 @@ def log_to_states(
         raise VoyageInputError(source, "the voyage log has no fix")
     log_df = seg.clean_times(log_df, counts, notes, source)
     vc = typed(VoyageConfig, voyage_cfg)
-    crs_cfg, dt, max_gap, min_segment, min_speed = vc.crs, vc.dt, vc.max_gap, vc.min_segment, vc.min_speed_kn
+    crs_cfg, max_gap, min_segment, min_speed = vc.crs, vc.max_gap, vc.min_segment, vc.min_speed_kn
+    dt = resolve_dt(vc.dt, log_df)
+    if isinstance(vc.dt, str):
+        notes.append(f"voyage.dt=auto: resampled at {dt:g} s (the median interval of the fixes, rounded)")
     rot_mode = vc.rot
     if rot_mode not in ("auto", "field", "heading"):
         raise ValueError(f"voyage.rot must be auto, field or heading, got {rot_mode!r}")
@@ -245,6 +295,11 @@ def log_to_states(
             f"the track crosses into {sorted(zone_of - {crs})}; all fixes are projected in {crs} (one frame)"
         )
 
+    optional = {
+        name: log_df[col].to_numpy(float) * factor
+        for col, (name, factor) in OPTIONAL_STATES.items()
+        if col in log_df and log_df[col].notna().any()
+    }
     pieces = []
     dropped_short = 0
     for a, b in seg.split_segments(t_raw, max_gap):
@@ -261,6 +316,7 @@ def log_to_states(
             "psi": psi[a:b],
             "sog": sog[a:b],
             "r_field": r_field_raw[a:b],
+            **{name: values[a:b] for name, values in optional.items()},
         }
         if dt:
             tk, cols = seg.resample(tk, cols, float(dt))
@@ -278,7 +334,7 @@ def log_to_states(
         )
 
     # Yaw rate: the ROT field (deg/min) or the heading rate, decided on the whole voyage.
-    r_head = [_heading_rate(p["psi"].to_numpy(), p["t"].to_numpy(), vc.heading_rate) for p in pieces]
+    r_head = [_heading_rate(p["psi"].to_numpy(), p["t"].to_numpy(), vc.heading_rate, counts) for p in pieces]
     rf_all = np.concatenate([p["r_field"].to_numpy() for p in pieces])
     rh_all = np.concatenate(r_head)
     # decide on 60 s averages: a heading rate differentiated from a noisy gyro at 1 Hz is mostly noise, and
@@ -331,10 +387,13 @@ def log_to_states(
         )
     if r_source == "field" and counts.get("r_filled_from_heading"):
         notes.append(f"{counts['r_filled_from_heading']} samples without ROT: r from the heading rate there")
-    states = states[["t", "time", "u", "v", "r", "x", "y", "psi", "sog", "r_field", "low_speed", "segment"]]
+    states = states[
+        ["t", "time", "u", "v", "r", "x", "y", "psi", "sog", "r_field", *optional, "low_speed", "segment"]
+    ]
     lengths = states.groupby("segment")["t"].agg(lambda s: float(s.iloc[-1] - s.iloc[0]))
     states.attrs.update(
         crs=crs,
+        dt=dt,
         epoch=str(epoch),
         r_source=r_source,
         r_reason=why,

@@ -18,6 +18,10 @@ Layers (each usable alone):
    - velocity over ground ``vel`` (SOG [kn], COG [deg]): RMC, VTG (mode not N);
    - true heading ``hdg`` [deg]: HDT, THS (mode not V), HDG (magnetic, see below);
    - rate of turn ``rot`` [deg/min, + to starboard]: ROT (status A, or none given);
+   - optional, carried into the voyage log when present: speed through water ``stw`` [kn]: VHW; rudder angle
+     ``rudder`` [deg, + turns the bow to starboard]: RSA (starboard sensor, status A); propeller / shaft speed
+     ``rpm`` [rev/min, - astern]: RPM (status A; the talker of an RPM reading is ``<talker>/<S|E><number>``, so
+     one shaft is chosen like one sensor);
    - clock: ``date`` from RMC, ZDA; ``tod`` (UTC time of day) from RMC, GGA, GLL, ZDA.
 
 3. :class:`NmeaAssembler`: keeps the latest reading of each quantity and emits a fix as soon as position,
@@ -49,13 +53,31 @@ fix at SOG < 0.05 kn without COG (a ship at rest) gets COG = heading (v = 0), co
 GSV, ...) are counted as ``ignored`` per sentence type in :attr:`NmeaAssembler.ignored`. A sentence is used
 whole or not at all.
 
-**Extending.** New quantities (speed through water VHW, rudder angle RSA, rpm RPM) are a decoder in
-:data:`DECODERS` plus an optional field of :class:`Fix` and an entry in :data:`OPTIONAL`; a choice among
-several talkers reporting one quantity belongs in :meth:`NmeaAssembler.accept` (every :class:`Reading` carries
-its talker); AIS lines reach :meth:`NmeaAssembler.feed` intact and are counted there.
+**Sources** (:meth:`NmeaAssembler.accept`). When several talkers report one quantity (a GPRMC and an IIRMC
+repeater, two gyros, several NMEA 2000 sources), one of them is used and the readings of the others are
+counted, not mixed (:meth:`NmeaAssembler.source_report`). ``sources`` names the talker per quantity (``pos``,
+``vel``, ``hdg``, ``rot``, ``stw``, ``rudder``, ``rpm``, and ``clock`` for the date and time of day); a
+quantity it does not name takes the first talker that reports it. The clock's talker is the first one whose
+sentence carries the date (RMC with a date, ZDA), so an RMC repeater without a date never moves the clock. A
+chosen talker silent for more than ``source_timeout_s`` of stream time hands over to the next one that reports
+(counted ``source_switch``). The batch reader surveys the file first (:func:`survey`) and names the talker
+with the most readings of each quantity; ``pine estimate`` streams with the first-come rule.
+
+**Optional quantities** (ROT, STW, rudder, rpm) arriving faster than the fixes are averaged since the previous
+fix (a boxcar that brings a 10-20 Hz gyro ROT to a 4-5 Hz fix rate without aliasing); a single reading is
+attached when it is within ``max_age_s``, else the field is None.
+
+**NMEA 2000** and other decoded streams enter through :meth:`NmeaAssembler.feed_readings` (readings of one
+record plus its time stamp, which acts as the line clock), so fixes, ages, sources and counts follow the rules
+of this module (:mod:`pine.voyage.n2k`). AIS lines reach :meth:`NmeaAssembler.feed` intact, set the line
+clock of tag blocks and are counted there; :func:`pine.voyage.readers.read_ais_nmea` dates them with
+:meth:`NmeaAssembler.now`, the clock of the same stream (RMC/ZDA or tag blocks).
 
 **Writing.** :func:`log_to_nmea` turns a voyage log into RMC, ROT and HDT sentences (rendered by pynmea2)
-that this parser reads back to the same fixes (the replay tool, tests, benchmarks).
+that this parser reads back to the same fixes (the replay tool, tests, benchmarks); :func:`log_to_multiplexed`
+writes the stream a VDR or chart plotter records: no line time stamps, the clock only in the RMC sentences, two
+talkers (GPRMC and a delayed IIRMC repeater without a date, IIHDG, IIVHW, IIRSA, IIRPM) and the ``!AIVDM``
+reports of another vessel (encoded by pyais) interleaved.
 """
 
 from __future__ import annotations
@@ -79,14 +101,16 @@ FIX_DROPS = ("stale", "repeated_time")
 REPAIRS = ("cog_from_heading", "clock_back")
 TIME_SOURCES = ("auto", "logger", "sentence")
 REQUIRED = ("pos", "vel", "hdg")  # a fix needs each of these refreshed since the previous fix
-OPTIONAL = ("rot",)  # attached when received within max_age_s of the fix, else None
+OPTIONAL = ("rot", "stw", "rudder", "rpm")  # averaged since the last fix / within max_age_s of it, else None
+CLOCK = "clock"  # the source-selection name of the date and time-of-day readings
 STILL_KN = 0.05  # below this SOG, COG is undefined
 
 
 @dataclass(frozen=True)
 class Fix:
     """One navigation fix in voyage-log units: time [s POSIX UTC], lat/lon [deg], sog [kn], cog/hdg [deg true],
-    rot [deg/min, + to starboard; None when no ROT within max_age_s]."""
+    rot [deg/min, + to starboard]; optional stw [kn], rudder [deg, + to starboard], rpm [rev/min] (None when the
+    quantity did not arrive within max_age_s)."""
 
     time: float
     lat: float
@@ -95,16 +119,21 @@ class Fix:
     cog: float
     hdg: float
     rot: float | None = None
+    stw: float | None = None
+    rudder: float | None = None
+    rpm: float | None = None
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """The fields, without the optional stw / rudder / rpm that did not arrive (rot is always there)."""
+        return {k: v for k, v in asdict(self).items() if v is not None or k not in OPTIONAL[1:]}
 
 
 @dataclass(frozen=True)
 class Reading:
-    """One quantity from one sentence: ``quantity`` (pos, vel, hdg, rot, date, tod), its ``value`` (pos: (lat,
-    lon) [deg]; vel: (sog [kn], cog [deg] or None at rest); hdg [deg]; rot [deg/min]; date; tod [s of the UTC
-    day]), the ``talker`` id (``GP``, ``HE``, ``IN``...) and the ``sentence`` type it came from."""
+    """One quantity from one sentence: ``quantity`` (pos, vel, hdg, rot, stw, rudder, rpm, date, tod), its
+    ``value`` (pos: (lat, lon) [deg]; vel: (sog [kn], cog [deg] or None at rest); hdg [deg]; rot [deg/min];
+    stw [kn]; rudder [deg]; rpm [rev/min]; date; tod [s of the UTC day]), the ``talker`` id (``GP``, ``HE``,
+    ``IN``...; an NMEA 2000 source address) and the ``sentence`` type (or PGN) it came from."""
 
     quantity: str
     value: object
@@ -389,6 +418,32 @@ def _rot(msg, limits):
     return [("rot", rot)]
 
 
+def _vhw(msg, limits):
+    """Speed through water [kn] (the knots field, else km/h converted); the headings of VHW are not used."""
+    if getattr(msg, "water_speed_knots", None) is not None:
+        stw = _number(msg, "water_speed_knots")
+    else:
+        stw = _number(msg, "water_speed_km") / 1.852
+    if not 0.0 <= stw <= limits.max_sog_kn:
+        raise BadSentence("sentinel", f"VHW: speed through water {stw} kn")
+    return [("stw", stw)]
+
+
+def _rsa(msg, limits):
+    """Rudder angle [deg] of the starboard (or single) sensor; IEC 61162-1: negative = bow turns to port."""
+    _status(msg, "rsa_starboard_status", ("A",), "starboard rudder status")
+    rudder = _number(msg, "rsa_starboard")
+    if abs(rudder) > 90.0:
+        raise BadSentence("sentinel", f"RSA: rudder {rudder} deg")
+    return [("rudder", rudder)]
+
+
+def _rpm(msg, limits):
+    """Shaft or engine speed [rev/min] (negative astern), status A."""
+    _status(msg, "status", ("A",), "status")
+    return [("rpm", _number(msg, "speed"))]
+
+
 def _zda(msg, limits):
     tod = _time_of_day(msg)
     try:
@@ -408,6 +463,9 @@ DECODERS: dict[str, Callable] = {
     "THS": _ths,
     "HDG": _hdg,
     "ROT": _rot,
+    "VHW": _vhw,
+    "RSA": _rsa,
+    "RPM": _rpm,
     "ZDA": _zda,
 }
 
@@ -421,7 +479,47 @@ def decode(msg, limits: Limits | None = None) -> list[Reading]:
     if decoder is None:
         name = getattr(msg, "manufacturer", None)
         raise Ignored(f"p{name}".lower() if name else str(kind or type(msg).__name__).lower())
-    return [Reading(q, value, msg.talker, kind) for q, value in decoder(msg, limits)]
+    talker = msg.talker
+    if kind == "RPM":  # one talker may report several shafts and engines: each is its own source
+        talker = f"{talker}/{(msg.source or '').strip().upper()}{msg.engine_no if msg.engine_no is not None else ''}"
+    return [Reading(q, value, talker, kind) for q, value in decoder(msg, limits)]
+
+
+def source_of(reading: Reading) -> str:
+    """The source-selection name of a reading's quantity (``clock`` for date and time of day)."""
+    return CLOCK if reading.quantity in ("date", "tod") else reading.quantity
+
+
+def survey(readings: Iterable[Reading]) -> dict[str, str]:
+    """The talker with the most readings of each quantity, ties to the first seen (the batch reader's choice
+    of :class:`NmeaAssembler` ``sources``). The clock counts only date readings when there are any."""
+    counts: dict[str, Counter] = {}
+    for r in readings:
+        q = source_of(r)
+        if q == CLOCK and r.quantity == "tod" and CLOCK + "_date" in counts:
+            continue
+        key = CLOCK + "_date" if q == CLOCK and r.quantity == "date" else q
+        counts.setdefault(key, Counter())[r.talker] += 1  # Counter keeps first-seen order for ties
+    if CLOCK + "_date" in counts:
+        counts[CLOCK] = counts.pop(CLOCK + "_date")
+    return {q: c.most_common(1)[0][0] for q, c in counts.items()}
+
+
+def survey_lines(
+    lines: Iterable[str], require_checksum: bool = True, limits: Limits | None = None
+) -> dict[str, str]:
+    """:func:`survey` of the readings in NMEA 0183 lines (unusable lines are skipped; the assembler counts them)."""
+
+    def readings():
+        for line in lines:
+            try:
+                sentence = split_line(line, require_checksum).sentence
+                if sentence.startswith("$"):
+                    yield from decode(parse_sentence(sentence, require_checksum), limits)
+            except Exception:  # BadSentence, Ignored, anything pynmea2 throws: the assembler counts it
+                continue
+
+    return survey(readings())
 
 
 # -- 3. the assembler -------------------------------------------------------------------------------------------
@@ -442,8 +540,11 @@ class NmeaAssembler:
         require_checksum: a sentence (or tag block) without ``*hh`` counts as bad (``no_checksum``).
         max_sog_kn, max_rot_deg_min: larger values are ``sentinel``; so are angles outside [0, 360], |lat| > 90.
         time_source: ``auto`` | ``logger`` | ``sentence`` (module docstring).
-        max_age_s: how far [s] from the position's time velocity and heading (else ``stale``) and the rate of
-            turn (else None) may be.
+        max_age_s: how far [s] from the position's time velocity and heading (else ``stale``) and the optional
+            quantities (else None) may be.
+        sources: the talker to use per quantity (``pos``, ``vel``, ``hdg``, ``rot``, ``stw``, ``rudder``,
+            ``rpm``, ``clock``); a quantity not named takes the first talker that reports it (module docstring).
+        source_timeout_s: a chosen talker silent this long [s of stream time] hands over to another.
     """
 
     def __init__(
@@ -453,6 +554,8 @@ class NmeaAssembler:
         max_rot_deg_min: float = 720.0,
         time_source: str = "auto",
         max_age_s: float = 1.5,
+        sources: dict[str, str] | None = None,
+        source_timeout_s: float = 10.0,
     ):
         if time_source not in TIME_SOURCES:
             raise ValueError(f"nmea.time_source={time_source!r}: choose auto, logger or sentence")
@@ -473,6 +576,13 @@ class NmeaAssembler:
         self._latest: dict[str, _Latest] = {}
         self._fresh: set[str] = set()
         self._last_time: float | None = None
+        self.sources: dict[str, str] = {str(k): str(v) for k, v in (sources or {}).items()}
+        self.source_timeout_s = float(source_timeout_s)
+        self._clock_dated = CLOCK in self.sources  # the clock's talker is final once it sent a date
+        self._source_t: dict[str, float] = {}  # last stream time the chosen talker of a quantity reported
+        self.used: Counter = Counter()  # (quantity, talker) -> readings used
+        self.unused: Counter = Counter()  # (quantity, talker) -> readings of the talkers not chosen
+        self._acc: dict[str, list[float]] = {}  # optional quantity -> [sum, count] since the last fix
 
     # -- public ----------------------------------------------------------------------------------------------
     @property
@@ -486,6 +596,16 @@ class NmeaAssembler:
         out["bad_total"] = int(self.bad)
         out.update({f"dropped_{r}": int(self.counts[r]) for r in FIX_DROPS})
         out.update({r: int(self.counts[r]) for r in REPAIRS})
+        out["source_switch"] = int(self.counts["source_switch"])
+        return out
+
+    def source_report(self) -> dict[str, dict]:
+        """Per quantity: the talker(s) used with their reading counts and the talkers not used with theirs."""
+        out: dict[str, dict] = {}
+        for (q, talker), n in sorted(self.used.items()):
+            out.setdefault(q, {"used": {}, "unused": {}})["used"][talker] = int(n)
+        for (q, talker), n in sorted(self.unused.items()):
+            out.setdefault(q, {"used": {}, "unused": {}})["unused"][talker] = int(n)
         return out
 
     def feed(self, line: str | bytes) -> Fix | None:
@@ -519,6 +639,18 @@ class NmeaAssembler:
         except Exception:  # anything pynmea2 or a field conversion throws: counted, never fatal
             self._bad("parse", line)
             return None
+        return self._take(readings)
+
+    def feed_readings(self, readings: Iterable[Reading], line_time: float | None = None) -> Fix | None:
+        """Consume the readings of one decoded record (an NMEA 2000 PGN, say) stamped ``line_time`` [s POSIX
+        UTC] or None (then the clock readings among them, or the clock so far, date it). Returns the new fix."""
+        self.counts["lines"] += 1
+        self.counts["sentences"] += 1
+        if line_time is not None:
+            self._logger_t = float(line_time)
+        return self._take(list(readings))
+
+    def _take(self, readings: list[Reading]) -> Fix | None:
         dated = any(r.quantity == "date" for r in readings)
         for reading in readings:
             if self.accept(reading):
@@ -532,8 +664,28 @@ class NmeaAssembler:
                 yield fix
 
     def accept(self, reading: Reading) -> bool:
-        """Whether a reading updates its quantity. Every talker is accepted and the latest reading wins; a log
-        with several sources of one quantity (two GNSS, two gyros) would choose here by ``reading.talker``."""
+        """Whether a reading updates its quantity: only the chosen talker of each quantity does (``sources``,
+        else the first talker to report it; the clock's talker is the first whose sentence carries a date); a
+        chosen talker silent for ``source_timeout_s`` hands over. The readings not used are counted per talker."""
+        q, talker = source_of(reading), reading.talker
+        chosen = self.sources.get(q)
+        if q == CLOCK and not self._clock_dated and reading.quantity == "date":
+            chosen = self.sources[q] = talker  # the first dated sentence fixes the clock's talker
+            self._clock_dated = True
+        if chosen is None:
+            chosen = self.sources[q] = talker
+        elif chosen != talker:
+            now, last = self.now(), self._source_t.get(q)
+            if now is not None and last is not None and now - last > self.source_timeout_s:
+                self.counts["source_switch"] += 1
+                chosen = self.sources[q] = talker
+        if chosen != talker:
+            self.unused[(q, talker)] += 1
+            return False
+        self.used[(q, talker)] += 1
+        now = self.now()
+        if now is not None:
+            self._source_t[q] = now
         return True
 
     def now(self) -> float | None:
@@ -580,6 +732,10 @@ class NmeaAssembler:
         self.seen.add(q)
         if q in REQUIRED:
             self._fresh.add(q)
+        elif q in OPTIONAL:
+            acc = self._acc.setdefault(q, [0.0, 0])
+            acc[0] += float(value)
+            acc[1] += 1
 
     def _maybe_fix(self) -> Fix | None:
         if not set(REQUIRED) <= self._fresh:
@@ -611,12 +767,17 @@ class NmeaAssembler:
             cog = hdg
             self.counts["cog_from_heading"] += 1
         optional = {q: self._optional(q, t) for q in OPTIONAL}
+        self._acc.clear()
         self.counts["fixes"] += 1
         return Fix(t, lat, lon, sog, cog, hdg, **optional)
 
     def _optional(self, quantity: str, t: float):
+        """The mean of the readings since the previous fix, else the latest one within max_age_s, else None."""
         latest = self._latest.get(quantity)
-        return latest.reading.value if latest is not None and self._near(latest, t) else None
+        if latest is None or not self._near(latest, t):
+            return None
+        total, n = self._acc.get(quantity, (0.0, 0))
+        return total / n if n else latest.reading.value
 
     def _near(self, latest: _Latest, t: float) -> bool:
         return latest.t is None or abs(t - latest.t) <= self.max_age_s
@@ -659,4 +820,117 @@ def log_to_nmea(log, talker: str = "GP", heading_talker: str = "HE") -> list[str
         if math.isfinite(r):
             lines.append(pynmea2.ROT(heading_talker, "ROT", [f"{r:.2f}", "A"]).render())
         lines.append(pynmea2.HDT(heading_talker, "HDT", [f"{hdg % 360.0:.2f}", "T"]).render())
+    return lines
+
+
+def _hms(ts) -> str:
+    return f"{ts.hour:02d}{ts.minute:02d}{ts.second:02d}.{ts.microsecond // 10000:02d}"
+
+
+def _rmc_fields(ts, lat, lon, sog, cog, dated: bool) -> list[str]:
+    dmy = f"{ts.day:02d}{ts.month:02d}{ts.year % 100:02d}" if dated else ""
+    return [
+        _hms(ts),
+        "A",
+        _ddmm(lat, 2),
+        "N" if lat >= 0 else "S",
+        _ddmm(lon, 3),
+        "E" if lon >= 0 else "W",
+        f"{sog:.2f}",
+        f"{cog % 360.0:.2f}",
+        dmy,
+        "",
+        "",
+        "A",
+    ]
+
+
+def _signed_field(value: float) -> list[str]:
+    return [f"{abs(value):.1f}", "E" if value >= 0 else "W"]
+
+
+def _ais_lines(report: dict, sentence_type: str = "VDM") -> list[str]:
+    from pyais.encode import encode_dict
+
+    return encode_dict(report, talker_id="AI", sentence_type=sentence_type, radio_channel="A")
+
+
+def log_to_multiplexed(
+    log,
+    target=None,
+    target_mmsi: int = 219000734,
+    target_static: dict | None = None,
+    ais_interval_s: float = 10.0,
+    static_interval_s: float = 360.0,
+    variation_deg: float = 0.0,
+    deviation_deg: float = 0.0,
+    repeater_lag: int = 1,
+) -> list[str]:
+    """A multiplexed NMEA 0183 stream of a voyage log as a VDR or an OpenCPN recording writes it: no line time
+    stamps, the clock only in the RMC sentences. Per fix of ``log``: ``$GPRMC`` (with the date), ``$IIRMC`` without
+    a date repeating the fix ``repeater_lag`` rows earlier (a delayed repeater on a second talker), ``$IIHDG``
+    (magnetic heading = true - ``deviation_deg`` - ``variation_deg``, both written even when zero), ``$IIROT``
+    (where ``rot`` is finite), ``$IIVHW`` (the log's ``stw`` [kn], else its SOG), and ``$IIRSA`` / ``$IIRPM`` when
+    the log has ``rudder`` [deg] / ``rpm`` [rev/min].
+
+    ``target``: a second voyage log, re-timed to start with ``log``: its position reports (AIS type 1, encoded by
+    pyais) as ``!AIVDM`` every ``ais_interval_s`` of the stream and its static data (type 5, two fragments:
+    ``target_static`` with shipname, ship_type, to_bow, to_stern, to_port, to_starboard, draught) every
+    ``static_interval_s``. The AIS message carries only the UTC second: a reader dates it with the stream's clock.
+    """
+    import numpy as np
+    import pandas as pd
+
+    times = pd.to_datetime(log["time"], utc=True)
+    cols = {c: log[c].to_numpy(float) for c in ("lat", "lon", "sog", "cog", "hdg")}
+    opt = {c: (log[c].to_numpy(float) if c in log.columns else None) for c in ("rot", "stw", "rudder", "rpm")}
+    tgt = None
+    if target is not None and len(target):
+        ttimes = pd.to_datetime(target["time"], utc=True)
+        t_rel = (ttimes - ttimes.iloc[0]).dt.total_seconds().to_numpy()
+        tgt = {c: target[c].to_numpy(float) for c in ("lat", "lon", "sog", "cog", "hdg")}
+        tgt["t"] = t_rel
+    t0 = times.iloc[0]
+    next_ais, next_static = 0.0, 0.0
+    lines: list[str] = []
+    for i, ts in enumerate(times):
+        lat, lon, sog, cog, hdg = (cols[c][i] for c in ("lat", "lon", "sog", "cog", "hdg"))
+        lines.append(pynmea2.RMC("GP", "RMC", _rmc_fields(ts, lat, lon, sog, cog, True)).render())
+        j = i - repeater_lag
+        if j >= 0:
+            rep = _rmc_fields(
+                times.iloc[j], cols["lat"][j], cols["lon"][j], cols["sog"][j], cols["cog"][j], False
+            )
+            lines.append(pynmea2.RMC("II", "RMC", rep).render())
+        magnetic = (hdg - deviation_deg - variation_deg) % 360.0
+        hdg_fields = [f"{magnetic:.1f}", *_signed_field(deviation_deg), *_signed_field(variation_deg)]
+        lines.append(pynmea2.HDG("II", "HDG", hdg_fields).render())
+        if opt["rot"] is not None and math.isfinite(opt["rot"][i]):
+            lines.append(pynmea2.ROT("II", "ROT", [f"{opt['rot'][i]:.2f}", "A"]).render())
+        stw = opt["stw"][i] if opt["stw"] is not None else sog
+        if math.isfinite(stw):
+            lines.append(pynmea2.VHW("II", "VHW", ["", "T", "", "M", f"{stw:.2f}", "N", "", "K"]).render())
+        if opt["rudder"] is not None and math.isfinite(opt["rudder"][i]):
+            lines.append(pynmea2.RSA("II", "RSA", [f"{opt['rudder'][i]:.1f}", "A", "", ""]).render())
+        if opt["rpm"] is not None and math.isfinite(opt["rpm"][i]):
+            lines.append(pynmea2.RPM("II", "RPM", ["S", "1", f"{opt['rpm'][i]:.1f}", "", "A"]).render())
+        elapsed = (ts - t0).total_seconds()
+        if tgt is not None and elapsed >= next_ais and elapsed <= tgt["t"][-1]:
+            k = int(np.searchsorted(tgt["t"], elapsed, side="right")) - 1
+            report = {
+                "type": 1,
+                "mmsi": int(target_mmsi),
+                "lat": float(tgt["lat"][k]),
+                "lon": float(tgt["lon"][k]),
+                "speed": float(round(tgt["sog"][k], 1)),
+                "course": float(round(tgt["cog"][k] % 360.0, 1)),
+                "heading": int(round(tgt["hdg"][k])) % 360,
+                "second": int(ts.second),
+                "status": 0,
+            }
+            lines += _ais_lines(report)
+            next_ais = elapsed + ais_interval_s
+        if tgt is not None and target_static and elapsed >= next_static:
+            lines += _ais_lines({"type": 5, "mmsi": int(target_mmsi), "ais_version": 0, **target_static})
+            next_static = elapsed + static_interval_s
     return lines

@@ -6,10 +6,15 @@ data config and ``pine search search=voyage_grid`` all call it, so they train on
 to MLflow. The steps:
 
 1. ``ingest``: read the log (``data`` group; the synthetic scenario ``data.synthetic`` is sailed first when
-   ``data.generate_if_missing`` finds no log) and the optional truth file;
-2. :func:`pine.voyage.frames.log_to_states` (eq. 4-5) and the truth forces at the state times;
-3. the train/test ranges (``voyage.train``/``voyage.test``), contiguous pieces, the longest train piece;
-4. the EKF (+ RTS) on each piece with the measured states (:func:`label_piece`);
+   ``data.generate_if_missing`` finds no log) and the optional truth file; without a ship config (``data=auto``
+   chooses none) the ship comes from the log (:func:`pine.voyage.vessel.ship_from_log`, every assumption noted);
+2. :func:`pine.voyage.frames.log_to_states` (eq. 4-5; ``voyage.dt=auto`` takes the sample time from the fixes)
+   and the truth forces at the state times;
+3. the train/test ranges (``voyage.train``/``voyage.test``, else ``voyage.train_fraction`` of the duration),
+   contiguous pieces, the longest train piece; windows that do not fit (:func:`fit_windows`): the physics
+   Savitzky-Golay window is shortened to the training stretch, test pieces shorter than it are dropped (counted);
+4. the EKF (+ RTS) on each piece with the measured states (:func:`label_piece`); a test piece on which the filter
+   diverges is dropped (counted), a diverging training stretch is an input error naming the cause;
 5. ``voyage.smooth``: PINE's u, v, r smoothed after the EKF; ``voyage.labels``: ekf or rts pseudo-labels
    (:func:`pine.data.labels.with_labels`);
 6. the chronological split, the last ``voyage.val_fraction`` validating (steps 5-6: :func:`training_tables`).
@@ -23,16 +28,18 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import pandas as pd
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from pine.config import typed
+from pine.config.model import PhysicsConfig
 from pine.config.voyage import VoyageConfig, VoyageLog
 from pine.data import chronological_split, has_forces
 from pine.data.labels import with_labels
 from pine.ekf.smoothing import smooth_states, with_rts_states
-from pine.schema import FORCES, RTS, TIMED_STATE_COLUMNS
+from pine.schema import FORCES, KNOT, RTS, TIMED_STATE_COLUMNS
 from pine.voyage import segments as seg
 from pine.voyage.frames import log_to_states
 from pine.voyage.readers import VoyageInputError, read_log, resolve_path
@@ -41,8 +48,27 @@ log = logging.getLogger("pine.voyage")
 
 
 def load_ship(cfg):
-    """The ship of the stage; a ship config without m/I_zz is estimated from L, B, d, C_b (assumption logged)."""
+    """The ship of the stage; a ship config without m/I_zz is estimated from L, B, d, C_b (assumption logged).
+    None when the stage has no ship config (``data=auto`` without ``ship=``): the ship then comes from the log."""
+    if cfg.get("ship") is None:
+        return None
     return instantiate(cfg.ship)  # pine.ship.Ship logs the estimate and its assumption
+
+
+def ship_for_log(cfg, log_df: pd.DataFrame, report, vcfg: VoyageConfig, notes: list, info: dict):
+    """The stage's ship, or (no ship config) the one :func:`pine.voyage.vessel.ship_from_log` derives from the
+    log's AIS static data and speeds; its notes go to ``notes`` and its values to ``info['ship_from_log']``."""
+    from pine.voyage.vessel import ship_from_log
+
+    ship = load_ship(cfg)
+    if ship is not None:
+        return ship
+    ship, ship_notes, params = ship_from_log(report.vessel, log_df["sog"].to_numpy(float), vcfg.min_speed_kn)
+    for n in ship_notes:
+        log.warning("%s: %s", report.source, n)
+    notes.extend(ship_notes)
+    info["ship_from_log"] = params
+    return ship
 
 
 def _generate(cfg: DictConfig, scenario, ship, path, truth_path) -> float:
@@ -147,12 +173,17 @@ class VoyageData:
     dt: float
     metrics: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    info: dict = field(default_factory=dict)  # sources used per quantity; ship_from_log parameters
 
 
 def _states(cfg: DictConfig, vcfg: VoyageConfig, ship) -> tuple[pd.DataFrame, Any, str, dict, list]:
-    """Steps 1-2: (states with truth, truth table, source, metrics, notes)."""
+    """Steps 1-2: (states with truth, truth table, source, metrics, notes, ship, info: the sources used and the
+    ship derived from the log, for MLflow params and tags)."""
     log_df, report, truth, metrics = ingest(cfg, ship)
     source = report.source
+    notes: list = []
+    info: dict = {"sources": dict(report.sources)}
+    ship = ship if ship is not None else ship_for_log(cfg, log_df, report, vcfg, notes, info)
     t0 = time.perf_counter()
     states = log_to_states(log_df, vcfg, source)
     metrics["time/transform_s"] = time.perf_counter() - t0
@@ -164,13 +195,18 @@ def _states(cfg: DictConfig, vcfg: VoyageConfig, ship) -> tuple[pd.DataFrame, An
     for i, s in enumerate(rep["segment_seconds"][:20]):
         metrics[f"transform/segment_{i}_h"] = s / 3600.0
     metrics["transform/r_from_field"] = 1.0 if states.attrs["r_source"] == "field" else 0.0
-    notes = list(report.notes) + list(rep["notes"])
-    return attach_truth(states, truth), truth, source, metrics, notes
+    metrics["transform/dt_s"] = float(states.attrs["dt"] or np.median(np.diff(states["t"].to_numpy())))
+    notes = list(report.notes) + notes + list(rep["notes"])
+    return attach_truth(states, truth), truth, source, metrics, notes, ship, info
 
 
 def _pieces(states, vcfg: VoyageConfig, source: str, metrics: dict, notes: list) -> tuple[pd.DataFrame, list]:
     """Step 3: (the longest contiguous train piece, the contiguous test pieces)."""
     train_all, test_all, split_info = seg.split_train_test(states, vcfg, source)
+    if split_info["rule"] != "time ranges":
+        notes.append(
+            f"no voyage.train/test ranges: split by {split_info['rule']} (train {split_info['train']}, test {split_info['test']})"
+        )
     min_len = vcfg.min_train_samples
     dt = float(vcfg.dt)
     train_pieces = seg.contiguous_pieces(train_all, min_len)
@@ -204,6 +240,89 @@ def _pieces(states, vcfg: VoyageConfig, source: str, metrics: dict, notes: list)
     return train_piece, test_pieces
 
 
+def _odd_at_most(n: int) -> int:
+    return n if n % 2 else n - 1
+
+
+def fit_windows(
+    cfg: DictConfig, ship, dt: float, train_piece, test_pieces: list, source: str, metrics: dict, notes: list
+):
+    """Fit the physics Savitzky-Golay window (``physics.window`` [samples], or ``physics.window_s`` [s] or
+    ``ship``: one ship length of travel L / U0) to the data: a window longer than the training stretch is
+    shortened to it; test pieces shorter than the window are dropped (``split/dropped/short_for_physics_window``).
+    Sets ``cfg.physics.window`` to the window used and returns the test pieces kept."""
+    pc = typed(PhysicsConfig, cfg.physics)
+    if pc.derivative != "savgol":
+        return test_pieces
+    window = pc.window
+    if pc.window_s is not None:
+        if pc.window_s == "ship":
+            U0 = ship.U0_kn * KNOT if ship.U0_kn else None
+            if not U0:
+                U0 = float(np.median(np.hypot(train_piece["u"], train_piece["v"])))
+            seconds, why = ship.L / U0, f"one ship length of travel, L/U0 = {ship.L:.3g} m / {U0:.3g} m/s"
+        else:
+            seconds, why = float(pc.window_s), "physics.window_s"
+        window = max(int(round(seconds / dt)) // 2 * 2 + 1, 2 * (pc.order // 2) + 3)  # odd, > order
+        notes.append(
+            f"physics savgol window {window} samples = {window * dt:.3g} s ({why} = {seconds:.3g} s at dt {dt:g} s)"
+        )
+    if window > len(train_piece):
+        short = _odd_at_most(len(train_piece))
+        if short <= pc.order:
+            raise VoyageInputError(
+                source, f"the training stretch ({len(train_piece)} samples) is shorter than the model needs"
+            )
+        notes.append(
+            f"physics savgol window {window} is longer than the training stretch: shortened to {short} samples"
+        )
+        metrics["physics/window_shortened_from"] = float(window)
+        window = short
+    metrics["physics/window"] = float(window)
+    OmegaConf.update(cfg, "physics.window", int(window), merge=False)
+    kept = [p for p in test_pieces if len(p) >= window]
+    if len(kept) < len(test_pieces):
+        lost = [p for p in test_pieces if len(p) < window]
+        metrics["split/dropped/short_for_physics_window"] = float(len(lost))
+        metrics["split/dropped/short_for_physics_window_samples"] = float(sum(len(p) for p in lost))
+        notes.append(
+            f"{len(lost)} test pieces ({sum(len(p) for p in lost)} samples) shorter than the physics window of {window} samples dropped"
+        )
+    if not kept:
+        raise VoyageInputError(
+            source,
+            f"every test stretch is shorter than the physics window ({window} samples): the log is too short for the model",
+        )
+    return kept
+
+
+def label_pieces(
+    train_piece, test_pieces: list, ship, ekf_cfg, dt: float, source: str, metrics: dict, notes: list
+):
+    """The EKF labels of the training stretch and the test pieces (:func:`label_piece`); a test piece on which
+    the filter diverges is dropped (``split/dropped/ekf_diverged``), a diverging training stretch is an error."""
+    from pine.ekf.filter import EKFDivergedError
+
+    try:
+        train_lab = label_piece(train_piece, ship, ekf_cfg, dt, f"{source} (train)")
+    except EKFDivergedError as exc:
+        raise VoyageInputError(
+            source,
+            f"the EKF diverged on the training stretch ({exc}); check the ship (ship=...) and the noise "
+            "(ekf.R.source=data|config, ekf=voyage)",
+        ) from None
+    test_lab = []
+    for i, p in enumerate(test_pieces):
+        try:
+            test_lab.append(label_piece(p, ship, ekf_cfg, dt, f"{source} (test piece {i})"))
+        except EKFDivergedError as exc:
+            metrics["split/dropped/ekf_diverged"] = metrics.get("split/dropped/ekf_diverged", 0.0) + 1.0
+            notes.append(f"test piece {i} ({len(p)} samples) dropped: the EKF diverged there ({exc})")
+    if not test_lab:
+        raise VoyageInputError(source, "the EKF diverged on every test stretch")
+    return train_lab, test_lab
+
+
 def training_tables(
     train_lab: pd.DataFrame, test_lab: list, vcfg: VoyageConfig, notes: list | None = None
 ) -> tuple[pd.DataFrame, list, pd.DataFrame, pd.DataFrame]:
@@ -230,15 +349,14 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     ship = load_ship(cfg)
     vcfg = typed(VoyageConfig, cfg.voyage)  # each default from the schema (min_train_samples 600, ...)
     t_start = time.perf_counter()
-    states, truth, source, metrics, notes = _states(cfg, vcfg, ship)
+    states, truth, source, metrics, notes, ship, info = _states(cfg, vcfg, ship)
+    dt = metrics["transform/dt_s"]
+    vcfg = dataclasses.replace(vcfg, dt=dt)  # voyage.dt=auto resolved: every later step uses the number
     train_piece, test_pieces = _pieces(states, vcfg, source, metrics, notes)
-    dt = float(vcfg.dt)
+    test_pieces = fit_windows(cfg, ship, dt, train_piece, test_pieces, source, metrics, notes)
 
     t0 = time.perf_counter()
-    train_lab = label_piece(train_piece, ship, cfg.ekf, dt, f"{source} (train)")
-    test_lab = [
-        label_piece(p, ship, cfg.ekf, dt, f"{source} (test piece {i})") for i, p in enumerate(test_pieces)
-    ]
+    train_lab, test_lab = label_pieces(train_piece, test_pieces, ship, cfg.ekf, dt, source, metrics, notes)
     metrics["time/ekf_s"] = time.perf_counter() - t0
     metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
     train_lab, test_lab, train, val = training_tables(train_lab, test_lab, vcfg, notes)
@@ -257,4 +375,5 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
         dt=dt,
         metrics=metrics,
         notes=notes,
+        info=info,
     )
