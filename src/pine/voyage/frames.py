@@ -330,7 +330,7 @@ def log_to_states(
     if not pieces:
         raise VoyageInputError(
             source,
-            f"no segment is long enough: every run between gaps > voyage.max_gap={max_gap:g} s is shorter than voyage.min_segment={min_segment:g} s",
+            f"no segment is long enough: every run between gaps > voyage.max_gap={max_gap:g} s is shorter than voyage.min_segment={min_segment:g} s: the log is too short for the model",
         )
 
     # Yaw rate: the ROT field (deg/min) or the heading rate, decided on the whole voyage.

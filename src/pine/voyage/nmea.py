@@ -867,11 +867,12 @@ def log_to_multiplexed(
     repeater_lag: int = 1,
 ) -> list[str]:
     """A multiplexed NMEA 0183 stream of a voyage log as a VDR or an OpenCPN recording writes it: no line time
-    stamps, the clock only in the RMC sentences. Per fix of ``log``: ``$GPRMC`` (with the date), ``$IIRMC`` without
-    a date repeating the fix ``repeater_lag`` rows earlier (a delayed repeater on a second talker), ``$IIHDG``
-    (magnetic heading = true - ``deviation_deg`` - ``variation_deg``, both written even when zero), ``$IIROT``
-    (where ``rot`` is finite), ``$IIVHW`` (the log's ``stw`` [kn], else its SOG), and ``$IIRSA`` / ``$IIRPM`` when
-    the log has ``rudder`` [deg] / ``rpm`` [rev/min].
+    stamps, the clock only in the RMC sentences. Per fix of ``log``: ``$IIHDG`` (magnetic heading = true -
+    ``deviation_deg`` - ``variation_deg``, both written even when zero), ``$IIROT`` (where ``rot`` is finite),
+    ``$IIVHW`` (the log's ``stw`` [kn], else its SOG), ``$IIRSA`` / ``$IIRPM`` when the log has ``rudder`` [deg] /
+    ``rpm`` [rev/min], ``$GPRMC`` (with the date; the fix completes on it), then ``$IIRMC`` without a date
+    repeating the fix ``repeater_lag`` rows earlier and the ``$IIHDG`` again (a delayed repeater on a second
+    talker: read with every talker accepted, it makes a second fix per second dated one second late).
 
     ``target``: a second voyage log, re-timed to start with ``log``: its position reports (AIS type 1, encoded by
     pyais) as ``!AIVDM`` every ``ais_interval_s`` of the stream and its static data (type 5, two fragments:
@@ -895,16 +896,10 @@ def log_to_multiplexed(
     lines: list[str] = []
     for i, ts in enumerate(times):
         lat, lon, sog, cog, hdg = (cols[c][i] for c in ("lat", "lon", "sog", "cog", "hdg"))
-        lines.append(pynmea2.RMC("GP", "RMC", _rmc_fields(ts, lat, lon, sog, cog, True)).render())
-        j = i - repeater_lag
-        if j >= 0:
-            rep = _rmc_fields(
-                times.iloc[j], cols["lat"][j], cols["lon"][j], cols["sog"][j], cols["cog"][j], False
-            )
-            lines.append(pynmea2.RMC("II", "RMC", rep).render())
         magnetic = (hdg - deviation_deg - variation_deg) % 360.0
         hdg_fields = [f"{magnetic:.1f}", *_signed_field(deviation_deg), *_signed_field(variation_deg)]
-        lines.append(pynmea2.HDG("II", "HDG", hdg_fields).render())
+        heading = pynmea2.HDG("II", "HDG", hdg_fields).render()
+        lines.append(heading)
         if opt["rot"] is not None and math.isfinite(opt["rot"][i]):
             lines.append(pynmea2.ROT("II", "ROT", [f"{opt['rot'][i]:.2f}", "A"]).render())
         stw = opt["stw"][i] if opt["stw"] is not None else sog
@@ -914,6 +909,15 @@ def log_to_multiplexed(
             lines.append(pynmea2.RSA("II", "RSA", [f"{opt['rudder'][i]:.1f}", "A", "", ""]).render())
         if opt["rpm"] is not None and math.isfinite(opt["rpm"][i]):
             lines.append(pynmea2.RPM("II", "RPM", ["S", "1", f"{opt['rpm'][i]:.1f}", "", "A"]).render())
+        lines.append(pynmea2.RMC("GP", "RMC", _rmc_fields(ts, lat, lon, sog, cog, True)).render())
+        j = i - repeater_lag
+        if (
+            j >= 0
+        ):  # the repeater's late copy with its heading: a second fix, one second late, if every talker counted
+            rep = _rmc_fields(
+                times.iloc[j], cols["lat"][j], cols["lon"][j], cols["sog"][j], cols["cog"][j], False
+            )
+            lines += [pynmea2.RMC("II", "RMC", rep).render(), heading]
         elapsed = (ts - t0).total_seconds()
         if tgt is not None and elapsed >= next_ais and elapsed <= tgt["t"][-1]:
             k = int(np.searchsorted(tgt["t"], elapsed, side="right")) - 1

@@ -379,7 +379,11 @@ def read_table(
             mmsi = int(ids.iloc[0]) if len(ids) else None
     report.vessel = _static_vessel(raw, found.static, mmsi, source)
     time_text = raw[columns["time"]]
-    if time_format is None and pd.to_numeric(time_text, errors="coerce").notna().all():
+    numeric = (
+        not pd.api.types.is_datetime64_any_dtype(time_text)
+        and pd.to_numeric(time_text, errors="coerce").notna().all()
+    )
+    if time_format is None and numeric:
         time_format = "unix"  # seconds since 1970 (a logger's own table)
         report.note(f"column {columns['time']!r} holds numbers: read as unix seconds (UTC)")
     df = pd.DataFrame({"time": _parse_time(time_text, source, columns["time"], time_format, time_zone)})
@@ -725,7 +729,8 @@ def read_ais_nmea(path: str | Path, mmsi: int | None = None, **options) -> tuple
         )
     if mmsi is not None and seen.get(int(mmsi), 0) == 0:
         raise VoyageInputError(
-            source, f"no fix of MMSI {mmsi} (no position report); the file holds {vessel_list(seen, names) or 'none'}"
+            source,
+            f"no fix of MMSI {mmsi} (no position report); the file holds {vessel_list(seen, names) or 'none'}",
         )
     if not rows:
         raise VoyageInputError(source, f"no usable AIS position report ({dict(report.dropped)})")
