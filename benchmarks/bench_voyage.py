@@ -1,10 +1,12 @@
 """Voyage speed figures (issue 6 targets): prints, asserts nothing.
 
 1. ``pine simulate-voyage`` core: the 66 h synthetic voyage (237,600 RK4 steps at 1 s) [s];
-2. ingestion + transform + EKF over the whole 66 h log (target < 30 s) [s], each part separately;
+2. ingestion + transform + EKF over the whole 66 h log (target < 30 s) [s], each part separately: as the data
+   config reads it, and as ``pine voyage data.path=...`` reads it without one (format detected, the header map,
+   ``voyage.dt=auto``);
 3. with ``--full``: the whole ``pine voyage data=synthetic_voyage`` stage (target < 10 min), its own timers.
 
-Usage: .venv/bin/python benchmarks/bench_voyage.py [--full]
+Usage: .venv/bin/python benchmarks/bench_voyage.py [--full] [--hours H]   (H: a shorter voyage, to try it out)
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ def main() -> None:
         ship, {**syn, "duration_h": 0.05, "gaps": [], "speed_kn": 12.0}
     )  # numba compile (cached on disk after the first run)
     t0 = time.perf_counter()
+    if "--hours" in sys.argv:
+        syn = {**syn, "duration_h": float(sys.argv[sys.argv.index("--hours") + 1]), "gaps": [], "speed_kn": 12.0}
     log_df, truth, info = synthetic_voyage(ship, syn)
     t_sim = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as d:
@@ -46,9 +50,16 @@ def main() -> None:
         t0 = time.perf_counter()
         log2, rep = read_log({**data, "path": str(path)})
         t_read = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        log_auto, rep_auto = read_log({"path": str(path)})  # data=auto: reader and columns detected
+        t_read_auto = time.perf_counter() - t0
     t0 = time.perf_counter()
     states = log_to_states(log2, vcfg, str(path))
     t_tr = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    states_auto = log_to_states(log_auto, {**vcfg, "dt": "auto"}, str(path))
+    t_tr_auto = time.perf_counter() - t0
+    assert len(states_auto) == len(states)  # the same states: 1 s detected
     t0 = time.perf_counter()
     n = 0
     for _, seg in states.groupby("segment"):
@@ -66,6 +77,10 @@ def main() -> None:
     print(
         f"read {t_read:.2f} s + transform {t_tr:.2f} s + EKF ({n} samples, {states['segment'].nunique()} segments) {t_ekf:.2f} s "
         f"= {t_read + t_tr + t_ekf:.2f} s  (target < 30 s)"
+    )
+    print(
+        f"without a data config (reader {rep_auto.reader} detected, dt auto = {states_auto.attrs['dt']:g} s): read "
+        f"{t_read_auto:.2f} s + transform {t_tr_auto:.2f} s + the same EKF = {t_read_auto + t_tr_auto + t_ekf:.2f} s"
     )
     print(f"load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} CPUs")
     if "--full" in sys.argv:

@@ -1,6 +1,7 @@
 # @package _global_
 # DMA AIS CSV: the passenger ferry ANE LAESOE, Laeso -> Frederikshavn, 2022-10-15 (../shared/data/voyage/README.md).
-# 10 s AIS: resampled at 10 s; its ROT column is constant 0.0, so voyage.rot=auto takes r from the heading.
+# The reader (dma_ais), the vessel (one MMSI in the file) and the 10 s sample time are detected from the file; its
+# ROT column is constant 0.0, so voyage.rot=auto takes r from the heading.
 # 1.78 h in all: the first half of the underway time trains, the second half tests; epochs shortened.
 defaults:
   - voyage_log_schema@data
@@ -10,11 +11,9 @@ defaults:
 
 data:
   name: ferry_ais
-  reader: dma_ais
   path: ../shared/data/voyage/dma_ais_ferry_ANE_LAESOE_2022-10-15.csv
-  mmsi: 219000734
 voyage:
-  dt: 10.0
+  dt: auto               # 10 s: the median AIS interval
   max_gap: 30.0          # AIS interval 2-22 s
   min_segment: 120.0
   heading_rate: {window: 5}

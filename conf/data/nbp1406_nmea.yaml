@@ -1,5 +1,6 @@
 # @package _global_
-# NMEA 0183 (Seapath 330 with logger time stamps): R/V Nathaniel B. Palmer, 2014-08-01, 10.4 min at 1 Hz.
+# NMEA 0183 (Seapath 330 with logger time stamps; the reader is detected): R/V Nathaniel B. Palmer, 2014-08-01,
+# 10.4 min at 1 Hz.
 # No ROT sentence: r from the heading rate; HDT/VTG within data.max_age_s = 1.5 s of the RMC fix. Steady transit with yaw in waves: a short, low-excitation log.
 defaults:
   - voyage_log_schema@data
@@ -9,7 +10,6 @@ defaults:
 
 data:
   name: nbp1406_nmea
-  reader: nmea
   path: ../shared/data/voyage/openrvdas_NBP1406_s330-2014-08-01.nmea
 voyage:
   max_gap: 5.0

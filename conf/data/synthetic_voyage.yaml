@@ -14,13 +14,9 @@ defaults:
 
 data:
   name: synthetic_voyage
-  reader: table
   path: outputs/synthetic_voyage/voyage_log.parquet      # relative to the project root
   truth: outputs/synthetic_voyage/voyage_truth.parquet   # time, X, Y, N (+ exact states)
-  generate_if_missing: true
-  columns: {time: time, lat: lat, lon: lon, sog: sog, cog: cog, hdg: hdg, rot: rot}
-  units: {sog: kn, cog: deg, hdg: deg, rot: deg/min}
-  time_format: null                                   # ISO 8601 / datetime column
+  generate_if_missing: true                           # Parquet: columns and units by the reader's header map
 voyage:
   train: {start: "2025-05-17T22:30:00Z", end: "2025-05-18T10:50:00Z"}
   test: {start: "2025-05-18T13:23:00Z", end: "2025-05-19T04:10:00Z"}
