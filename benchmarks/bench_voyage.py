@@ -41,7 +41,12 @@ def main() -> None:
     )  # numba compile (cached on disk after the first run)
     t0 = time.perf_counter()
     if "--hours" in sys.argv:
-        syn = {**syn, "duration_h": float(sys.argv[sys.argv.index("--hours") + 1]), "gaps": [], "speed_kn": 12.0}
+        syn = {
+            **syn,
+            "duration_h": float(sys.argv[sys.argv.index("--hours") + 1]),
+            "gaps": [],
+            "speed_kn": 12.0,
+        }
     log_df, truth, info = synthetic_voyage(ship, syn)
     t_sim = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as d:
