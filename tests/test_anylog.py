@@ -213,14 +213,14 @@ def _n2k_lines(log: pd.DataFrame, encoder) -> list[str]:
     return [ln.decode() if isinstance(ln, bytes) else ln for ln in out]
 
 
-@pytest.mark.parametrize("fmt", ["basic_string", "can_frame_ascii"])
+@pytest.mark.parametrize("fmt", ["basic_string", "can_frame_ascii", "n2k_ascii"])
 def test_n2k_round_trip_through_the_nmea2000_package(fmt, tmp_path):
-    """canboat plain (Actisense) and YDRAW lines written by the package's own encoders read back to the log;
-    YDRAW's time of day gets its date from PGN 126992."""
-    from nmea2000.encoder_formats import BasicStringEncoder, CanFrameAsciiEncoder
+    """canboat plain (Actisense serial text), YDRAW and Actisense N2K ASCII lines written by the package's own
+    encoders read back to the log; YDRAW's time of day gets its date, N2K ASCII its whole clock, from PGN 126992."""
+    from nmea2000.encoder_formats import BasicStringEncoder, CanFrameAsciiEncoder, N2kAsciiEncoder
 
     own = kinematic_log(60)
-    encoder = BasicStringEncoder() if fmt == "basic_string" else CanFrameAsciiEncoder()
+    encoder = {"basic_string": BasicStringEncoder, "can_frame_ascii": CanFrameAsciiEncoder, "n2k_ascii": N2kAsciiEncoder}[fmt]()
     path = tmp_path / f"log.{fmt}"
     path.write_text("\n".join(ln.strip() for ln in _n2k_lines(own, encoder)) + "\n")
     log, rep = read_log({"path": str(path)})

@@ -107,6 +107,7 @@ class ReadReport:
     read: int = 0  # rows (CSV/Parquet) or lines (NMEA) read
     kept: int = 0  # fixes in the voyage log
     dropped: Counter = field(default_factory=Counter)
+    repaired: Counter = field(default_factory=Counter)  # rows kept after a documented repair, per reason
     notes: list[str] = field(default_factory=list)
     vessel: VesselInfo | None = None  # AIS static data of the vessel read (a ship derived from the log)
     sources: dict = field(default_factory=dict)  # quantity -> the talker / device used (NMEA 0183, NMEA 2000)
@@ -122,6 +123,7 @@ class ReadReport:
     def metrics(self, prefix: str = "ingest") -> dict[str, float]:
         out = {f"{prefix}/read": float(self.read), f"{prefix}/kept": float(self.kept)}
         out.update({f"{prefix}/dropped/{k}": float(v) for k, v in sorted(self.dropped.items())})
+        out.update({f"{prefix}/repaired/{k}": float(v) for k, v in sorted(self.repaired.items())})
         return out
 
     def summary(self) -> str:
@@ -180,6 +182,8 @@ def _finish(
     still = miss_cog & (df["sog"] < 0.05)
     df.loc[still, "cog"] = df.loc[still, "hdg"]
     report.drop("missing_cog", int((miss_cog & ~still).sum()))
+    if still.any():
+        report.repaired["cog_from_heading"] += int(still.sum())
     if still.any():
         report.note(f"{int(still.sum())} fixes at SOG 0 without COG: COG set to the heading (v = 0)")
     df = df[~(miss_cog & ~still)].reset_index(drop=True)
@@ -491,7 +495,7 @@ def _fixes_frame(fixes, asm: NmeaAssembler, report: ReadReport) -> pd.DataFrame:
         ("clock_back", "times the clock went back: fixes kept in file order"),
     ):
         if asm.counts[name]:
-            report.drop(name, 0)
+            report.repaired[name] += int(asm.counts[name])
             report.note(f"{asm.counts[name]} {what}")
     return df
 
