@@ -220,7 +220,11 @@ def test_n2k_round_trip_through_the_nmea2000_package(fmt, tmp_path):
     from nmea2000.encoder_formats import BasicStringEncoder, CanFrameAsciiEncoder, N2kAsciiEncoder
 
     own = kinematic_log(60)
-    encoder = {"basic_string": BasicStringEncoder, "can_frame_ascii": CanFrameAsciiEncoder, "n2k_ascii": N2kAsciiEncoder}[fmt]()
+    encoder = {
+        "basic_string": BasicStringEncoder,
+        "can_frame_ascii": CanFrameAsciiEncoder,
+        "n2k_ascii": N2kAsciiEncoder,
+    }[fmt]()
     path = tmp_path / f"log.{fmt}"
     path.write_text("\n".join(ln.strip() for ln in _n2k_lines(own, encoder)) + "\n")
     log, rep = read_log({"path": str(path)})
@@ -304,6 +308,20 @@ def test_bad_input_is_one_line_and_exit_2(compose, tracking_overrides, tmp_path,
     line = str(exc.value)
     assert "ais.nmea" in line and "holds 2 vessels: set data.mmsi" in line
     assert f"{TARGET} (TARGET): 300 reports" in line and "111111111: 1 reports" in line
+
+
+def test_dma_file_of_two_vessels_lists_them(shared_voyage, tmp_path):
+    raw = pd.read_csv(shared_voyage / "dma_ais_ferry_ANE_LAESOE_2022-10-15.csv", dtype=str)
+    other = raw.head(40).assign(MMSI="211000001", Name="OTHER")
+    path = tmp_path / "two.csv"
+    pd.concat([raw, other]).to_csv(path, index=False)
+    with pytest.raises(
+        VoyageInputError,
+        match=r"two.csv.*holds 2 vessels.*219000734 \(ANE LAESOE\): 735 reports; 211000001 \(OTHER\): 40",
+    ):
+        read_log({"path": str(path)})
+    log, rep = read_log({"path": str(path), "mmsi": 211000001})
+    assert len(log) == 40 and rep.dropped["other_mmsi"] == 735 and rep.vessel.name == "OTHER"
 
 
 def test_bad_logs_name_the_file_and_the_cause(compose, tmp_path, mux):
