@@ -144,6 +144,14 @@ def test_ais_target_takes_the_clock_of_the_rmc_sentences(mux):
 
 
 # -- formats and sources ---------------------------------------------------------------------------------------
+def test_a_named_talker_that_stays_silent_hands_over(mux):
+    _, own, lines = mux
+    asm = NmeaAssembler(sources={"pos": "XX"}, source_timeout_s=10.0)
+    fixes = list(asm.feed_many(lines))
+    assert asm.counts["source_switch"] == 1 and asm.sources["pos"] == "GP"
+    assert len(own) - 13 <= len(fixes) <= len(own) - 10  # the first ~10 s waited for XX
+
+
 def test_detects_a_csv_by_its_header_with_units(tmp_path):
     own = kinematic_log(120)
     table = pd.DataFrame(

@@ -676,6 +676,8 @@ class NmeaAssembler:
             chosen = self.sources[q] = talker
         elif chosen != talker:
             now, last = self.now(), self._source_t.get(q)
+            if last is None and now is not None:  # a named talker not heard yet: its timeout starts now
+                self._source_t[q] = last = now
             if now is not None and last is not None and now - last > self.source_timeout_s:
                 self.counts["source_switch"] += 1
                 chosen = self.sources[q] = talker
