@@ -31,8 +31,10 @@ GROUP_STAGE = {
     "synthetic": ("simulate_voyage", "synthetic"),
 }
 DATA_STAGE = {
-    "simulated": ("simulation", "finetune")
+    "simulated": ("simulation", "finetune"),
+    "auto": ("voyage",),  # any log, no ship config: pine voyage derives the ship from the log
 }  # the other data options are voyage logs: voyage, finetune
+DATA_REQUIRED = {"auto": ["data.path=any.nmea"]}  # the path is what the user gives
 EXPERIMENT_STAGE = {"voyage_recommended": "voyage"}  # the others are for the simulation study
 INSTANTIATED = {"ship", "maneuver", "sensors"}  # _target_ nodes: the schema's keys must fit the constructor
 
@@ -67,7 +69,8 @@ def test_every_group_option_composes(group, option):
     stage, key = GROUP_STAGE[group]
     stages = DATA_STAGE.get(option, ("voyage", "finetune")) if group == "data" else (stage,)
     for name in stages:
-        cfg = compose_config(name, [f"{key}={option}"])
+        extra = DATA_REQUIRED.get(option, []) if group == "data" else []
+        cfg = compose_config(name, [f"{key}={option}", *extra])
         node = cfg[key] if group != "maneuver" else cfg.maneuver
         assert OmegaConf.is_config(node) and not OmegaConf.is_missing(cfg, key)
         if group in INSTANTIATED:
@@ -112,7 +115,9 @@ def test_voyage_ekf_noise_has_one_home():
         d: compose_config("voyage", [f"data={d}"]).ekf
         for d in ("synthetic_voyage", "ferry_ais", "nbp1406_nmea")
     }
-    assert all(list(e.Q.X) == [0.1, 0.1, 1.0] and e.R.source == "config" for e in ekf.values())
+    assert all(
+        list(e.Q.X) == [9.118e-09, 1.87e-07, 3.836e-05] and e.R.source == "config" for e in ekf.values()
+    )
     assert compose_config("voyage", ["ekf=voyage"]).ekf.Q.X == compose_config("voyage").ekf.Q.X
 
 

@@ -34,7 +34,7 @@ def lag_key(lag_s: float) -> str:
 
 def classical_estimates(
     piece: pd.DataFrame,
-    mass: Mapping,
+    ship: Any,
     ekf_cfg,
     sensor_sigmas: Mapping | None,
     lags_s: Sequence[float],
@@ -48,7 +48,7 @@ def classical_estimates(
 
     z = pd.DataFrame({c: measured(piece, c) for c in TIMED_STATE_COLUMNS})
     cfg = {**settings(ekf_cfg), "smoother": "rts"}
-    res = run_ekf(z, mass, cfg, sensor_sigmas=sensor_sigmas, keep_filtered=True, source="test piece")
+    res = run_ekf(z, ship, cfg, sensor_sigmas=sensor_sigmas, keep_filtered=True, source="test piece")
     lags = [lag_samples(float(lag), dt, "lags_s") for lag in lags_s]
     fl = fixed_lag_smooth(res, lags)
     std, std_s = res.force_std(), res.force_std(smoothed=True)

@@ -21,15 +21,15 @@ from pine.ekf.kernel import ekf_filter, filter_arrays
 
 class OnlineEKF:
     """``settings``: an ``ekf`` config (R from ``R.source=config`` or ``data``-free: the resolved sigmas);
-    ``mass``: m [kg], I_zz [kg m^2], x_G [m]."""
+    ``mass``: m [kg], I_zz [kg m^2], x_G [m] (and L, d, rho, U0 [m/s] for ``ekf.units=prime``)."""
 
     def __init__(self, settings: Mapping, mass: Mapping):
         self.c = model.settings(settings)
-        self.mass = model.check_mass(mass)
+        self.mass, self.scale = model.ship_numbers(mass, self.c["units"])
         self.order = model.get_order(self.c)
         self.n = model.n_states(self.order)
-        self.q = model.q_density(self.c)
-        self.rs, _ = model.r_sigma(self.c, None)
+        self.q = model.q_density(self.c, self.scale)
+        self.rs, _ = model.r_sigma(self.c, None, scale=self.scale)
         self.k_init = int(self.c["init"]["samples"]) + 1
         self.reset()
 
@@ -62,7 +62,7 @@ class OnlineEKF:
                 return np.empty((0, self.n))
             tt, zz = np.asarray(self._t), np.vstack(self._z)
             x0 = model.initial_state(zz, tt, self.mass, self.c)
-            P0 = np.diag(model.p0_sigma(self.c, self.rs) ** 2)
+            P0 = np.diag(model.p0_sigma(self.c, self.rs, self.scale) ** 2)
             self.t_last = float(tt[-1])
             return self._run(tt, zz, x0, P0)
         tt = np.array([self.t_last, float(t)])

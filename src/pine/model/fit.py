@@ -23,7 +23,7 @@ from pine.model.module import PineLightning, RepeatBatch
 from pine.model.pine_model import PineModel, network_for
 from pine.model.uncertainty import KINDS as UNCERTAINTY
 from pine.model.uncertainty import label_std
-from pine.model.window import EKF_CHANNEL, EKF_RATES, ekf_settings, is_window, window_spec
+from pine.model.window import EKF_CHANNEL, EKF_RATES, ekf_settings, filter_ship, is_window, window_spec
 from pine.runtime import plain
 from pine.schema import EKF_COLUMNS, FORCES
 
@@ -171,7 +171,7 @@ def fit_pine(
     mc, lc, tc = typed(ModelConfig, model_cfg), typed(LossConfig, loss_cfg), trainer_config(trainer_cfg)
     pc = typed(PhysicsConfig, physics_cfg)
     sd = ship_dict(ship)
-    spec = model_spec(mc, sd, train, ekf_cfg, sensor_sigmas)
+    spec = model_spec(mc, ship, train, ekf_cfg, sensor_sigmas)
     outputs, U_floor = mc.outputs, mc.U_floor
     require_labels(train, val, lc.lambda_d)
     f_tr, f_va = split_features(spec, train, val)
@@ -209,11 +209,12 @@ def fit_pine(
     return result
 
 
-def model_spec(mc: ModelConfig, sd: Mapping, train: pd.DataFrame, ekf_cfg=None, sensor_sigmas=None):
+def model_spec(mc: ModelConfig, ship, train: pd.DataFrame, ekf_cfg=None, sensor_sigmas=None):
     """The input representation of a ``model`` config: a FeatureSpec (pointwise), or a WindowSpec when
     ``model.lag_s`` is set (its in-model EKF from ``ekf_cfg`` with R resolved on the training table)."""
     if mc.uncertainty not in UNCERTAINTY:
         raise ConfigError(f"model.uncertainty={mc.uncertainty!r}: choose one of {list(UNCERTAINTY)}")
+    sd = ship_dict(ship)
     if mc.lag_s is None:
         return FeatureSpec(
             inputs=mc.inputs,
@@ -222,10 +223,16 @@ def model_spec(mc: ModelConfig, sd: Mapping, train: pd.DataFrame, ekf_cfg=None, 
             history_stride=mc.history_stride,
             L=sd["L"],
             history_frame=mc.history_frame,
+            x_G=sd["x_G"],
         )
     uses_ekf = any(c in (EKF_CHANNEL, EKF_RATES) for c in mc.window_inputs)
-    settings = ekf_settings(ekf_cfg, sensor_sigmas, train) if uses_ekf else None
-    return window_spec(mc, sd, sample_time(train, "train table"), settings)
+    if not uses_ekf:
+        return window_spec(mc, filter_ship(ship, "si"), sample_time(train, "train table"), None)
+    from pine.ekf.model import settings as ekf_config
+
+    mass = filter_ship(ship, ekf_config(ekf_cfg)["units"])
+    settings = ekf_settings(ekf_cfg, sensor_sigmas, train, mass)
+    return window_spec(mc, mass, sample_time(train, "train table"), settings)
 
 
 def split_features(
@@ -265,6 +272,7 @@ def run_info(tc: TrainerConfig, lc: LossConfig, seed: int, train: pd.DataFrame, 
         "seed": int(seed),
         "n_train": len(train),
         "n_val": len(val),
+        "dt": sample_time(train) if len(train) > 1 else None,  # [s] the sample time it was trained at
     }
 
 

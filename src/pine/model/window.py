@@ -313,8 +313,9 @@ def is_window(spec) -> bool:
     return isinstance(spec, WindowSpec)
 
 
-def window_spec(mc, ship_mass: Mapping, dt: float, ekf_settings: Mapping | None) -> WindowSpec:
-    """The WindowSpec of a ``model`` config with ``lag_s`` set, for data sampled every ``dt`` s."""
+def window_spec(mc, mass: Mapping, dt: float, ekf_settings: Mapping | None) -> WindowSpec:
+    """The WindowSpec of a ``model`` config with ``lag_s`` set, for data sampled every ``dt`` s; ``mass``: the
+    ship as the in-model filter needs it (:func:`filter_ship`)."""
     if mc.outputs != "standard":
         raise ConfigError(
             "model.lag_s is set (a window model): model.outputs must be standard (the prime system needs the "
@@ -327,19 +328,31 @@ def window_spec(mc, ship_mass: Mapping, dt: float, ekf_settings: Mapping | None)
         inputs=list(mc.window_inputs),
         dt=float(dt),
         ekf=dict(ekf_settings) if ekf_settings is not None else None,
-        mass={k: float(ship_mass[k]) for k in ("m", "I_zz", "x_G")},
+        mass={k: float(v) for k, v in mass.items()},
     )
 
 
-def ekf_settings(ekf_cfg, sensor_sigmas: Mapping | None, table: pd.DataFrame) -> dict:
+def filter_ship(ship, units: str) -> dict:
+    """m, I_zz, x_G of ``ship`` (a :class:`pine.ship.Ship`), and L, d, rho, U0 [m/s] for ``ekf.units=prime``
+    (the filter's noise is written in the prime system of the ship at U0): what the in-model filter keeps."""
+    out = {k: float(ship.mass_properties()[k]) for k in ("m", "I_zz", "x_G")}
+    if units == "prime":
+        from pine.ekf.model import PrimeScale
+
+        out.update(vars(PrimeScale.of(ship)))
+    return out
+
+
+def ekf_settings(ekf_cfg, sensor_sigmas: Mapping | None, table: pd.DataFrame, mass: Mapping) -> dict:
     """The ``ekf`` config as the in-model filter keeps it: plain settings, forward filter only, R resolved from
-    the sensors (or the data) of the training ``table`` and stored as ``R.source=config``, so the deployed
-    model filters every stream with the noise it was trained with."""
+    the sensors (or the data) of the training ``table`` and stored as ``R.source=config`` (SI sigmas), so the
+    deployed model filters every stream with the noise it was trained with. ``mass``: :func:`filter_ship`."""
     from pine.ekf import model as ekf_model
 
     c = ekf_model.settings(ekf_cfg)
+    _, scale = ekf_model.ship_numbers(mass, c["units"])
     z = np.column_stack([measured(table, ch) for ch in STATE_COLUMNS])
-    rs, _ = ekf_model.r_sigma(c, sensor_sigmas, z)
+    rs, _ = ekf_model.r_sigma(c, sensor_sigmas, z, scale)
     c["R"] = {**c["R"], "source": "config", "sigma": dict(zip(STATE_COLUMNS, (float(v) for v in rs)))}
     c["smoother"] = "none"
     c["engine"] = "fast"

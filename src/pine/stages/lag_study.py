@@ -64,9 +64,8 @@ def run(cfg: DictConfig, out: Path) -> dict:
     metrics: dict[str, float] = {"time/prepare_s": time.perf_counter() - t_start}
     with tracking.stage_run(cfg, "lag_study", run_name=f"lag-study-{prepared.name}") as parent:
         t0 = time.perf_counter()
-        mass = data.ship.mass_properties()
         classical = [
-            tradeoff.classical_estimates(p, mass, cfg.ekf, prepared.sensor_sigmas, lags, prepared.dt)
+            tradeoff.classical_estimates(p, data.ship, cfg.ekf, prepared.sensor_sigmas, lags, prepared.dt)
             for p in pieces
         ]
         metrics["time/classical_s"] = time.perf_counter() - t0
