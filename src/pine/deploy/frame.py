@@ -153,6 +153,31 @@ def states_from_log(log: pd.DataFrame, spec: FrameSpec, source: str = "<request>
     )
 
 
+def log_from_states(
+    states: pd.DataFrame,
+    start: str = "2025-05-17T22:30:00Z",
+    origin_xy: tuple[float, float] = (4.13e6, 3.0e5),
+    crs: str = "EPSG:32652",
+) -> pd.DataFrame:
+    """The inverse of :func:`states_from_log`: states t [s], u, v [m/s], r [rad/s], x, y [m], psi [rad] (a
+    simulated run) -> voyage-log rows time, lat, lon, sog [kn], cog, hdg [deg], rot [deg/min], with t = 0 at
+    ``start`` and x, y = 0 at ``origin_xy`` (northing, easting in ``crs``), to stream a simulation as NMEA."""
+    frames = _frames()
+    u, v, r, x, y, psi = (states[c].to_numpy(dtype=float) for c in ("u", "v", "r", "x", "y", "psi"))
+    lat, lon = frames.unproject(origin_xy[0] + x, origin_xy[1] + y, crs)
+    return pd.DataFrame(
+        {
+            "time": pd.Timestamp(start) + pd.to_timedelta(states["t"].to_numpy(dtype=float), unit="s"),
+            "lat": lat,
+            "lon": lon,
+            "sog": np.hypot(u, v) / KNOT,
+            "cog": np.degrees(psi + np.arctan2(v, u)) % 360.0,
+            "hdg": np.degrees(psi) % 360.0,
+            "rot": r / frames.DEG_PER_MIN,
+        }
+    )
+
+
 def _causal_slope(t: np.ndarray, psi: np.ndarray, order: int) -> float:
     """Slope at the newest sample of the least-squares polynomial of ``order`` through (t, psi) (causal)."""
     tau = t - t[-1]

@@ -58,11 +58,12 @@ class VarianceHead:
             def nll(p, r2n=r2n):
                 w = _softplus(p[1:])
                 lin = 1.0 + g @ w
-                s2 = np.exp(p[0]) * lin * lin
+                # clipped: a line-search step far out must neither under- nor overflow
+                s2 = np.exp(np.clip(p[0] + 2.0 * np.log(lin), -30.0, 30.0))
                 f = np.mean(np.log(s2) + r2n / s2)
                 d_s2 = (1.0 / s2 - r2n / (s2 * s2)) / len(r2n)  # df / d s2, per sample
                 grad_a = float(np.sum(d_s2 * s2))
-                grad_w = (d_s2 * np.exp(p[0]) * 2.0 * lin) @ g
+                grad_w = (d_s2 * 2.0 * s2 / lin) @ g
                 return f, np.concatenate([[grad_a], grad_w * expit(p[1:])])
 
             p0 = np.concatenate([[0.0], np.full(g.shape[1], -8.0)])

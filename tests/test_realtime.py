@@ -1,0 +1,184 @@
+"""Real-time PINE (issue 14): fixed-lag smoother, window models, causality, streaming equals training, uncertainty.
+
+One tiny ``pine lag-study`` (short 10/10 and 20/20 zigzags, realistic sensors, experiment=sim_realtime, lags 0 and
+2 s) runs per module into a real MLflow store; its saved window models are the ones every test streams and perturbs.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import compose_config, tiny_study
+from pine.schema import FORCES, STD, TIMED_STATE_COLUMNS
+
+LAGS = (0.0, 2.0)
+pytestmark = pytest.mark.slow  # the module's lag study trains two window models (~20 s of CPU)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    from pine.model import PineModel
+    from pine.stages.lag_study import run
+    from pine.tradeoff import prepare
+
+    tmp = tmp_path_factory.mktemp("lag_study")
+    uri = f"sqlite:///{tmp / 'mlruns' / 'mlflow.db'}"
+    cfg = compose_config(
+        "lag_study",
+        tiny_study(train_s=200, test_s=120, epochs=300, val_every=100)
+        + [f"lags_s=[{','.join(f'{v:g}' for v in LAGS)}]", "figures=false", f"tracking.uri={uri}"],
+    )
+    metrics = run(cfg, tmp / "out")
+    models = {lag: PineModel.load(tmp / "out" / "models" / f"lag_{lag:g}") for lag in LAGS}
+    return {
+        "cfg": cfg,
+        "metrics": metrics,
+        "out": tmp / "out",
+        "models": models,
+        "test": prepare(cfg).data.test,
+    }
+
+
+def test_lag_study_scores_every_method_with_coverage(study):
+    m, out = study["metrics"], study["out"]
+    for key in ("ekf", "rts", "fixed_lag/lag_2", "pine/lag_0", "pine/lag_2"):
+        for f in FORCES:
+            assert np.isfinite(m[f"{key}/{f}/r2"]) and np.isfinite(m[f"{key}/{f}/nrmse"]), key
+            assert 0.0 < m[f"{key}/{f}/cov95"] <= 1.0, key
+    # floors on the headline figures of a 200 s training run (the full figures: README "Real-time PINE")
+    assert m["pine/lag_0/Y/r2"] > 0.95 and m["pine/lag_2/Y/r2"] > 0.95
+    assert m["rts/Y/r2"] > 0.99 and m["fixed_lag/lag_2/Y/r2"] >= m["ekf/Y/r2"]
+    text = (out / "tradeoff.md").read_text()
+    assert "fixed-lag smoother" in text and "batch (RTS)" in text
+    pred = pd.read_parquet(out / "predictions_test.parquet")
+    for col in ("X_pine_lag_2", "X_pine_lag_2" + STD, "N_fixed_lag_lag_2" + STD, "Y_ekf" + STD):
+        assert col in pred.columns, col
+    assert json.loads((out / "metrics.json").read_text())["eval/samples"] > 0
+
+
+def test_fixed_lag_smoother_is_filter_at_lag_0_rts_at_full_lag_and_causal(study):
+    from pine.ekf import run_ekf
+    from pine.ekf.fixed_lag import fixed_lag_smooth
+    from pine.ekf.model import settings
+    from pine.model.window import measured
+
+    cfg, test = study["cfg"], study["test"]
+    ship = study["models"][0.0].spec.mass  # m, I_zz, x_G and the prime scale the filter needs
+    z = pd.DataFrame({c: measured(test, c) for c in TIMED_STATE_COLUMNS})
+    ekf = {**settings(cfg.ekf), "smoother": "rts"}
+    res = run_ekf(z, ship, ekf, keep_filtered=True)
+    T, lag = len(z), 20
+    fl = fixed_lag_smooth(res, [0, lag, T])
+    for f in FORCES:
+        scale = np.abs(res.smoothed_forces[f]).max()
+        np.testing.assert_allclose(fl[0][f], res.forces[f], rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(fl[T][f], res.smoothed_forces[f], rtol=0, atol=1e-7 * scale)
+        assert np.all(fl[lag][f + STD] <= fl[0][f + STD] + 1e-9 * scale)  # the future only shrinks P
+    k_star = T // 2  # measurements after t* changed: no lag-20 estimate before t* - lag may change
+    z2 = z.copy()
+    z2.loc[k_star:, "u"] += 0.3
+    fl2 = fixed_lag_smooth(run_ekf(z2, ship, ekf, keep_filtered=True), [lag])
+    for f in FORCES:
+        np.testing.assert_array_equal(fl2[lag][f][: k_star - lag], fl[lag][f][: k_star - lag])
+        assert not np.allclose(fl2[lag][f][k_star - lag :], fl[lag][f][k_star - lag :])
+
+
+@pytest.mark.parametrize("lag", LAGS)
+def test_window_model_is_causal(study, lag):
+    """Change the measurements after t*: no estimate for a time before t* - lag changes, later ones do."""
+    model, test = study["models"][lag], study["test"]
+    t = test["t"].to_numpy(float)
+    t_star = t[len(t) // 2]
+    changed = test.copy()
+    after = changed["t"] >= t_star
+    for c in ("u", "v", "r", "x", "y", "psi"):
+        col = c + "_raw" if c + "_raw" in changed.columns else c
+        changed.loc[after, col] += 0.05 * changed[col].std()
+    a, b = model.predict(test), model.predict(changed)
+    before = t < t_star - lag - 1e-9
+    for f in FORCES:
+        np.testing.assert_array_equal(a[f][before], b[f][before])
+        later = ~before & np.isfinite(a[f])
+        assert not np.allclose(a[f][later], b[f][later])
+        assert np.isnan(a[f][t > t[-1] - lag + 1e-9]).all()  # their future has not arrived
+        assert np.isfinite(a[f + STD][before]).all() and (a[f + STD][before] > 0).all()
+
+
+def test_window_stream_equals_batch_features_for_every_channel(study):
+    from pine.model.window import WindowSpec, WindowStream, measured
+
+    base, test = study["models"][0.0].spec, study["test"].copy()
+    test["delta"] = np.radians(10.0) * np.sin(test["t"] / 7.0)
+    spec = WindowSpec(
+        lag_s=1.0,
+        window_s=1.5,
+        step_s=0.3,
+        inputs=["ekf", "ekf_rates", "delta_rate", "u", "delta"],
+        dt=base.dt,
+        ekf=base.ekf,
+        mass=base.mass,
+    )
+    batch = spec.features(test)
+    stream = WindowStream(spec)
+    fed = pd.DataFrame({c: measured(test, c) for c in spec.columns})  # a stream carries the measured values
+    got = {}
+    for row in fed.to_dict("records"):
+        for t_est, feats in stream.push(row):
+            got[round(t_est, 6)] = feats
+    rows = np.isfinite(batch).all(axis=1)
+    assert len(got) == rows.sum() == len(test) - spec.k_lag
+    t = test["t"].to_numpy(float)
+    streamed = np.array([got[round(v, 6)] for v in t[rows]])
+    np.testing.assert_allclose(streamed, batch[rows], rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("lag", LAGS)
+def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(study, lag):
+    from pine.deploy.frame import FrameSpec, log_from_states
+    from pine.deploy.streaming import StreamingEstimator
+    from pine.metrics import r2_score
+    from pine.model.window import measured
+    from pine.voyage.nmea import NmeaAssembler, log_to_nmea
+
+    model, test = study["models"][lag], study["test"]
+    log = log_from_states(pd.DataFrame({c: measured(test, c) for c in TIMED_STATE_COLUMNS}))
+    stream = StreamingEstimator(model, FrameSpec(origin="first"), dt=model.spec.dt, backend="torch")
+    t0 = log["time"].iloc[0].timestamp()
+    emitted = []  # (arrival time of the fix, estimate)
+    for fix in NmeaAssembler().feed_many(log_to_nmea(log)):
+        for est in stream.push_fix(fix):
+            emitted.append((fix.time - t0, est))
+    batch = model.predict(test)
+    t = test["t"].to_numpy(float)
+    k_init = int(model.spec.ekf["init"]["samples"]) + 1 + model.spec.k_lag
+    assert len(emitted) == len(t) - model.spec.k_lag
+    for arrival, est in emitted[k_init:]:  # after the filter's initial samples: one estimate per sample
+        assert abs(arrival - lag - (est[0] - t0)) < 1e-3
+    est_t = np.array([e[0] - t0 for _, e in emitted])
+    np.testing.assert_allclose(est_t, t[: len(est_t)], atol=1e-3)
+    for i, f in enumerate(FORCES):
+        streamed = np.array([e[1 + i] for _, e in emitted])
+        assert r2_score(batch[f][: len(streamed)], streamed) > 0.9999, f
+        std = np.array([e[4 + i] for _, e in emitted])
+        np.testing.assert_allclose(std, batch[f + STD][: len(std)], rtol=0.05)
+
+
+def test_window_model_config_errors(study):
+    from hydra.utils import instantiate
+
+    from pine.config import ConfigError
+    from pine.config.model import ModelConfig
+    from pine.model.fit import model_spec
+
+    cfg, test = study["cfg"], study["test"]
+    ship = instantiate(cfg.ship)
+    with pytest.raises(ConfigError, match="model.lag_s=0.05 s must be a non-negative multiple"):
+        model_spec(ModelConfig(lag_s=0.05, outputs="standard"), ship, test, cfg.ekf)
+    with pytest.raises(ConfigError, match="model.outputs must be standard"):
+        model_spec(ModelConfig(lag_s=1.0, outputs="prime"), ship, test, cfg.ekf)
+    with pytest.raises(ConfigError, match="window_inputs"):
+        model_spec(ModelConfig(lag_s=1.0, outputs="standard", window_inputs=["rpm"]), ship, test, cfg.ekf)
