@@ -37,9 +37,12 @@ def nrmse(truth, estimate) -> float:
 
 
 def force_metrics(truth: dict, estimate: dict, prefix: str) -> dict[str, float]:
-    """``{prefix}/{X,Y,N}/{r2,nrmse}`` for mappings force name -> array (n,)."""
+    """``{prefix}/{X,Y,N}/{r2,nrmse}`` for mappings force name -> array (n,), on the samples where the estimate
+    exists (a fixed-lag estimator has none yet for the last lag seconds of a record: NaN there)."""
     out = {}
     for f in FORCES:
-        out[f"{prefix}/{f}/r2"] = r2_score(truth[f], estimate[f])
-        out[f"{prefix}/{f}/nrmse"] = nrmse(truth[f], estimate[f])
+        t, e = np.asarray(truth[f], dtype=float), np.asarray(estimate[f], dtype=float)
+        rows = np.isfinite(e)
+        out[f"{prefix}/{f}/r2"] = r2_score(t[rows], e[rows])
+        out[f"{prefix}/{f}/nrmse"] = nrmse(t[rows], e[rows])
     return out

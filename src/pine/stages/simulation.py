@@ -17,12 +17,12 @@ import pandas as pd
 from omegaconf import DictConfig, open_dict
 
 from pine import plots, tracking
-from pine.data import forces_of, write_dataset
+from pine.data import forces_of, has_forces, write_dataset
 from pine.data.simulated import SimulationData, prepare_simulation, truth_of
 from pine.metrics import force_metrics
 from pine.model import FitResult, PineModel, train_model
 from pine.runtime import plain
-from pine.schema import EKF, FORCES
+from pine.schema import EKF, FORCES, STD
 
 log = logging.getLogger("pine.simulation")
 
@@ -144,6 +144,8 @@ def run(cfg: DictConfig, out: Path) -> dict:
         runs = {"pine_lp": with_lambda_d(cfg, 0.0), "pine_lp_ld": cfg}
         fits: dict[str, FitResult] = {}
         preds = {"ekf": forces_of(data.test, EKF)}
+        if has_forces(data.test, EKF + STD):  # the filter's covariance std (pine.ekf.EKFResult.label)
+            preds["ekf"] |= {f + STD: v for f, v in forces_of(data.test, EKF + STD).items()}
         truth = truth_of(data.test)
         for name, run_cfg in runs.items():
             if name == "pine_lp_ld" and float(cfg.loss.lambda_d) == 0.0:
@@ -191,6 +193,8 @@ def run(cfg: DictConfig, out: Path) -> dict:
         for name, p in preds.items():
             for f in FORCES:
                 pred_table[f"{f}_{name}"] = p[f]
+                if f + STD in p:  # the estimate's standard deviation beside it
+                    pred_table[f"{f}_{name}{STD}"] = p[f + STD]
         pred_path = write_dataset(
             pred_table,
             out / "predictions_test.parquet",
