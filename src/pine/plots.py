@@ -49,14 +49,21 @@ def forces_figure(
     estimates: Mapping[str, Mapping[str, np.ndarray]],
     title: str = "",
     t_label: str = "t [s]",
+    band_z: float | None = None,
 ) -> plt.Figure:
-    """Fig. 4/6/9 style: X, Y, N of each method (and the truth when known) against time."""
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    """Fig. 4/6/9 style: X, Y, N of each method (and the truth when known) against time; with ``band_z``, each
+    estimate's band +- band_z std where the method has ``<force>_std`` entries."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7) if band_z is None else (10, 7.5), sharex=True)
+    t = np.asarray(t, dtype=float)
     for ax, f in zip(axes, FORCES):
         if truth is not None:
             ax.plot(t, np.asarray(truth[f]) * FORCE_SCALE[f], "k-", lw=1.6, label="truth")
         for name, est in estimates.items():
-            ax.plot(t, np.asarray(est[f]) * FORCE_SCALE[f], lw=0.9, label=name)
+            e = np.asarray(est[f], dtype=float) * FORCE_SCALE[f]
+            (line,) = ax.plot(t, e, lw=0.9, label=name)
+            if band_z is not None and f + "_std" in est:
+                s = band_z * np.asarray(est[f + "_std"], dtype=float) * FORCE_SCALE[f]
+                ax.fill_between(t, e - s, e + s, color=line.get_color(), alpha=0.2, lw=0)
         ax.set_ylabel(FORCE_LABELS[f])
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", fontsize=8)
@@ -117,24 +124,7 @@ def bands_figure(
     t_label: str = "t [s]",
 ) -> plt.Figure:
     """X, Y, N of each method with its nominal 95 % band (estimate +- z std, from the ``<force>_std`` entries)."""
-    fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
-    t = np.asarray(t, dtype=float)
-    for ax, f in zip(axes, FORCES):
-        if truth is not None:
-            ax.plot(t, np.asarray(truth[f]) * FORCE_SCALE[f], "k-", lw=1.4, label="truth")
-        for name, est in estimates.items():
-            e = np.asarray(est[f], dtype=float) * FORCE_SCALE[f]
-            (line,) = ax.plot(t, e, lw=0.9, label=name)
-            if f + "_std" in est:
-                s = z * np.asarray(est[f + "_std"], dtype=float) * FORCE_SCALE[f]
-                ax.fill_between(t, e - s, e + s, color=line.get_color(), alpha=0.2, lw=0)
-        ax.set_ylabel(FORCE_LABELS[f])
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel(t_label)
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return forces_figure(t, truth, estimates, title, t_label, band_z=z)
 
 
 def tradeoff_figure(metrics: Mapping[str, float], lags_s: Sequence[float], title: str = "") -> plt.Figure:
