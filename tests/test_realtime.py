@@ -139,6 +139,7 @@ def test_window_stream_equals_batch_features_for_every_channel(study):
 @pytest.mark.parametrize("lag", LAGS)
 def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(study, lag):
     from pine.deploy.frame import FrameSpec, log_from_states
+    from pine.deploy.pyfunc import predict_frame
     from pine.deploy.streaming import StreamingEstimator
     from pine.metrics import r2_score
     from pine.model.window import measured
@@ -165,6 +166,12 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
         assert r2_score(batch[f][: len(streamed)], streamed) > 0.9999, f
         std = np.array([e[4 + i] for _, e in emitted])
         np.testing.assert_allclose(std, batch[f + STD][: len(std)], rtol=0.05)
+    # the served model's response (pyfunc, voyage schema): the same estimates, each with its std beside it
+    served = predict_frame(model, {"frame": FrameSpec(origin="first").to_dict()}, log)
+    assert list(served.columns) == [*FORCES, *(f + STD for f in FORCES)]
+    ok = np.isfinite(batch["X"])
+    for f in FORCES:
+        assert r2_score(batch[f][ok], served[f].to_numpy()[ok]) > 0.9999, f
 
 
 def test_window_model_config_errors(study):
