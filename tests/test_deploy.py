@@ -393,7 +393,8 @@ def test_estimate_from_registered_model(exported, voyage_log, tmp_path, capsys):
     )
     metrics = run(cfg, tmp_path / "e")
     text = (tmp_path / "e" / "est.csv").read_text().splitlines()
-    assert text[0] == "time,X,Y,N" and len(text) == 1 + metrics["stream/estimates"]
+    # each estimate with its standard deviation beside it (the model's variance head, issue 14)
+    assert text[0] == "time,X,Y,N,X_std,Y_std,N_std" and len(text) == 1 + metrics["stream/estimates"]
     assert metrics["stream/estimates"] == 60 * 5 - 4  # 59 s of fixes on the model's 0.2 s grid, + the first
     assert metrics["nmea/bad_checksum"] == 1 and metrics["stream/backend"] == "onnx"
     assert "1 bad sentences (checksum 1)" in capsys.readouterr().err
