@@ -11,7 +11,10 @@ Input: a DataFrame in one of two schemas, told apart by their columns:
 - ``voyage``: ``time`` (POSIX s, or ISO/datetime), ``lat, lon`` [deg], ``sog`` [kn], ``cog, hdg`` [deg],
   ``rot`` [deg/min] (NaN/absent: from the heading); the voyage frame transform is applied inside.
 
-Output: a DataFrame ``X, Y`` [N], ``N`` [N m], one row per input row.
+Inputs are validated first (:mod:`pine.deploy.validate`: sentinels, NaN/inf, time order, ranges; a refusal is
+an HTTP 400 naming the row, the column and the rule); params ``{"on_invalid": "skip"}`` leaves invalid rows
+out instead. Output: a DataFrame ``row`` (input row position), ``X, Y`` [N], ``N`` [N m], one row per
+estimate: every valid row but the first history x stride rows (of each segment) of a history model.
 """
 
 from __future__ import annotations
@@ -27,9 +30,10 @@ try:
 except ImportError:  # pragma: no cover - the package works without MLflow for the stream
     PythonModel = object
 
-from pine.schema import FORCES, LOG_COLUMNS, LOG_REQUIRED, STATE_COLUMNS, TIME
+from pine.schema import FORCES, LOG_COLUMNS, STATE_COLUMNS, TIME
 
 ARTIFACT = "pine_model"
+ROW = "row"  # output column: the 0-based position of the input row an estimate belongs to
 
 
 def load_deployed(directory: str | Path):
@@ -43,36 +47,57 @@ def load_deployed(directory: str | Path):
     return model, deploy
 
 
-def schema_of(df: pd.DataFrame, model) -> str:
-    """``states`` or ``voyage`` from the columns present (non-null)."""
-    present = {c for c in df.columns if df[c].notna().any()}
-    if set(model.feature_columns) <= present:
-        return "states"
-    if set(LOG_REQUIRED) <= present:
-        return "voyage"
-    raise ValueError(
-        f"input columns {sorted(df.columns)}: give the states {model.feature_columns} or the voyage fields {list(LOG_COLUMNS)}"
-    )
+def model_forces(model, states: pd.DataFrame, checked) -> np.ndarray:
+    """The model call: forces (n, 3) [N, N, N m] for the estimable rows of ``checked`` (history windows never
+    reach across a left-out row: the features are computed per segment). ``states``: one row per kept row."""
+    import torch
+
+    estimable = checked.estimable()
+    feats = []
+    for seg in np.unique(checked.segments):
+        part = np.flatnonzero(checked.segments == seg)
+        f = model.features(states.iloc[part].reset_index(drop=True), "request")
+        feats.append(f[estimable[part]])
+    with torch.no_grad():
+        return model.export_module()(torch.from_numpy(np.concatenate(feats))).double().numpy()
 
 
-def predict_frame(model, deploy: dict, df: pd.DataFrame) -> pd.DataFrame:
-    """Forces for a DataFrame of either schema (see the module docstring)."""
+def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refuse") -> pd.DataFrame:
+    """Forces for a DataFrame of either schema (module docstring): validated first
+    (:func:`pine.deploy.validate.check_request`, which raises :class:`~pine.deploy.validate.InvalidInput`),
+    then the model call. Output ``row`` (the input row's 0-based position), ``X, Y`` [N], ``N`` [N m]: one
+    row per estimate, finite."""
     from pine.deploy.frame import FrameSpec, states_from_log
+    from pine.deploy.validate import InvalidInput, check_request
 
-    if not isinstance(df, pd.DataFrame):
-        df = pd.DataFrame(df)
-    if schema_of(df, model) == "voyage":
-        states = states_from_log(
-            df.reset_index(drop=True), FrameSpec.from_dict(deploy.get("frame")), "pyfunc input"
-        )
+    checked = check_request(df, model, on_invalid)
+    if checked.schema == "voyage":
+        states = states_from_log(checked.table, FrameSpec.from_dict(deploy.get("frame")), "request")
     else:
-        states = df.reset_index(drop=True)
-    forces = model.predict(states, "pyfunc input")
-    return pd.DataFrame({k: np.asarray(v, dtype=np.float64) for k, v in forces.items()})
+        states = checked.table
+    F = model_forces(model, states, checked)
+    rows = checked.rows[checked.estimable()]
+    finite = np.isfinite(F).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        if on_invalid == "refuse" or not finite.any():
+            raise InvalidInput(
+                "request",
+                "the model gives a non-finite force for these inputs (values far outside its training range?)",
+                row=int(rows[i]),
+                rule="non_finite_estimate",
+            )
+        F, rows = F[finite], rows[finite]
+    out = pd.DataFrame({k: F[:, i] for i, k in enumerate(FORCES)})
+    out.insert(0, ROW, rows.astype(np.int64))
+    return out
 
 
 class PinePyfunc(PythonModel):
-    """``mlflow.pyfunc`` model: loads the state dict and JSON in ``load_context``, predicts either schema."""
+    """``mlflow.pyfunc`` model: loads the state dict and JSON in ``load_context``, predicts either schema.
+
+    A refused input becomes ``MlflowException(INVALID_PARAMETER_VALUE)``: HTTP 400 at ``mlflow models serve``
+    with the row, column and rule in the top-level ``message``."""
 
     def load_context(self, context):
         import torch
@@ -83,21 +108,33 @@ class PinePyfunc(PythonModel):
         self.model, self.deploy = load_deployed(context.artifacts[ARTIFACT])
 
     def predict(self, context, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
-        return predict_frame(self.model, self.deploy, model_input)
+        from pine.deploy.validate import InvalidInput
+
+        on_invalid = (params or {}).get("on_invalid") or "refuse"
+        try:
+            return predict_frame(self.model, self.deploy, model_input, str(on_invalid))
+        except InvalidInput as exc:
+            from mlflow.exceptions import MlflowException
+            from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
+
+            raise MlflowException(str(exc), error_code=INVALID_PARAMETER_VALUE) from None
 
 
 def signature_and_example(model, example_states: pd.DataFrame):
-    """Signature with every column of both schemas optional (doubles), X/Y/N out; an input example (states)."""
+    """Signature with every column of both schemas optional and of any type (the validation, not MLflow's
+    type conversion, judges values: an ISO ``time``, a null, a text gets its row-naming message), ``row`` and
+    X/Y/N out, the ``on_invalid`` parameter; an input example (states)."""
     from mlflow.models.signature import ModelSignature
-    from mlflow.types.schema import ColSpec, Schema
+    from mlflow.types.schema import AnyType, ColSpec, ParamSchema, ParamSpec, Schema
 
     names = list(dict.fromkeys([*model.feature_columns, TIME, *STATE_COLUMNS, *LOG_COLUMNS]))
-    inputs = Schema([ColSpec("double", n, required=False) for n in names])
-    outputs = Schema([ColSpec("double", f) for f in FORCES])
+    inputs = Schema([ColSpec(AnyType(), n, required=False) for n in names])
+    outputs = Schema([ColSpec("long", ROW), *(ColSpec("double", f) for f in FORCES)])
+    params = ParamSchema([ParamSpec("on_invalid", "string", "refuse")])
     cols = [
         c
         for c in dict.fromkeys([*model.feature_columns, *STATE_COLUMNS, TIME])
         if c in example_states.columns
     ]
     example = example_states[cols].head(5).reset_index(drop=True).astype("float64")
-    return ModelSignature(inputs=inputs, outputs=outputs), example
+    return ModelSignature(inputs=inputs, outputs=outputs, params=params), example

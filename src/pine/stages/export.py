@@ -72,6 +72,7 @@ def probe_states(model, n: int = 2000, seed: int = 0):
             cols[c] = mean[i] + std[i] * rng.uniform(-3, 3, n)
         else:
             cols[c] = rng.uniform(-1, 1, n) + (6.0 if c == "u" else 0.0)
+    cols["psi"] = np.sort(cols["psi"])  # an unwrapped heading: no jump > pi between rows (the pyfunc refuses one)
     tab = pd.DataFrame(cols)
     tab["t"] = np.arange(n, dtype=float)
     return tab
@@ -139,11 +140,13 @@ def run(cfg: DictConfig, out: Path) -> dict:
             loaded = mlflow.pyfunc.load_model(reg["alias_uri"] or reg["registered_uri"])
             metrics["time/pyfunc_load_s"] = time.perf_counter() - t1
             probe = probe_states(model, 200, seed=1)
-            got = loaded.predict(probe)
+            got = loaded.predict(probe)  # rows after the history window's warmup, each with its input row
             want = model.predict(probe)
+            rows = got["row"].to_numpy()
             metrics["pyfunc/max_abs_diff"] = float(
-                max(np.max(np.abs(got[f].to_numpy() - want[f])) for f in FORCES)
+                max(np.max(np.abs(got[f].to_numpy() - want[f][rows])) for f in FORCES)
             )
+            metrics["pyfunc/rows"] = len(rows)
         metrics["time/total_s"] = time.perf_counter() - t0
         result = {
             **reg,
