@@ -45,9 +45,11 @@ fix at SOG < 0.05 kn without COG (a ship at rest) gets COG = heading (v = 0), co
 
 **Counting.** No line is fatal. Each unusable line is counted under one reason of :data:`BAD_REASONS`
 (``checksum``, ``no_checksum``, ``parse``, ``missing`` field, ``sentinel`` value such as SOG 102.3 or HDG 511,
-``invalid`` status, ``no_time``); valid sentences without use here (AIS ``!AIVDM``, proprietary ``$PSXN``,
-GSV, ...) are counted as ``ignored`` per sentence type in :attr:`NmeaAssembler.ignored`. A sentence is used
-whole or not at all.
+``invalid`` status, ``no_time``, ``stamp``: a logger time stamp or tag-block time that cannot be read, or, in
+a log whose lines carry logger stamps, a line whose prefix is not one: its time is unknown); valid sentences
+without use here (AIS ``!AIVDM``, proprietary ``$PSXN``, GSV, ...) are counted as ``ignored`` per sentence type
+in :attr:`NmeaAssembler.ignored`. A sentence is used whole or not at all. Every line read is exactly one of
+``blank``, ``used``, ``ignored`` or bad (:meth:`NmeaAssembler.report`: the counts add up to ``lines``).
 
 **Extending.** New quantities (speed through water VHW, rudder angle RSA, rpm RPM) are a decoder in
 :data:`DECODERS` plus an optional field of :class:`Fix` and an entry in :data:`OPTIONAL`; a choice among
@@ -72,7 +74,7 @@ import pynmea2
 from pyais.messages import TagBlock
 
 # Reasons a line is unusable (keys of NmeaAssembler.counts; ``bad_<reason>`` in reports).
-BAD_REASONS = ("checksum", "no_checksum", "parse", "missing", "sentinel", "invalid", "no_time")
+BAD_REASONS = ("checksum", "no_checksum", "parse", "missing", "sentinel", "invalid", "no_time", "stamp")
 IGNORED = "ignored"  # valid lines this parser has no use for (AIS, PSXN, GSV, ...): counted, not bad
 # Complete fixes that are not emitted, and repairs made to emitted ones (keys of NmeaAssembler.counts).
 FIX_DROPS = ("stale", "repeated_time")
@@ -153,11 +155,13 @@ _ENCAPSULATED = re.compile(r"^!\w{5},")  # AIS and other encapsulation sentences
 
 @dataclass(frozen=True)
 class LogLine:
-    """A log line taken apart: ``logger_time`` and ``tag_time`` [s POSIX UTC] or None, the ``sentence``."""
+    """A log line taken apart: ``logger_time`` and ``tag_time`` [s POSIX UTC] or None, the ``sentence``, and
+    the ``prefix`` text before the sentence that is neither a readable time stamp nor a tag block."""
 
     logger_time: float | None
     tag_time: float | None
     sentence: str
+    prefix: str = ""
 
 
 def _iso_seconds(text: str) -> float:
@@ -183,7 +187,9 @@ def _tag_time(block: str, require_checksum: bool) -> float | None:
     try:
         value = float(c)
     except ValueError:
-        raise BadSentence("parse", f"tag block c:{c!r} is not a unix time") from None
+        raise BadSentence("stamp", f"tag block c:{c!r} is not a unix time") from None
+    if not math.isfinite(value):
+        raise BadSentence("stamp", f"tag block c:{c!r} is not a unix time")
     return value / 1000.0 if value > 1e11 else value  # some loggers write milliseconds
 
 
@@ -191,7 +197,7 @@ def split_line(line: str, require_checksum: bool = True) -> LogLine:
     """Take a log line apart: [logger ISO time stamp] [NMEA 4 tag block] [any other prefix] sentence.
 
     Raises :class:`BadSentence` (``parse``: no ``$``/``!`` sentence; ``checksum``/``no_checksum``: a corrupt
-    tag block when ``require_checksum``).
+    tag block when ``require_checksum``; ``stamp``: a logger stamp or tag-block time that is not a time).
     """
     rest = line.strip()
     logger_time = None
@@ -200,7 +206,7 @@ def split_line(line: str, require_checksum: bool = True) -> LogLine:
         try:
             logger_time = _iso_seconds(m.group(1))
         except ValueError:
-            raise BadSentence("parse", f"logger time stamp {m.group(1)!r}") from None
+            raise BadSentence("stamp", f"logger time stamp {m.group(1)!r} is not a time") from None
         rest = rest[m.end() :].lstrip()
     tag_time = None
     if rest.startswith("\\"):
@@ -209,12 +215,13 @@ def split_line(line: str, require_checksum: bool = True) -> LogLine:
             raise BadSentence("parse", "tag block without its closing backslash")
         tag_time = _tag_time(rest[1:end], require_checksum)
         rest = rest[end + 1 :].lstrip()
+    prefix = ""
     if not rest.startswith(("$", "!")):
         starts = [i for i in (rest.find("$"), rest.find("!")) if i >= 0]
         if not starts:
             raise BadSentence("parse", "no NMEA sentence ($ or !) in the line")
-        rest = rest[min(starts) :]  # an unknown logger prefix before the sentence
-    return LogLine(logger_time, tag_time, rest)
+        prefix, rest = rest[: min(starts)], rest[min(starts) :]  # an unknown logger prefix before the sentence
+    return LogLine(logger_time, tag_time, rest, prefix.strip())
 
 
 # -- 2. sentences -----------------------------------------------------------------------------------------------
@@ -481,7 +488,7 @@ class NmeaAssembler:
 
     def report(self) -> dict:
         """Counts of lines, sentences, fixes, ignored sentences, bad lines per reason, dropped fixes, repairs."""
-        out = {k: int(self.counts[k]) for k in ("lines", "sentences", "fixes", IGNORED)}
+        out = {k: int(self.counts[k]) for k in ("lines", "blank", "used", "sentences", "fixes", IGNORED)}
         out.update({f"bad_{r}": int(self.counts[r]) for r in BAD_REASONS})
         out["bad_total"] = int(self.bad)
         out.update({f"dropped_{r}": int(self.counts[r]) for r in FIX_DROPS})
@@ -495,6 +502,7 @@ class NmeaAssembler:
             line = line.decode("ascii", errors="replace")
         line = line.strip()
         if not line:
+            self.counts["blank"] += 1
             return None
         if line.startswith("#"):
             self._ignore("comment")
@@ -523,7 +531,11 @@ class NmeaAssembler:
         for reading in readings:
             if self.accept(reading):
                 self._apply(reading, dated)
-        return self._maybe_fix()
+        no_time = self.counts["no_time"]
+        fix = self._maybe_fix()
+        if self.counts["no_time"] == no_time:  # else this line was counted bad (its fix has no clock)
+            self.counts["used"] += 1
+        return fix
 
     def feed_many(self, lines: Iterable[str | bytes]) -> Iterator[Fix]:
         for line in lines:
@@ -560,6 +572,13 @@ class NmeaAssembler:
         self.ignored[kind] += 1
 
     def _clock(self, parts: LogLine) -> None:
+        if (
+            parts.logger_time is None
+            and parts.prefix
+            and self._logger_t is not None
+            and self.time_source != "sentence"
+        ):  # the lines of this log carry logger stamps: this one's is unreadable (its time is unknown)
+            raise BadSentence("stamp", f"logger time stamp {parts.prefix[:40]!r} is not a time")
         if parts.logger_time is not None:
             self._logger_t = parts.logger_time
         if parts.tag_time is not None:
