@@ -180,6 +180,7 @@ def test_stream_equals_batch_pyfunc_and_writes_lines(trained, voyage_log, tmp_pa
             "backend=torch",
             "dt=1.0",
             "log_run=false",
+            "check.on_mismatch=off",  # a 0.2 s simulation model on a 1 Hz log: the stream machinery only
         ],
     )
     metrics = run(cfg, tmp_path / "est")
@@ -389,6 +390,7 @@ def test_estimate_from_registered_model(exported, voyage_log, tmp_path, capsys):
             f"source.path={nmea}",
             "output.path=est.csv",
             "backend=onnx",
+            "check.on_mismatch=warn",  # the 0.2 s model on 1 Hz fixes: warned, estimates go on
         ],
     )
     metrics = run(cfg, tmp_path / "e")
@@ -396,6 +398,7 @@ def test_estimate_from_registered_model(exported, voyage_log, tmp_path, capsys):
     assert text[0] == "time,X,Y,N" and len(text) == 1 + metrics["stream/estimates"]
     assert metrics["stream/estimates"] == 60 * 5 - 4  # 59 s of fixes on the model's 0.2 s grid, + the first
     assert metrics["nmea/bad_checksum"] == 1 and metrics["stream/backend"] == "onnx"
+    assert metrics["check/rate_mismatch"] == 1 and metrics["check/fix_interval_s"] == 1.0
     assert "1 bad sentences (checksum 1)" in capsys.readouterr().err
 
 

@@ -76,3 +76,17 @@ class NmeaStreamConfig:
     # auto: the logger time stamp before each sentence when present (as pine voyage reads NMEA), else the
     # sentences' UTC | sentence: always the NMEA UTC (RMC/ZDA date, RMC/GGA time) | logger: always the prefix
     time_source: str = "auto"
+
+
+@dataclass
+class StreamCheckConfig:
+    """``pine estimate`` compares the model's record (deploy.json: ship, frame, sample time) with the stream."""
+
+    # refuse: stop with one line and exit 2 | warn: one warning line, go on | off: no comparison
+    on_mismatch: str = "refuse"
+    # the stream's ship (a conf/ship name, e.g. nb_palmer); None = unknown, not compared
+    ship: str | None = None
+    # a mismatch when the stream's median fix interval is longer than rate_tolerance x the model's dt (the
+    # stream would interpolate dynamics the model was trained to see); faster streams are resampled
+    rate_tolerance: float = 2.0
+    fixes: int = 5  # fix intervals measured before the rate is compared (estimates flow meanwhile)

@@ -19,6 +19,7 @@ from pine.config.deploy import (
     ModelSource,
     NmeaStreamConfig,
     OnnxConfig,
+    StreamCheckConfig,
     StreamSource,
 )
 from pine.config.ekf import EKFConfig
@@ -204,6 +205,7 @@ class EstimateStage(_Stage):
     # overrides of the exported frame (None = as exported)
     frame: FrameConfig = field(default_factory=FrameConfig)
     nmea: NmeaStreamConfig = field(default_factory=NmeaStreamConfig)
+    check: StreamCheckConfig = field(default_factory=StreamCheckConfig)
     log_run: bool = True  # record the stream's counts and latency as an MLflow run (pine-estimate)
 
 

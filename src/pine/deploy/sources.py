@@ -1,7 +1,8 @@
 """Line sources for ``pine estimate``: standard input, a file (at its own pace or as fast as possible), UDP.
 
-Every source yields ``str`` lines (no trailing newline) and stops on end of input (file, stdin) or after
-``idle_timeout`` seconds without a datagram (UDP; None waits for ever, Ctrl-C ends it).
+Every source yields :class:`Line` s (``str`` without the trailing newline, with the time it was received)
+and stops on end of input (file, stdin) or after ``idle_timeout`` seconds without a datagram (UDP; None waits
+for ever, Ctrl-C ends it).
 """
 
 from __future__ import annotations
@@ -16,13 +17,25 @@ from pine.errors import ConfigError
 from pine.voyage.nmea import NmeaAssembler
 
 
+class Line(str):
+    """A received line: the text, and ``received``, ``time.perf_counter()`` when it arrived (a UDP datagram's
+    arrival, a line read): where the stream's end-to-end latency starts."""
+
+    received: float
+
+    def __new__(cls, text: str, received: float | None = None):
+        line = super().__new__(cls, text)
+        line.received = time.perf_counter() if received is None else received
+        return line
+
+
 def stdin_lines() -> Iterator[str]:
     """Lines of standard input as they arrive (line-buffered: each line is handled before the next is read)."""
     while True:
         line = sys.stdin.readline()
         if not line:
             return
-        yield line.rstrip("\r\n")
+        yield Line(line.rstrip("\r\n"))
 
 
 def file_lines(
@@ -56,7 +69,7 @@ def file_lines(
                     wait = t0_wall + (t - t0_stream) / speed - clock()
                     if wait > 0:
                         sleep(wait)
-            yield line
+            yield Line(line)
 
 
 def udp_lines(
@@ -80,9 +93,10 @@ def udp_lines(
                 data, _ = sock.recvfrom(bufsize)
             except TimeoutError:
                 return
+            received = time.perf_counter()
             for line in data.decode("ascii", errors="replace").splitlines():
                 if line.strip():
-                    yield line
+                    yield Line(line, received)
     finally:
         sock.close()
 

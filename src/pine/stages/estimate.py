@@ -33,7 +33,7 @@ def _logs_to_stderr() -> None:
 def run(cfg: DictConfig, out: Path) -> dict:
     from pine.deploy.frame import FrameSpec
     from pine.deploy.sources import open_source
-    from pine.deploy.streaming import StreamingEstimator
+    from pine.deploy.streaming import ModelCheck, StreamingEstimator, StreamMismatch
     from pine.deploy.writers import EstimateWriter
     from pine.voyage.nmea import NmeaAssembler
 
@@ -66,15 +66,32 @@ def run(cfg: DictConfig, out: Path) -> dict:
         None if to_stdout else (out / oc.path if not Path(str(oc.path)).is_absolute() else oc.path),
         oc.time_format,
     )
-    est = StreamingEstimator(
-        model,
+    check = ModelCheck(
+        str(cfg.model_uri),
+        model.ship.get("name", ""),
+        deploy.get("dt"),
         frame,
-        dt=dt,
-        max_gap_s=cfg.max_gap_s,
-        backend=backend,
-        onnx_path=str(onnx_path) if onnx_path else None,
-        on_estimate=writer.write,
+        uses_position=bool({"x", "y"} & set(model.feature_names)),
+        on_mismatch=cfg.check.on_mismatch,
+        stream_ship=cfg.check.ship,
+        rate_tolerance=float(cfg.check.rate_tolerance),
+        fixes=int(cfg.check.fixes),
     )
+    refused = None
+    try:
+        est = StreamingEstimator(
+            model,
+            frame,
+            dt=dt,
+            max_gap_s=cfg.max_gap_s,
+            backend=backend,
+            onnx_path=str(onnx_path) if onnx_path else None,
+            on_estimate=writer.write,
+            check=check,
+        )
+    except StreamMismatch:
+        writer.close()
+        raise
     t_load = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:
@@ -82,12 +99,15 @@ def run(cfg: DictConfig, out: Path) -> dict:
             pass  # the writer (on_estimate) has each estimate the moment it exists
     except KeyboardInterrupt:
         log.info("stopped by the user")
+    except StreamMismatch as exc:  # the counts so far still go to metrics.json; then one line, exit 2
+        refused = exc
     finally:
         writer.close()
     wall = time.perf_counter() - t1
     report = assembler.report()
     metrics = {f"nmea/{k}": v for k, v in report.items()}
     metrics.update({f"stream/{k}": v for k, v in est.stats.summary().items()})
+    metrics.update(check.metrics())
     metrics.update(
         {
             "time/load_s": t_load,
@@ -99,8 +119,13 @@ def run(cfg: DictConfig, out: Path) -> dict:
     summary = (
         f"pine estimate: {report['lines']} lines, {report['fixes']} fixes, {est.stats.estimates} estimates, "
         f"{report['bad_total']} bad sentences ({', '.join(f'{k[4:]} {v}' for k, v in report.items() if k.startswith('bad_') and k != 'bad_total' and v) or 'none'}), "
-        f"model step median {metrics.get('stream/step_ms_median', float('nan')):.3f} ms ({backend})"
+        f"model step median {metrics.get('stream/step_ms_median', float('nan')):.3f} ms ({backend}), "
+        f"line -> estimate p50 {metrics.get('stream/latency_ms_median', float('nan')):.3f} ms, "
+        f"p99 {metrics.get('stream/latency_ms_p99', float('nan')):.3f} ms"
     )
+    times = {k: v for k, v in est.stats.summary().items() if k.startswith(("time_", "clock_", "gaps")) and v}
+    if times:
+        summary += f"; time stamps: {', '.join(f'{k} {v}' for k, v in times.items())}"
     print(summary, file=sys.stderr)
     for reason, line in assembler.examples.items():
         print(f"  first {reason}: {line}", file=sys.stderr)
@@ -110,4 +135,6 @@ def run(cfg: DictConfig, out: Path) -> dict:
             tracking.write_metrics_json(metrics, out)
     else:
         tracking.write_metrics_json(metrics, out, log_to_mlflow=False)
+    if refused is not None:
+        raise refused
     return metrics

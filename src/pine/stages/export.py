@@ -72,7 +72,9 @@ def probe_states(model, n: int = 2000, seed: int = 0):
             cols[c] = mean[i] + std[i] * rng.uniform(-3, 3, n)
         else:
             cols[c] = rng.uniform(-1, 1, n) + (6.0 if c == "u" else 0.0)
-    cols["psi"] = np.sort(cols["psi"])  # an unwrapped heading: no jump > pi between rows (the pyfunc refuses one)
+    cols["psi"] = np.sort(
+        cols["psi"]
+    )  # an unwrapped heading: no jump > pi between rows (the pyfunc refuses one)
     tab = pd.DataFrame(cols)
     tab["t"] = np.arange(n, dtype=float)
     return tab
@@ -103,6 +105,14 @@ def run(cfg: DictConfig, out: Path) -> dict:
         "dt": registry.dt_for(model, params, cfg.dt),
         "provenance": prov,
         "ship": model.ship,
+        # what the model was trained on, for the stream's check (pine estimate compares ship, dt and frame)
+        "trained_on": {
+            "stage": stage or params.get("tag.pine.stage"),
+            "data": params.get("data.name")
+            or params.get("data.path")
+            or ("simulated" if "simulator.dt" in params else None),
+            "history_window": model.spec.history * model.spec.history_stride,
+        },
         "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
     config_text = yaml.safe_dump(unflatten(params), sort_keys=True) if params else None

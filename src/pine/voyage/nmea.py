@@ -220,7 +220,10 @@ def split_line(line: str, require_checksum: bool = True) -> LogLine:
         starts = [i for i in (rest.find("$"), rest.find("!")) if i >= 0]
         if not starts:
             raise BadSentence("parse", "no NMEA sentence ($ or !) in the line")
-        prefix, rest = rest[: min(starts)], rest[min(starts) :]  # an unknown logger prefix before the sentence
+        prefix, rest = (
+            rest[: min(starts)],
+            rest[min(starts) :],
+        )  # an unknown logger prefix before the sentence
     return LogLine(logger_time, tag_time, rest, prefix.strip())
 
 
