@@ -505,3 +505,107 @@ def test_cli_stdin_answers_each_fix_before_the_next_arrives(trained, voyage_log)
             proc.wait(timeout=10)
     assert len(got) == 5 and [g["time"] for g in got] == [f"2025-05-17T22:30:0{i}.000Z" for i in range(5)]
     assert "5 bad sentences (checksum 5)" in err
+
+
+# -- issue 12: the one input validation, at the registered model (mlflow.pyfunc: batch predict and serving) --
+STATES = {"u": [7.9, 7.8, 7.7], "v": [0.1, 0.1, 0.0], "r": [0.001, 0.002, 0.003]}
+STATES |= {"x": [10.0, 11.6, 13.1], "y": [5.0, 5.1, 5.2], "psi": [0.1, 0.1, 0.1], "t": [0.0, 0.2, 0.4]}
+VOYAGE = {
+    "time": [1.7e9, 1.7e9 + 1, 1.7e9 + 2],
+    "lat": [37.3, 37.30005, 37.3001],
+    "lon": [126.4, 126.40003, 126.40006],
+    "sog": [15.0, 15.1, 15.1],
+    "cog": [25.0, 25.5, 26.0],
+    "hdg": [24.0, 24.2, 24.6],
+    "rot": [12.0, 18.0, 24.0],
+}
+INF, NAN = float("inf"), float("nan")
+REFUSED = [  # (case, table, row, column, rule): each answered with a 200 and NaN or a wrong force before
+    ("AIS SOG 102.3 (not available)", {**VOYAGE, "sog": [15.0, 102.3, 15.1]}, 1, "sog", "sentinel"),
+    ("AIS HDG 511 (not available)", {**VOYAGE, "hdg": [511.0, 24.2, 24.6]}, 0, "hdg", "sentinel"),
+    ("Infinity", {**STATES, "u": [7.9, INF, 7.7]}, 1, "u", "not_finite"),
+    ("NaN", {**STATES, "v": [0.1, 0.1, NAN]}, 2, "v", "missing"),
+    ("null", {**STATES, "r": [0.001, None, 0.003]}, 1, "r", "missing"),
+    ("duplicated t", {**STATES, "t": [0.0, 0.2, 0.2]}, 2, "t", "time_duplicate"),
+    ("decreasing t", {**STATES, "t": [0.4, 0.2, 0.0]}, 1, "t", "time_decreasing"),
+    ("lat out of range", {**VOYAGE, "lat": [37.3, 97.3, 37.3001]}, 1, "lat", "out_of_range"),
+    (
+        "time in milliseconds",
+        {**VOYAGE, "time": [1.7e12, 1.7e12 + 1e3, 1.7e12 + 2e3]},
+        0,
+        "time",
+        "time_range",
+    ),
+    ("text for a number", {**STATES, "u": [7.9, "fast", 7.7]}, 1, "u", "not_a_number"),
+]
+
+
+@pytest.fixture(scope="module")
+def registered(exported):
+    """``mlflow.pyfunc.load_model("models:/pine-kass@champion")``: what serving and batch predict run."""
+    import mlflow
+
+    mlflow.set_tracking_uri(exported["uri"])
+    return mlflow.pyfunc.load_model("models:/pine-kass@champion")
+
+
+@pytest.mark.parametrize("case, table, row, column, rule", REFUSED, ids=[c[0] for c in REFUSED])
+def test_registered_model_refuses_invalid_input_naming_row_column_rule(
+    registered, case, table, row, column, rule
+):
+    from mlflow.exceptions import MlflowException
+
+    with pytest.raises(MlflowException) as exc:
+        registered.predict(pd.DataFrame(table))
+    assert exc.value.error_code == "INVALID_PARAMETER_VALUE"
+    assert f"row {row}, column {column!r}" in exc.value.message and f"[rule {rule}]" in exc.value.message
+
+
+def test_registered_model_takes_iso_time_empty_and_skip_as_documented(registered):
+    """ISO time was refused by MLflow's float conversion; an empty request or one without the schema's columns
+    was 'the input columns are wrong'. on_invalid=skip leaves invalid rows out, each estimate names its row."""
+    from mlflow.exceptions import MlflowException
+
+    iso = pd.DataFrame(
+        {**VOYAGE, "time": ["2023-11-14T22:13:20Z", "2023-11-14T22:13:21Z", "2023-11-14T22:13:22Z"]}
+    )
+    got_iso, got_posix = registered.predict(iso), registered.predict(pd.DataFrame(VOYAGE))
+    pd.testing.assert_frame_equal(got_iso, got_posix)
+    assert list(got_iso["row"]) == [0, 1, 2] and np.isfinite(got_iso[["X", "Y", "N"]].to_numpy()).all()
+    with pytest.raises(MlflowException, match=r"no rows \[rule no_rows\]"):
+        registered.predict(pd.DataFrame({c: [] for c in STATES}))
+    with pytest.raises(MlflowException, match=r"column 'psi': is missing .*\[rule missing_column\]"):
+        registered.predict(pd.DataFrame({c: v for c, v in STATES.items() if c != "psi"}))
+    bad = pd.DataFrame({**VOYAGE, "hdg": [24.0, 511.0, 24.6]})
+    skipped = registered.predict(bad, params={"on_invalid": "skip"})
+    assert list(skipped["row"]) == [0, 2] and np.isfinite(skipped[["X", "Y", "N"]].to_numpy()).all()
+    with pytest.raises(MlflowException, match=r"on_invalid='nope'"):
+        registered.predict(bad, params={"on_invalid": "nope"})
+
+
+def test_history_model_needs_its_past_and_time_order(stream_model):
+    """A model with a history window (inputs u, v, r, t): a decreasing t flipped the sign of its acceleration
+    term and a duplicated t gave NaN. Both are refused; its first row has no past and gets no estimate."""
+    from types import SimpleNamespace
+
+    from mlflow.exceptions import MlflowException
+
+    from pine.deploy.pyfunc import ARTIFACT, PinePyfunc
+
+    pyfunc = PinePyfunc()
+    pyfunc.load_context(SimpleNamespace(artifacts={ARTIFACT: str(stream_model["dir"])}))
+    table = stream_model["table"][["t", "u", "v", "r"]].iloc[100:110].reset_index(drop=True)
+    got = pyfunc.predict(None, table)
+    want = stream_model["model"].predict(table)
+    assert list(got["row"]) == list(range(1, 10))  # row 0: the rate window would reach before the request
+    np.testing.assert_allclose(got["X"], want["X"][1:], rtol=1e-6)
+    for t, rule in (
+        ([*table["t"][:5], *table["t"][:5]], "time_decreasing"),
+        ([0.0, 0.0, *table["t"][2:]], "time_duplicate"),
+    ):
+        with pytest.raises(MlflowException, match=rf"\[rule {rule}\]"):
+            pyfunc.predict(None, table.assign(t=t))
+    with pytest.raises(MlflowException, match=r"needs 1 earlier equally spaced row.*\[rule warmup\]"):
+        pyfunc.predict(None, table.iloc[:1])
+    with pytest.raises(MlflowException, match=r"row 5, column 't': step 3 s .*\[rule time_step\]"):
+        pyfunc.predict(None, table.assign(t=table["t"] + (table.index >= 5) * 2.0))

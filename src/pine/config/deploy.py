@@ -89,4 +89,4 @@ class StreamCheckConfig:
     # a mismatch when the stream's median fix interval is longer than rate_tolerance x the model's dt (the
     # stream would interpolate dynamics the model was trained to see); faster streams are resampled
     rate_tolerance: float = 2.0
-    fixes: int = 5  # fix intervals measured before the rate is compared (estimates flow meanwhile)
+    fixes: int = 3  # fix intervals measured before the rate is compared (estimates flow meanwhile)

@@ -66,7 +66,8 @@ def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refu
     """Forces for a DataFrame of either schema (module docstring): validated first
     (:func:`pine.deploy.validate.check_request`, which raises :class:`~pine.deploy.validate.InvalidInput`),
     then the model call. Output ``row`` (the input row's 0-based position), ``X, Y`` [N], ``N`` [N m]: one
-    row per estimate, finite."""
+    row per estimate, finite; ``attrs["dropped"]``: the rows without an estimate per rule (they add up to the
+    input rows with the estimates), ``attrs["repaired"]``: the repairs per rule."""
     from pine.deploy.frame import FrameSpec, states_from_log
     from pine.deploy.validate import InvalidInput, check_request
 
@@ -87,9 +88,12 @@ def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refu
                 row=int(rows[i]),
                 rule="non_finite_estimate",
             )
+        checked.dropped["non_finite_estimate"] += int((~finite).sum())
         F, rows = F[finite], rows[finite]
     out = pd.DataFrame({k: F[:, i] for i, k in enumerate(FORCES)})
     out.insert(0, ROW, rows.astype(np.int64))
+    # the rows without an estimate, per rule, and the repairs made
+    out.attrs.update(dropped=dict(checked.dropped), repaired=dict(checked.repaired))
     return out
 
 

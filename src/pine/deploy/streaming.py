@@ -204,7 +204,7 @@ class ModelCheck:
     on_mismatch: str = "refuse"
     stream_ship: str | None = None
     rate_tolerance: float = 2.0
-    fixes: int = 5
+    fixes: int = 3
     found: dict = field(default_factory=dict)  # reason -> message of each mismatch found
     interval_s: float | None = None  # the measured median fix interval
     _times: list = field(default_factory=list)

@@ -343,6 +343,8 @@ def check_request(df: pd.DataFrame, model, on_invalid: str = "refuse", source: s
     if history and TIME not in columns:
         columns.append(TIME)
     schema = schema_of(df, columns, source)
+    if schema == "states" and TIME in df.columns and TIME not in columns:
+        columns.append(TIME)  # a t given to a model without history is checked too: rows in time order
     if len(df) == 0:
         raise InvalidInput(source, "the request has no rows", rule="no_rows")
     p = _Problems(len(df))
