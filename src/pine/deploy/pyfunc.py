@@ -54,10 +54,11 @@ def model_forces(model, states: pd.DataFrame, checked) -> np.ndarray:
 
     estimable = checked.estimable()
     feats = []
-    for seg in np.unique(checked.segments):
-        part = np.flatnonzero(checked.segments == seg)
-        f = model.features(states.iloc[part].reset_index(drop=True), "request")
-        feats.append(f[estimable[part]])
+    with np.errstate(over="ignore", invalid="ignore"):  # absurd values: a non-finite force, refused after
+        for seg in np.unique(checked.segments):
+            part = np.flatnonzero(checked.segments == seg)
+            f = model.features(states.iloc[part].reset_index(drop=True), "request")
+            feats.append(f[estimable[part]])
     with torch.no_grad():
         return model.export_module()(torch.from_numpy(np.concatenate(feats))).double().numpy()
 

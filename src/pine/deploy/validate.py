@@ -153,16 +153,16 @@ def _sentinels() -> dict:
     return AIS_SENTINELS
 
 
-def _numbers(values: pd.Series | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _numbers(values: pd.Series) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(float64 values (n,), missing mask, not-a-number mask): null/NaN are missing, text is not a number."""
-    s = pd.Series(values) if not isinstance(values, pd.Series) else values
-    if pd.api.types.is_bool_dtype(s):
-        s = s.astype(object)  # true/false are not measurements
+    a = values.to_numpy()
+    if a.dtype.kind in "fiu":  # the common case, without pandas' per-call overhead
+        out = a.astype(float)
+        return out, np.isnan(out), np.zeros(len(a), dtype=bool)
+    s = pd.Series(a, dtype=object)
     missing = s.isna().to_numpy()
-    if pd.api.types.is_numeric_dtype(s):
-        return s.to_numpy(dtype=float, na_value=np.nan), missing, np.zeros(len(s), dtype=bool)
     numbers = pd.to_numeric(s.map(lambda v: np.nan if isinstance(v, bool) else v), errors="coerce")
-    out = numbers.to_numpy(dtype=float, na_value=np.nan)
+    out = numbers.to_numpy(dtype=float, na_value=np.nan)  # true/false are not measurements
     return out, missing, np.isnan(out) & ~missing
 
 
@@ -253,13 +253,13 @@ def _voyage_rules(df: pd.DataFrame, p: _Problems, repaired: Counter) -> pd.DataF
         "cog": (0.0, 360.0),
         "hdg": (0.0, 360.0),
     }
+    nums = {name: _numbers(df[name]) for name in (*LOG_REQUIRED[1:], *(["rot"] if "rot" in df else []))}
     for name in LOG_REQUIRED[1:]:
-        raw = df[name].reset_index(drop=True)
-        values, missing, nan = _numbers(raw)
+        raw = df[name]
+        values, missing, nan = nums[name]
         sentinel = np.isin(values, codes.get(name, ())) | ((values > 102.25) if name == "sog" else False)
         if name == "cog":  # at rest COG is undefined: the heading (v = 0)
-            hdg = _numbers(df["hdg"].reset_index(drop=True))[0]
-            sog = _numbers(df["sog"].reset_index(drop=True))[0]
+            hdg, sog = nums["hdg"][0], nums["sog"][0]
             hdg_ok = (hdg >= 0.0) & (hdg <= 360.0) & ~np.isin(hdg, codes.get("hdg", ()))
             still = (missing | sentinel) & (sog >= 0.0) & (sog < STILL_KN) & hdg_ok
             repaired["cog_from_heading"] += int(still.sum())
@@ -283,7 +283,7 @@ def _voyage_rules(df: pd.DataFrame, p: _Problems, repaired: Counter) -> pd.DataF
         )
         out[name] = values
     if "rot" in df.columns:  # optional: missing, a sentinel or a corrupt value -> the heading rate (a repair)
-        rot, missing, nan = _numbers(df["rot"].reset_index(drop=True))
+        rot, missing, nan = nums["rot"]
         useless = (
             nan | ~np.isfinite(rot) | np.isin(rot, codes.get("rot", ())) | (np.abs(rot) > MAX_ROT_DEG_MIN)
         ) & ~missing
@@ -298,7 +298,7 @@ def _voyage_rules(df: pd.DataFrame, p: _Problems, repaired: Counter) -> pd.DataF
 def _state_rules(df: pd.DataFrame, columns: list[str], p: _Problems) -> pd.DataFrame:
     out = {}
     for name in columns:
-        raw = df[name].reset_index(drop=True)
+        raw = df[name]
         values, missing, nan = _numbers(raw)
         out[name] = _number_rules(p, name, raw, values, missing, nan)
     if TIME in out:
