@@ -3,7 +3,7 @@
 stream of ``pine estimate`` (UDP source, assembler, model check, time rules, model, writer), bounded in time.
 
 Measures what a long unattended run needs: memory (RSS of this process sampled along the log; the growth as
-MB per hour of log, a least-squares slope after the first 10 % of the run), that every line sent was read and
+MB per hour of log, a least-squares slope over the last two thirds of the run), that every line sent was read and
 accounted for (``lines`` = blank + used + ignored + bad), and the end-to-end latency (datagram received ->
 estimate flushed to the file). Used by ``tests/test_deploy_soak.py`` and ``benchmarks/bench_soak.py``.
 """
@@ -59,8 +59,9 @@ def rss_mb() -> float:
 
 
 def growth_mb_per_hour(log_h: np.ndarray, rss: np.ndarray) -> float:
-    """Least-squares slope of RSS [MB] against log time [h], after the first 10 % of the samples."""
-    keep = log_h >= log_h[0] + 0.1 * (log_h[-1] - log_h[0])
+    """Least-squares slope of RSS [MB] against log time [h] over the last two thirds of the run (the first
+    third holds the one-off allocations of the first calls: the first 0.2 h of log at 50x, measured)."""
+    keep = log_h >= log_h[0] + (log_h[-1] - log_h[0]) / 3.0
     if keep.sum() < 3 or np.ptp(log_h[keep]) <= 0:
         return float("nan")
     return float(np.polyfit(log_h[keep], rss[keep], 1)[0])
