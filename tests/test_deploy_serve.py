@@ -1,17 +1,16 @@
 """End to end: a finished `pine simulation` run -> `pine export` (latest run of the stage) -> `mlflow models serve`
-on 127.0.0.1 -> a real HTTP request in both input schemas, answered as the model answers."""
+on 127.0.0.1, started by the README's own command -> the README's curl requests and real HTTP requests in both
+input schemas, answered as the model answers; bad requests answered with HTTP 400 naming row, column, rule."""
 
 from __future__ import annotations
 
 import json
 import os
-import signal
-import socket
+import re
+import shlex
+import shutil
 import subprocess
 import sys
-import time
-import urllib.error
-import urllib.request
 from pathlib import Path
 
 import numpy as np
@@ -20,37 +19,97 @@ import pytest
 
 from conftest import compose_config as _compose
 from conftest import tiny_study
+from pine.deploy.serve import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = tiny_study(figures="false", **{"simulator.dt": 0.5})
-SERVE_STARTUP_S = 45.0  # bounded wait for the server (it answered after ~16 s on the loaded 2-core machine)
+SERVE_STARTUP_S = (
+    90.0  # bounded wait for the server (it answered after ~16-40 s on the loaded 2-core machine)
+)
+README = ROOT / "README.md"
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def deployment_commands() -> list[str]:
+    """The shell commands of the README's Deployment code block, continuation lines joined, comments left out."""
+    text = README.read_text()
+    section = text[text.index("## Deployment") :]
+    begin = section.index("```bash") + len("```bash")
+    block = section[begin : section.index("```", begin)]
+    commands, current = [], ""
+    for line in block.splitlines():
+        current = f"{current} {line.strip()}" if current else line.strip()
+        if current.endswith("\\"):
+            current = current[:-1].rstrip()
+            continue
+        if current and not current.startswith("#"):
+            commands.append(current)
+        current = ""
+    return commands
 
 
-def _post(url: str, frame: pd.DataFrame) -> pd.DataFrame:
-    body = json.dumps(
-        {"dataframe_split": {"columns": list(frame.columns), "data": frame.to_numpy().tolist()}}
-    ).encode()
-    req = urllib.request.Request(url, data=body, headers={"Content-Type": "application/json"}, method="POST")
-    with urllib.request.urlopen(req, timeout=10) as resp:
-        return pd.DataFrame(json.loads(resp.read())["predictions"])
+def _readme_shell(command: str, cwd: Path, port: int, **popen) -> subprocess.Popen:
+    """A README command through bash in ``cwd`` (the project root of the README: .venv, mlruns), port 5001 of
+    the README moved to ``port`` (tests of several engineers run at once on one machine)."""
+    env = {**os.environ, "PINE_HOME": str(cwd), "PINE_NUM_THREADS": "1"}
+    return subprocess.Popen(
+        ["bash", "-c", re.sub(r"\b5001\b", str(port), command)], cwd=cwd, env=env, **popen
+    )
+
+
+def _curl(command: str, cwd: Path, port: int) -> tuple[int, dict]:
+    """(HTTP status, JSON) of a README curl command, run as written (with curl's status code appended);
+    without curl on the machine, its -d payload is posted to its URL as curl would."""
+    if shutil.which("curl"):
+        proc = _readme_shell(command + " -w '\\n%{http_code}'", cwd, port, stdout=subprocess.PIPE, text=True)
+        out, _ = proc.communicate(timeout=60)
+        body, _, code = out.rpartition("\n")
+        return int(code), json.loads(body)
+    args = shlex.split(command)
+    from pine.deploy.serve import post
+
+    return post(f"http://127.0.0.1:{port}", args[args.index("-d") + 1].encode())
+
+
+def _finite_predictions(answer: dict) -> pd.DataFrame:
+    got = pd.DataFrame(answer["predictions"])
+    assert len(got) and np.isfinite(got[["X", "Y", "N"]].to_numpy()).all(), answer
+    return got
+
+
+# the issue's requests that got a 200 with NaN or a wrong force, or a misleading message: (table, row, column, rule)
+_TWO = {
+    "u": [7.9, 7.9],
+    "v": [0.1, 0.1],
+    "r": [0.001, 0.001],
+    "x": [0.0, 0.8],
+    "y": [0.0, 0.0],
+    "psi": [0.0, 0.0],
+}
+SERVED_REFUSALS = [
+    ({**_TWO, "t": [0.0, 0.1], "u": [7.9, float("inf")]}, 1, "u", "not_finite"),
+    ({**_TWO, "t": [0.0, 0.0]}, 1, "t", "time_duplicate"),
+    ({**_TWO, "t": [0.1, 0.0]}, 1, "t", "time_decreasing"),
+    ({**_TWO, "t": [0.0, 0.1], "v": [0.1, None]}, 1, "v", "missing"),
+]
 
 
 @pytest.mark.slow
-def test_simulation_run_to_served_model(tmp_path):
+def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
+    """`pine simulation-study` -> `pine export` -> the README's own `mlflow models serve` line on 127.0.0.1 -> the
+    README's curl commands (HTTP 200, finite forces), the README's replay and stdin `pine estimate` commands; the
+    issue's bad requests get an HTTP 400 whose top-level message names the row, the column and the rule."""
     import mlflow
 
     from pine.deploy import registry
     from pine.deploy.frame import FrameSpec, states_from_log
+    from pine.deploy.serve import invocation, load, post, stop, wait_for_ping
+    from pine.deploy.soak import synthetic_log
     from pine.model import PineModel
     from pine.stages import export, simulation
 
-    uri = f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"
+    uri = (
+        f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"  # the README's $PWD/mlruns/mlflow.db, PWD = tmp_path
+    )
     simulation.run(_compose("simulation", TINY + [f"tracking.uri={uri}"]), tmp_path / "sim")
     result = export.run(
         _compose("export", ["source.stage=simulation", f"tracking.uri={uri}"]), tmp_path / "export"
@@ -67,45 +126,30 @@ def test_simulation_run_to_served_model(tmp_path):
         registry.locate_model(trained)[1] == "pine_model"
     )  # source.run_id=<that run> resolves to the same artifacts
     model = PineModel.load(tmp_path / "sim" / "models" / "pine_lp_ld")  # the same model as in the run dir
+    deploy = json.loads(
+        next(Path(mlflow.artifacts.download_artifacts(result["model_uri"])).rglob("deploy.json")).read_text()
+    )
+    assert deploy["ship"]["name"] == "kass" and deploy["dt"] == 0.5 and deploy["frame"]["origin"] == "first"
+    assert deploy["trained_on"] == {"stage": "simulation", "data": "simulated", "history_window": 0}
 
-    port = _free_port()
-    env = {
-        **os.environ,
-        "MLFLOW_TRACKING_URI": uri,
-        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
-    }
-    cmd = [
-        str(Path(sys.executable).parent / "mlflow"),
-        "models",
-        "serve",
-        "-m",
-        "models:/pine-kass@champion",
-        "--env-manager",
-        "local",
-        "-h",
-        "127.0.0.1",
-        "-p",
-        str(port),
-        "-w",
-        "1",
-    ]
-    proc = subprocess.Popen(
-        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
+    commands = deployment_commands()
+    serve = " && ".join(
+        c for c in commands if c.startswith("export MLFLOW_TRACKING_URI=") or " mlflow models serve " in c
+    )
+    curls = [c for c in commands if c.startswith("curl ")]
+    assert "mlflow models serve -m models:/pine-kass@champion" in serve and len(curls) == 2
+    (tmp_path / ".venv").symlink_to(Path(sys.prefix))  # the README runs from the project root: $PWD/.venv
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    proc = _readme_shell(
+        serve, tmp_path, port, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
     )
     try:
-        deadline = time.monotonic() + SERVE_STARTUP_S
-        while True:
-            assert proc.poll() is None, (
-                f"mlflow models serve exited: {proc.stdout.read().decode(errors='replace')[-2000:]}"
-            )
-            try:
-                with urllib.request.urlopen(f"http://127.0.0.1:{port}/ping", timeout=2) as r:
-                    if r.status == 200:
-                        break
-            except (urllib.error.URLError, ConnectionError, OSError):
-                pass
-            assert time.monotonic() < deadline, f"server not up after {SERVE_STARTUP_S} s"
-            time.sleep(0.5)
+        wait_for_ping(url, proc, SERVE_STARTUP_S)
+        for command in curls:  # the README's requests, as written
+            code, answer = _curl(command, tmp_path, port)
+            assert code == 200, answer
+            assert list(_finite_predictions(answer)["row"]) == [0, 1, 2]
         states = pd.DataFrame(
             {
                 "u": [7.9, 7.5],
@@ -116,8 +160,8 @@ def test_simulation_run_to_served_model(tmp_path):
                 "psi": [0.05, -0.2],
             }
         )
-        got = _post(f"http://127.0.0.1:{port}/invocations", states)
-        want = model.predict(states)
+        code, answer = post(url, invocation(states))
+        got, want = _finite_predictions(answer), model.predict(states)
         for f in "XYN":
             np.testing.assert_allclose(got[f].to_numpy(), want[f], rtol=1e-6)
         voyage = pd.DataFrame(
@@ -131,19 +175,66 @@ def test_simulation_run_to_served_model(tmp_path):
                 "rot": [12.0, 18.0, 24.0],
             }
         )
-        got_v = _post(f"http://127.0.0.1:{port}/invocations", voyage)
+        code, answer = post(url, invocation(voyage))
+        got_v = _finite_predictions(answer)
         want_v = model.predict(states_from_log(voyage, FrameSpec.from_dict(info["frame"])))
         for f in "XYN":
             np.testing.assert_allclose(got_v[f].to_numpy(), want_v[f], rtol=1e-6)
+        for table, row, column, rule in SERVED_REFUSALS:  # what the client sees: a 400 and a message
+            code, answer = post(url, invocation(pd.DataFrame(table)))
+            assert code == 400 and answer["error_code"] == "INVALID_PARAMETER_VALUE", answer
+            assert (
+                f"row {row}, column {column!r}" in answer["message"] and f"[rule {rule}]" in answer["message"]
+            )
+        sentinel = voyage.assign(sog=[15.0, 102.3, 15.1], hdg=[24.0, 24.2, 511.0])
+        code, answer = post(url, invocation(sentinel))
+        assert (
+            code == 400 and "row 1, column 'sog': 102.3 is the AIS 'not available' code" in answer["message"]
+        )
+        code, answer = post(url, invocation(sentinel, {"on_invalid": "skip"}))
+        assert code == 200 and list(_finite_predictions(answer)["row"]) == [0]
+        code, answer = post(url, b'{"dataframe_split": {"columns": ["u","v","r","x","y","psi"], "data": []}}')
+        assert code == 400 and "[rule no_rows]" in answer["message"]
+        busy = load(
+            url, invocation(states), clients=4, requests=10, max_s=60
+        )  # concurrent clients, all answered
+        assert busy["ok"] == busy["requests"] == 40, busy
     finally:
-        try:
-            os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait(timeout=10)
-        except ProcessLookupError:
-            pass
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=5)
+        stop(proc)
+
+    # the README's stream commands: a voyage log -> NMEA (replay), then stdin -> pine estimate -> stdout, with the
+    # model they name registered (here the same small model, recorded at the log's 1 s)
+    export.run(
+        _compose(
+            "export",
+            [
+                f"source.path={tmp_path / 'sim' / 'models' / 'pine_lp_ld'}",
+                f"tracking.uri={uri}",
+                "name=pine-kass-voyage",
+            ]
+            + ["dt=1.0", "onnx.enabled=false", "verify=false"],
+        ),
+        tmp_path / "export_voyage",
+    )
+    log = tmp_path / "outputs" / "synthetic_voyage" / "voyage_log.parquet"
+    log.parent.mkdir(parents=True)
+    synthetic_log(120).to_parquet(log)
+    replay = next(c for c in commands if c.startswith("python -m pine.deploy.replay") and "--nmea" in c)
+    stdin = next(c for c in commands if c.startswith("cat voyage.nmea | pine estimate"))
+    for command in (replay, stdin):  # "from the virtual environment" (README, Two commands): activated
+        run = _readme_shell(
+            "source .venv/bin/activate && " + command,
+            tmp_path,
+            port,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        out, err = run.communicate(timeout=300)
+        assert run.returncode == 0, err
+    rows = [json.loads(line) for line in out.splitlines()]
+    assert len(rows) == 120 and all(np.isfinite([r["X"], r["Y"], r["N"]]).all() for r in rows)
+    assert "120 fixes, 120 estimates, 0 bad sentences" in err
 
 
 @pytest.mark.slow
