@@ -5,11 +5,12 @@ outputs), fitted briefly with fit_pine on a short KASS-proxy 10/10 zigzag (the w
 
 1. Step latency: ``StreamingEstimator`` fed one fix at a time from an NMEA stream (``--fixes`` fixes of a
    synthetic 1 Hz log), timing each model step (window -> model.features -> forces), per backend (onnx, torch);
-   plus the NMEA line -> fix assembler rate and the whole line -> estimate loop.
+   plus the NMEA line -> fix assembler rate and the whole line -> estimate loop, and the end-to-end latency
+   (line in -> estimate written and flushed to a file: p50 / p99 / max, the stream's ``stream/latency_ms_*``).
 2. Batch throughput: features (n, 6) float32 -> forces (n, 3) on ``--batch`` samples (default 4,000,000), in
    chunks of ``--chunk`` rows, with onnxruntime and with torch (export_module), ``--threads`` intra-op threads.
 
-Targets (issue 7): step < 1 ms per sample; batch >= 1,000,000 samples/s. Usage:
+Targets (issues 7, 12): step < 1 ms per sample; end-to-end p99 < 5 ms; batch >= 1,000,000 samples/s. Usage:
 python benchmarks/bench_estimate.py [--fixes 3000] [--batch 4000000] [--chunk 262144] [--threads 1]
 """
 
@@ -22,7 +23,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -57,27 +57,6 @@ def build_model():
     return fit.model, table
 
 
-def synthetic_log(n: int) -> pd.DataFrame:
-    from pine.voyage.frames import unproject
-
-    t = np.arange(float(n))
-    r = np.radians(0.3) * np.sin(2 * np.pi * t / 300.0)
-    psi = np.radians(30.0) + np.cumsum(r)
-    x, y = 4.13e6 + np.cumsum(7.5 * np.cos(psi)), 3.0e5 + np.cumsum(7.5 * np.sin(psi))
-    lat, lon = unproject(x, y, "EPSG:32652")
-    return pd.DataFrame(
-        {
-            "time": pd.Timestamp("2025-05-17T22:30:00Z") + pd.to_timedelta(t, unit="s"),
-            "lat": lat,
-            "lon": lon,
-            "sog": np.full(n, 14.6),
-            "cog": np.degrees(psi) % 360,
-            "hdg": np.degrees(psi) % 360,
-            "rot": np.degrees(r) * 60,
-        }
-    )
-
-
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--fixes", type=int, default=3000)
@@ -90,7 +69,9 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     from pine.deploy.frame import FrameSpec
     from pine.deploy.onnx_export import OnnxForces, export_onnx
+    from pine.deploy.soak import synthetic_log
     from pine.deploy.streaming import StreamingEstimator
+    from pine.deploy.writers import EstimateWriter
     from pine.voyage.nmea import NmeaAssembler, log_to_nmea
 
     model, table = build_model()
@@ -115,7 +96,7 @@ def main() -> None:
         )
         for f in fixes[:50]:  # warm-up
             est.push_fix(f)
-        est.stats.step_s.clear()
+        est.stats.step.clear()
         t0 = time.perf_counter()
         for f in fixes[50:]:
             est.push_fix(f)
@@ -124,6 +105,30 @@ def main() -> None:
         print(
             f"   {backend:>5}: model step median {s['step_ms_median'] * 1e3:7.1f} us, p99 {s['step_ms_p99'] * 1e3:7.1f} us, max {s['step_ms_max'] * 1e3:7.1f} us "
             f"| fix -> estimate (frame + step) {loop / (len(fixes) - 50) * 1e6:7.1f} us  (target < 1000 us)"
+        )
+
+    print(
+        "\n   end to end, each NMEA line in -> its estimate written and flushed to a file (the stream of pine estimate):"
+    )
+    for backend in ("onnx", "torch"):
+        with tempfile.TemporaryDirectory() as tmp, EstimateWriter("csv", Path(tmp) / "e.csv") as writer:
+            est = StreamingEstimator(
+                model,
+                FrameSpec(origin="first"),
+                dt=1.0,
+                backend=backend,
+                onnx_path=str(onnx_path),
+                on_estimate=writer.write,
+            )
+            for _ in est.estimates(lines[:150], NmeaAssembler()):  # warm-up
+                pass
+            est.stats.latency.clear()
+            for _ in est.estimates(lines[150:], NmeaAssembler()):
+                pass
+        s = est.stats.summary()
+        print(
+            f"   {backend:>5}: line -> estimate flushed p50 {s['latency_ms_median'] * 1e3:7.1f} us, p99 {s['latency_ms_p99'] * 1e3:7.1f} us, "
+            f"max {s['latency_ms_max'] * 1e3:7.1f} us over {est.stats.latency.n} estimates  (target p99 < 5000 us)"
         )
 
     print(f"\n2. batch prediction, {args.batch:,} samples in chunks of {args.chunk:,}:")
