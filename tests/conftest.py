@@ -128,25 +128,17 @@ def fresh_mlflow(template: Path, directory: Path) -> str:
     return f"sqlite:///{dest}"
 
 
-@pytest.fixture(scope="session")
-def stream_model(tmp_path_factory):
-    """A real 1 Hz PINE with a one-sample history window (``experiment=sim_recommended``: nondim inputs,
-    body-frame accelerations, linear), fitted briefly on a KASS-proxy 10/10 zigzag sampled at 1 s, saved with
-    the deploy.json an export writes (frame origin first, dt 1 s): the model of the stream, fuzz and soak tests.
-    Its history window makes the warm-up and time rules matter."""
-    import json
-
+def fit_small_pine(overrides: list[str], epochs: int, val_every: int):
+    """A real PINE(L_p) of ``pine simulation-study``'s config with ``overrides``, fitted for ``epochs`` on the
+    training maneuver (75/25 chronological split), no MLflow: (model, table, composed config)."""
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
     from pine.data import chronological_split
-    from pine.deploy.frame import FrameSpec
     from pine.model import fit_pine
     from pine.simulator import simulate_dataset
 
-    cfg = compose_config(
-        "simulation", ["experiment=sim_recommended", "train_maneuver.duration=600", "simulator.dt=1.0"]
-    )
+    cfg = compose_config("simulation", overrides)
     ship = instantiate(cfg.ship)
     table, _, _, _ = simulate_dataset(
         ship, instantiate(cfg.train_maneuver), instantiate(cfg.sensors), OmegaConf.to_container(cfg.simulator)
@@ -158,12 +150,28 @@ def stream_model(tmp_path_factory):
         ship,
         cfg.model,
         {"lambda_d": 0.0, "lambda_p": 1.0},
-        {"epochs": 200, "val_every": 100},
+        {"epochs": epochs, "val_every": val_every},
         cfg.physics,
         log_to_mlflow=False,
     )
+    return fit.model, table, cfg
+
+
+@pytest.fixture(scope="session")
+def stream_model(tmp_path_factory):
+    """A real 1 Hz PINE with a one-sample history window (``experiment=sim_recommended``: nondim inputs,
+    body-frame accelerations, linear), fitted briefly on a KASS-proxy 10/10 zigzag sampled at 1 s, saved with
+    the deploy.json an export writes (frame origin first, dt 1 s): the model of the stream, fuzz and soak tests.
+    Its history window makes the warm-up and time rules matter."""
+    import json
+
+    from pine.deploy.frame import FrameSpec
+
+    model, table, _ = fit_small_pine(
+        ["experiment=sim_recommended", "train_maneuver.duration=600", "simulator.dt=1.0"], 200, 100
+    )
     d = tmp_path_factory.mktemp("stream_model") / "pine_model"
-    fit.model.save(d)
-    deploy = {"frame": FrameSpec(origin="first").to_dict(), "dt": 1.0, "ship": fit.model.ship}
+    model.save(d)
+    deploy = {"frame": FrameSpec(origin="first").to_dict(), "dt": 1.0, "ship": model.ship}
     (d / "deploy.json").write_text(json.dumps(deploy))
-    return {"model": fit.model, "dir": d, "deploy": deploy, "table": table}
+    return {"model": model, "dir": d, "deploy": deploy, "table": table}

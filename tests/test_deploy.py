@@ -18,6 +18,7 @@ import pandas as pd
 import pytest
 
 from conftest import compose_config as _compose
+from conftest import fit_small_pine
 from pine.schema import KNOT
 from pine.voyage.nmea import NmeaAssembler, log_to_nmea, with_checksum
 from test_nmea import issue10_expected, issue10_lines
@@ -28,36 +29,16 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """A real PINE(L_p) for the KASS-proxy: 600 s 10/10 zigzag at 0.2 s, 600 epochs; saved to a model dir."""
-    from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    from pine.data import chronological_split
-    from pine.model import fit_pine
-    from pine.simulator import simulate_dataset
-
-    cfg = _compose("simulation", ["train_maneuver.duration=600", "simulator.dt=0.2"])
-    ship = instantiate(cfg.ship)
-    table, meta, _, _ = simulate_dataset(
-        ship, instantiate(cfg.train_maneuver), instantiate(cfg.sensors), OmegaConf.to_container(cfg.simulator)
-    )
-    train, val = chronological_split(table, 0.75)
-    fit = fit_pine(
-        train,
-        val,
-        ship,
-        cfg.model,
-        {"lambda_d": 0.0, "lambda_p": 1.0},
-        {"epochs": 600, "val_every": 300},
-        cfg.physics,
-        log_to_mlflow=False,
-    )
+    model, table, cfg = fit_small_pine(["train_maneuver.duration=600", "simulator.dt=0.2"], 600, 300)
     d = tmp_path_factory.mktemp("model")
-    fit.model.save(d / "models" / "pine_lp")
+    model.save(d / "models" / "pine_lp")
     (d / ".hydra").mkdir()
     OmegaConf.save(
         cfg, d / ".hydra" / "config.yaml"
     )  # the run dir layout of a stage (Hydra writes this file)
-    return {"model": fit.model, "dir": d / "models" / "pine_lp", "table": table}
+    return {"model": model, "dir": d / "models" / "pine_lp", "table": table}
 
 
 @pytest.fixture(scope="module")
@@ -445,9 +426,11 @@ def test_finetune_beats_equal_budget_scratch(exported, tmp_path):
     mv = mlflow.MlflowClient().get_model_version_by_alias("pine-kvlcc2", "champion")
     assert mv.tags["pine.base_model"] == "models:/pine-kass@champion"
     loaded = mlflow.pyfunc.load_model("models:/pine-kvlcc2@champion")
-    assert loaded.predict(
+    got = loaded.predict(
         pd.DataFrame({"u": [7.9], "v": [0.1], "r": [0.001], "x": [0.0], "y": [0.0], "psi": [0.0]})
-    ).shape == (1, 3)
+    )
+    assert list(got.columns) == ["row", "X", "Y", "N"] and len(got) == 1  # 'row': the input row (issue 12)
+    assert np.isfinite(got[["X", "Y", "N"]].to_numpy()).all()
     assert metrics["finetune/test/nrmse_mean"] == saved["finetune/test/nrmse_mean"]
 
 
@@ -470,6 +453,7 @@ def test_cli_stdin_answers_each_fix_before_the_next_arrives(trained, voyage_log)
             "log_run=false",
             "backend=onnx",
             "dt=1.0",
+            "check.on_mismatch=off",  # a 0.2 s simulation model on a 1 Hz log: the flushing only
             f"hydra.run.dir={trained['dir'].parent.parent / 'cli'}",
         ],
         stdin=subprocess.PIPE,
@@ -492,7 +476,9 @@ def test_cli_stdin_answers_each_fix_before_the_next_arrives(trained, voyage_log)
             while True:  # the estimate of this fix comes back before the next fix is sent
                 ready, _, _ = select.select([proc.stdout], [], [], 1.0)
                 if ready:
-                    got.append(json.loads(proc.stdout.readline()))
+                    answer = proc.stdout.readline()
+                    assert answer, proc.stderr.read()  # EOF: the stage ended; its message says why
+                    got.append(json.loads(answer))
                     break
                 assert proc.poll() is None, proc.stderr.read()
                 assert time.monotonic() < deadline, "no estimate within 60 s"

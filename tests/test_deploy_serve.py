@@ -20,6 +20,7 @@ import pytest
 from conftest import compose_config as _compose
 from conftest import tiny_study
 from pine.deploy.serve import free_port
+from test_deploy import VOYAGE
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = tiny_study(figures="false", **{"simulator.dt": 0.5})
@@ -164,17 +165,7 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
         got, want = _finite_predictions(answer), model.predict(states)
         for f in "XYN":
             np.testing.assert_allclose(got[f].to_numpy(), want[f], rtol=1e-6)
-        voyage = pd.DataFrame(
-            {
-                "time": [1.7e9, 1.7e9 + 1, 1.7e9 + 2],
-                "lat": [37.3, 37.30005, 37.3001],
-                "lon": [126.4, 126.40003, 126.40006],
-                "sog": [15.0, 15.1, 15.1],
-                "cog": [25.0, 25.5, 26.0],
-                "hdg": [24.0, 24.2, 24.6],
-                "rot": [12.0, 18.0, 24.0],
-            }
-        )
+        voyage = pd.DataFrame(VOYAGE)
         code, answer = post(url, invocation(voyage))
         got_v = _finite_predictions(answer)
         want_v = model.predict(states_from_log(voyage, FrameSpec.from_dict(info["frame"])))
