@@ -8,7 +8,7 @@ in MB per hour of log (slope over the last two thirds of the run). Targets: late
 Model: a real 1 Hz PINE with a one-sample history window (the linear body-frame recipe of sim_recommended),
 fitted briefly on a KASS-proxy 10/10 zigzag sampled at 1 s (the weights do not change the cost).
 Usage: python benchmarks/bench_soak.py [--seconds 240] [--speed 50] [--backend onnx|torch]
-(240 s at 50x = 3.3 h of log; ``make test`` runs the 50 s version as tests/test_deploy_soak.py)
+(240 s at 50x = 3.3 h of log; ``make test`` runs a 30 s version as tests/test_deploy_soak.py)
 """
 
 from __future__ import annotations

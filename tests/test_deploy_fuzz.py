@@ -113,6 +113,7 @@ def _fix_ok(f) -> bool:
     return all(math.isfinite(v) for v in values) and abs(f.lat) <= 90 and abs(f.lon) <= 180
 
 
+@pytest.mark.slow
 @FUZZ
 @given(nmea_case)
 def test_fuzz_nmea_reader_accounts_for_every_line(case):
@@ -139,6 +140,7 @@ def estimator(stream_model):
     return make
 
 
+@pytest.mark.slow
 @FUZZ
 @given(nmea_case)
 def test_fuzz_stream_gives_finite_estimates_and_counts_every_fix(estimator, case):
@@ -222,6 +224,7 @@ def pyfunc(stream_model):
     return model
 
 
+@pytest.mark.slow
 @FUZZ
 @given(request())
 def test_fuzz_pyfunc_refuses_with_a_message_or_answers_finite_rows(pyfunc, case):

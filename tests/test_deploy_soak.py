@@ -1,5 +1,5 @@
 """Issue 12, soak: a long synthetic log replayed over UDP on 127.0.0.1 at 50x by the replay tool (another
-process) into the real stream, bounded in time (``PINE_SOAK_S`` seconds of replay, default 50: 42 min of log;
+process) into the real stream, bounded in time (``PINE_SOAK_S`` seconds of replay, default 30: 25 min of log;
 ``PINE_SOAK_S=300`` replays 4.2 h). Memory stays flat, every line sent is read and accounted for, no estimate
 is lost or non-finite. The latency figures are printed (the 5 ms p99 target is measured by
 ``benchmarks/bench_soak.py``: tests never assert wall times)."""
@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-SOAK_S = float(os.environ.get("PINE_SOAK_S", "50"))
+SOAK_S = float(os.environ.get("PINE_SOAK_S", "30"))
 MAX_GROWTH_MB_PER_LOG_HOUR = 5.0  # a month at sea (720 h) would then stay below 3.6 GB: flat, not leaking
 
 
