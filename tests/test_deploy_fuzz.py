@@ -149,7 +149,7 @@ def test_fuzz_stream_gives_finite_estimates_and_counts_every_fix(estimator, case
     est = estimator()
     out = list(est.estimates(lines, asm))
     s = est.stats.summary()
-    assert np.isfinite(np.array(out, dtype=float).reshape(-1, 4)).all()
+    assert np.isfinite(np.array(out, dtype=float).ravel()).all()  # t, X, Y, N and the std of each
     assert s["estimates"] == len(out) and s["fixes"] == asm.report()["fixes"]
     dropped = sum(v for k, v in s.items() if k.startswith("invalid_")) + s["time_repeat"] + s["time_back"]
     assert s["fixes"] == s["fixes_used"] + dropped

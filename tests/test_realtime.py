@@ -168,10 +168,13 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
         np.testing.assert_allclose(std, batch[f + STD][: len(std)], rtol=0.05)
     # the served model's response (pyfunc, voyage schema): the same estimates, each with its std beside it
     served = predict_frame(model, {"frame": FrameSpec(origin="first").to_dict()}, log)
-    assert list(served.columns) == [*FORCES, *(f + STD for f in FORCES)]
-    ok = np.isfinite(batch["X"])
+    assert list(served.columns) == ["row", *FORCES, *(f + STD for f in FORCES)]
+    rows = served["row"].to_numpy()
+    assert len(rows) == np.isfinite(batch["X"]).sum()
+    assert served.attrs["dropped"].get("lag", 0) == model.spec.k_lag  # the last rows wait for their future
     for f in FORCES:
-        assert r2_score(batch[f][ok], served[f].to_numpy()[ok]) > 0.9999, f
+        assert r2_score(batch[f][rows], served[f].to_numpy()) > 0.9999, f
+        assert np.isfinite(served[f + STD]).all()
 
 
 def test_window_model_config_errors(study):
