@@ -43,6 +43,23 @@ def states_figure(tables: Mapping[str, object], title: str = "") -> plt.Figure:
     return fig
 
 
+# One style per method, so that none hides another: distinct colours and dash patterns, the earlier (wider) line
+# drawn below the later (narrower) one, so two estimates that agree show as a dashed line on a solid one.
+STYLES = (
+    {"color": "tab:blue", "ls": "-", "lw": 2.2},
+    {"color": "tab:orange", "ls": (0, (6, 2)), "lw": 1.7},
+    {"color": "tab:green", "ls": (0, (2, 1.5)), "lw": 1.4},
+    {"color": "tab:red", "ls": (0, (5, 1.5, 1, 1.5)), "lw": 1.2},
+    {"color": "tab:purple", "ls": (0, (1, 1)), "lw": 1.1},
+    {"color": "tab:brown", "ls": (0, (8, 2, 1, 2, 1, 2)), "lw": 1.0},
+)
+
+
+def style(i: int) -> dict:
+    """The line style of the i-th method of a figure (cycles after len(STYLES))."""
+    return STYLES[i % len(STYLES)]
+
+
 def forces_figure(
     t,
     truth: Mapping[str, np.ndarray] | None,
@@ -50,20 +67,37 @@ def forces_figure(
     title: str = "",
     t_label: str = "t [s]",
 ) -> plt.Figure:
-    """Fig. 4/6/9 style: X, Y, N of each method (and the truth when known) against time."""
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    for ax, f in zip(axes, FORCES):
+    """Fig. 4/6/9 style: X, Y, N of each method (and the truth when known) against time; with a truth, a second
+    column shows each method's error (estimate - truth), where estimates that agree with the truth still differ."""
+    cols = 2 if truth is not None else 1
+    fig, axes = plt.subplots(3, cols, figsize=(9 + 5 * (cols - 1), 7.5), sharex=True, squeeze=False)
+    for row, f in enumerate(FORCES):
+        ax = axes[row, 0]
+        scale = FORCE_SCALE[f]
         if truth is not None:
-            ax.plot(t, np.asarray(truth[f]) * FORCE_SCALE[f], "k-", lw=1.6, label="truth")
-        for name, est in estimates.items():
-            ax.plot(t, np.asarray(est[f]) * FORCE_SCALE[f], lw=0.9, label=name)
+            ax.plot(t, np.asarray(truth[f]) * scale, color="0.55", lw=3.2, alpha=0.6, label="truth")
+        for i, (name, est) in enumerate(estimates.items()):
+            ax.plot(t, np.asarray(est[f]) * scale, label=name, **style(i))
+            if truth is not None:
+                err = (np.asarray(est[f]) - np.asarray(truth[f])) * scale
+                axes[row, 1].plot(t, err, label=name, **style(i))
         ax.set_ylabel(FORCE_LABELS[f])
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel(t_label)
+        if truth is not None:
+            axes[row, 1].axhline(0.0, color="0.55", lw=1)
+            axes[row, 1].set_ylabel(f"error {FORCE_LABELS[f]}")
+            axes[row, 1].grid(alpha=0.3)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    if truth is not None:
+        axes[0, 1].set_title("estimate - truth", fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel(t_label)
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+MARKERS = ("o", "s", "^", "v", "D", "x")
 
 
 def parity_figure(
@@ -73,8 +107,16 @@ def parity_figure(
     fig, axes = plt.subplots(1, 3, figsize=(12, 4))
     for ax, f in zip(axes, FORCES):
         tv = np.asarray(truth[f]) * FORCE_SCALE[f]
-        for name, est in estimates.items():
-            ax.plot(tv, np.asarray(est[f]) * FORCE_SCALE[f], ".", ms=1.5, alpha=0.5, label=name)
+        for i, (name, est) in enumerate(estimates.items()):
+            ax.plot(
+                tv,
+                np.asarray(est[f]) * FORCE_SCALE[f],
+                MARKERS[i % len(MARKERS)],
+                color=style(i)["color"],
+                ms=2.5 - 0.3 * i,
+                alpha=0.5,
+                label=name,
+            )
         lo, hi = float(tv.min()), float(tv.max())
         ax.plot([lo, hi], [lo, hi], "k--", lw=1)
         ax.set_xlabel(f"true {FORCE_LABELS[f]}")
@@ -93,12 +135,13 @@ def loss_figure(
 ) -> plt.Figure:
     """Fig. 5/8 style: loss curves per configuration (log scale). ``histories[name][key] = [(epoch, value), ...]``."""
     fig, ax = plt.subplots(figsize=(7, 4))
-    for name, hist in histories.items():
-        for key in keys:
+    for i, (name, hist) in enumerate(histories.items()):
+        for j, key in enumerate(keys):
             pts = hist.get(key)
             if pts:
                 e, v = zip(*pts)
-                ax.semilogy(e, v, lw=1, label=f"{name} {key}")
+                line = style(i) | {"ls": ("-", "--", ":")[j % 3]}  # colour = configuration, dash = key
+                ax.semilogy(e, v, label=f"{name} {key}", **line)
     ax.set_xlabel("epoch")
     ax.set_ylabel("loss (normalised units)")
     ax.grid(alpha=0.3, which="both")
