@@ -51,8 +51,9 @@ def resolve_tracking(cfg: Mapping | None) -> tuple[str, str]:
     return uri, artifact_root
 
 
-def configure(cfg: Mapping | None, experiment: str) -> str:
-    """Point MLflow at the store and select (creating if needed) ``experiment``. Returns its id."""
+def configure(cfg: Mapping | None, experiment: str, stage: str | None = None) -> str:
+    """Point MLflow at the store and select (creating if needed) ``experiment``, described after ``stage``
+    (default: the experiment's name without ``pine-``) when it has no description yet. Returns its id."""
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
     import mlflow
 
@@ -75,8 +76,24 @@ def configure(cfg: Mapping | None, experiment: str) -> str:
             exp_id = found.experiment_id
     else:
         exp_id = found.experiment_id
+    if found is None or "mlflow.note.content" not in found.tags:
+        mlflow.MlflowClient().set_experiment_tag(
+            exp_id, "mlflow.note.content", describe(stage or experiment.removeprefix("pine-"))
+        )
     mlflow.set_experiment(experiment_id=exp_id)
     return exp_id
+
+
+def describe(stage: str) -> str:
+    """The description of a stage's experiment: what its runs are, from the stage table."""
+    from pine.runtime import stage_named
+
+    found = stage_named(stage)
+    what = f"`pine {found.name}`: {found.help}." if found else f"runs of {stage}."
+    return (
+        f"{what} Each run holds its config (params; the whole resolved config as config.yaml), metrics.json and "
+        "figures; a sweep (`-m`) is one parent run with a job per override set, named by its overrides."
+    )
 
 
 def flatten(node: Any, prefix: str = "") -> dict[str, Any]:
@@ -95,20 +112,135 @@ def flatten(node: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
+# Hydra's instantiation keys: how an object is built, not what a user compares
+INTERNAL_KEYS = frozenset({"_target_", "_convert_", "_partial_", "_recursive_", "_args_"})
+# nodes that are not compared as params: where runs are stored, and the compare cases (their own runs)
+UNLOGGED = ("tracking", "compare", "hydra")
+
+
+def canonical(value: Any) -> str:
+    """The one string form of a param value, so a search for it finds every run that has it: integral numbers
+    without a decimal point (1, 1.0 and 1e0 are all "1"), other floats as Python's shortest repr ("0.1"),
+    booleans and None as YAML writes them ("true", "null"), lists as [a, b]."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isfinite(value) and value == int(value) and abs(value) < 1e15:
+            return str(int(value))
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(canonical(v) for v in value) + "]"
+    return str(value)
+
+
+def params_of(node: Any, prefix: str = "") -> dict[str, str]:
+    """A config node (plain mapping) as MLflow params: flattened ``prefix.a.b`` keys, canonical values (cut to
+    MLflow's 6000 characters); Hydra's instantiation keys and unset (None) values left out."""
+    return {
+        k: canonical(v)[:6000]
+        for k, v in flatten(node, prefix).items()
+        if k.rsplit(".", 1)[-1] not in INTERNAL_KEYS and v is not None
+    }
+
+
+def config_hash(node: Any) -> str:
+    """A short stable hash of a config node (the ship's coefficients: runs on the same ship share it)."""
+    import hashlib
+
+    return hashlib.sha256(json.dumps(node, sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
 def config_params(cfg) -> dict[str, str]:
-    """The resolved config as MLflow params (values stringified and cut to MLflow's 6000-char limit)."""
+    """The params a user compares across runs of a stage: the resolved config flattened (:func:`params_of`), the
+    ship by ``ship.name`` and ``ship.hash`` (its 40-odd coefficients live in the config artifact), without the
+    tracking and compare nodes; ``compare`` as the names of its cases."""
     from omegaconf import OmegaConf
 
     container = (
         OmegaConf.to_container(cfg, resolve=True)
         if not isinstance(cfg, Mapping) or hasattr(cfg, "_metadata")
-        else cfg
+        else dict(cfg)
     )
-    return {k: str(v)[:6000] for k, v in flatten(container).items()}
+    out = params_of({k: v for k, v in container.items() if k not in UNLOGGED and k != "ship"})
+    ship = container.get("ship")
+    if isinstance(ship, Mapping):
+        out["ship.name"] = canonical(ship.get("name"))
+        out["ship.hash"] = config_hash(ship)
+    if container.get("compare"):
+        out["compare"] = ", ".join(container["compare"])
+    return out
+
+
+def log_config(cfg, limit: bool = True) -> None:
+    """The config on the active run: :func:`config_params` as params and the whole resolved config as the
+    artifact ``config.yaml`` (the values the params leave out, the ship's coefficients among them)."""
+    import mlflow
+    from omegaconf import OmegaConf
+
+    mlflow.log_params(config_params(cfg))
+    if hasattr(cfg, "_metadata"):
+        mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
+
+
+def _job_overrides() -> list[str] | None:
+    """The overrides of this Hydra job (None outside Hydra)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return list(HydraConfig.get().overrides.task)
+    except Exception:
+        return None
+
+
+# keys that say where a run goes, not what it computes: left out of run names
+_PLACE_KEYS = ("tracking.", "hydra.", "figures", "log_models", "workers")
+
+
+def run_label(default: str) -> str:
+    """A run name that says what differs: a sweep job is named by the overrides its sweep varies (those given as
+    a list on the command line, e.g. ``loss.lambda_d=0``); a run with overrides by ``default`` and them; else
+    ``default``."""
+    import sys
+
+    overrides = _job_overrides()
+    if not overrides:
+        return default
+    keys = lambda o: o.split("=", 1)[0].lstrip("+~")  # noqa: E731
+    swept = {keys(a) for a in sys.argv[1:] if "=" in a and ("," in a.split("=", 1)[1] or "(" in a)}
+    chosen = [o for o in overrides if keys(o) in swept]
+    if chosen:
+        return " ".join(chosen)
+    shown = [o for o in overrides if not keys(o).startswith(_PLACE_KEYS)]
+    return " ".join([default, *shown]) if shown else default
+
+
+def ui_command(cfg: Mapping | None) -> str:
+    """The ``mlflow ui`` command line for this store (with its artifact root, which the UI needs to show figures)."""
+    uri, artifact_root = resolve_tracking(cfg)
+    if not uri.startswith("sqlite:///") and not uri.startswith("file:"):
+        return f"open {uri} in a browser"
+    extra = f" --default-artifact-root {artifact_root}" if artifact_root else ""
+    return f"mlflow ui --backend-store-uri {uri}{extra} --host 127.0.0.1 --port 5000"
+
+
+def _sweep_overrides() -> dict[str, str]:
+    """The overrides a sweep varies, from the command line: {key: "0,1"}."""
+    import sys
+
+    return {
+        a.split("=", 1)[0].lstrip("+~"): a.split("=", 1)[1]
+        for a in sys.argv[1:]
+        if "=" in a and ("," in a.split("=", 1)[1] or "(" in a)
+    }
 
 
 def _sweep_parent(experiment_id: str, stage: str) -> str | None:
-    """In a Hydra multirun, the id of the sweep's parent run (created by the first job)."""
+    """In a Hydra multirun, the id of the sweep's parent run (created by the first job, with the swept
+    overrides as params ``sweep.<key>``; its jobs fill in the summary, :func:`finish_job`)."""
     try:
         from hydra.core.hydra_config import HydraConfig
         from hydra.types import RunMode
@@ -129,13 +261,69 @@ def _sweep_parent(experiment_id: str, stage: str) -> str | None:
     )
     if found:
         return found[0].info.run_id
-    parent = mlflow.MlflowClient().create_run(
+    client = mlflow.MlflowClient()
+    swept = _sweep_overrides()
+    parent = client.create_run(
         experiment_id,
-        run_name=f"{stage}-sweep",
-        tags={SWEEP_TAG: sweep_dir, "pine.role": "sweep", "pine.stage": stage},
+        run_name=f"{stage}-sweep " + " ".join(f"{k}={v}" for k, v in swept.items()),
+        tags={
+            SWEEP_TAG: sweep_dir,
+            "pine.role": "sweep",
+            "pine.stage": stage,
+            "mlflow.note.content": f"`pine {stage} -m` over "
+            + ", ".join(f"{k} in {{{v}}}" for k, v in swept.items()),
+        },
     )
-    mlflow.MlflowClient().set_terminated(parent.info.run_id, "FINISHED")
+    for key, value in swept.items():
+        client.log_param(parent.info.run_id, f"sweep.{key}", value)
     return parent.info.run_id
+
+
+def finish_job(metrics: Mapping[str, Any], headline: tuple[str, ...]) -> None:
+    """At the end of a sweep job: its ``headline`` metrics on its own run (already logged with the rest), and the
+    sweep parent's summary: ``sweep_summary.csv`` (one row per finished job: its name, its overrides' params,
+    the headline metrics), the best job by the first headline metric (tags ``pine.best_job``,
+    ``pine.best_run_id``, metrics ``best/<name>``), and the parent's end time = this job's, so its duration is
+    the sweep's. Outside a sweep it does nothing."""
+    import mlflow
+
+    run = mlflow.active_run()
+    if run is None:
+        return
+    client = mlflow.MlflowClient()
+    parent_id = client.get_run(run.info.run_id).data.tags.get("mlflow.parentRunId")
+    if not parent_id:
+        return
+    parent = client.get_run(parent_id)
+    if parent.data.tags.get("pine.role") != "sweep":
+        return
+    import pandas as pd
+
+    jobs = client.search_runs(
+        [run.info.experiment_id], filter_string=f"tags.`mlflow.parentRunId` = '{parent_id}'", max_results=1000
+    )
+    swept = [k.removeprefix("sweep.") for k in parent.data.params]
+    rows = []
+    for job in jobs:
+        m = dict(job.data.metrics) if job.info.run_id != run.info.run_id else dict(metrics)
+        if job.info.run_id != run.info.run_id and job.info.status != "FINISHED":
+            continue
+        rows.append(
+            {"job": job.info.run_name, "run_id": job.info.run_id}
+            | {k: job.data.params.get(k) for k in swept}
+            | {k: m.get(k) for k in headline}
+        )
+    table = pd.DataFrame(rows)
+    key = headline[0]
+    ranked = table.dropna(subset=[key]).sort_values(key, ascending=False)
+    client.log_text(parent_id, table.to_csv(index=False), "sweep_summary.csv")
+    if len(ranked):
+        best = ranked.iloc[0]
+        client.set_tag(parent_id, "pine.best_job", str(best["job"]))
+        client.set_tag(parent_id, "pine.best_run_id", str(best["run_id"]))
+        log_metrics({f"best/{k}": best[k] for k in headline if pd.notna(best[k])}, run_id=parent_id)
+    client.log_metric(parent_id, "sweep/jobs_finished", len(rows))
+    client.set_terminated(parent_id, "FINISHED")
 
 
 @contextlib.contextmanager
@@ -147,14 +335,14 @@ def stage_run(
     import mlflow
 
     experiment = cfg.tracking.experiment or f"pine-{stage}"
-    exp_id = configure(cfg.tracking, experiment)
+    exp_id = configure(cfg.tracking, experiment, stage)
     parent = _sweep_parent(exp_id, stage)
     run = mlflow.start_run(
         run_name=run_name or stage, parent_run_id=parent, tags={"pine.stage": stage, **(tags or {})}
     )
     status = "FAILED"
     try:
-        mlflow.log_params(config_params(cfg))
+        log_config(cfg)
         yield run
         status = "FINISHED"
     finally:
@@ -174,15 +362,23 @@ def close_runs(status: str = "FINISHED") -> None:
         mlflow.end_run(status=status)
 
 
-def log_metrics(metrics: Mapping[str, float], step: int | None = None) -> None:
-    """Log finite numeric metrics to the active run (non-finite values are skipped, MLflow rejects NaN)."""
+def shown(value: float) -> float:
+    """A metric as the UI should show it: 5 significant digits (metrics.json keeps the full value)."""
+    return float(f"{value:.5g}")
+
+
+def log_metrics(metrics: Mapping[str, float], step: int | None = None, run_id: str | None = None) -> None:
+    """Log finite numeric metrics to the active run, or to ``run_id`` (non-finite values are skipped, MLflow
+    rejects NaN), rounded to 5 significant digits (:func:`shown`)."""
     import mlflow
 
     clean = {
-        k: float(v) for k, v in metrics.items() if isinstance(v, (int, float)) and math.isfinite(float(v))
+        k: shown(float(v))
+        for k, v in metrics.items()
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
     }
     if clean:
-        mlflow.log_metrics(clean, step=step)
+        mlflow.log_metrics(clean, step=step, run_id=run_id)
 
 
 def write_metrics_json(metrics: Mapping[str, Any], run_dir: str | Path, log_to_mlflow: bool = True) -> Path:
