@@ -62,7 +62,7 @@ def latest_stage_run(stage: str, experiment: str | None = None):
         max_results=50,
     )
     for run in runs:
-        if run.data.tags.get("pine.role") in ("ekf", "sweep"):
+        if run.data.tags.get("pine.role") in ("ekf", "sweep", "case"):
             continue
         if run.data.tags.get("mlflow.parentRunId") and run.data.tags.get("pine.role") == "training":
             continue  # prefer the stage's top run; its nested training runs are searched from there
@@ -171,6 +171,31 @@ def _hydra_config(model_dir: Path) -> dict:
     return {}
 
 
+def _config_artifact(run_id: str) -> dict:
+    """The flattened ``config.yaml`` artifact of a stage run (the whole resolved config; the params hold only what
+    runs are compared by), or {} for a run logged before it existed."""
+    import mlflow
+    from omegaconf import OmegaConf
+
+    from pine.tracking import canonical, flatten
+
+    try:
+        text = mlflow.artifacts.load_text(f"runs:/{run_id}/config.yaml")
+    except Exception:  # an older run without the artifact: its params are the whole config
+        return {}
+    return {k: canonical(v) for k, v in flatten(OmegaConf.to_container(OmegaConf.create(text))).items()}
+
+
+def model_description(name: str, model, prov: Mapping) -> str:
+    """The registered model's description: what it estimates, for which ship, from which stage."""
+    ship = model.ship.get("label") or model.ship.get("name") or "a ship"
+    return (
+        f"PINE force estimator for {ship}: surge force X [N], sway force Y [N] and yaw moment N [N m] from the "
+        f"ship's states ({', '.join(model.feature_names)}). Trained by `pine {prov.get('stage') or 'simulation'}`; "
+        f"exported by `pine export` (pyfunc + ONNX). Use models:/{name}@champion with `pine estimate`."
+    )
+
+
 def source_config(prov: Mapping) -> dict:
     """The flattened config of the run that trained the model: its MLflow params, or for a path the Hydra
     config of the run dir above it."""
@@ -180,7 +205,7 @@ def source_config(prov: Mapping) -> dict:
         return {}
     client = _client()
     top = client.get_run(prov["stage_run_id"])
-    params = dict(top.data.params)
+    params = dict(top.data.params) | _config_artifact(prov["stage_run_id"])
     params.update(
         {f"tag.{k}": v for k, v in top.data.tags.items() if k.startswith("pine.")}
     )  # pine.crs, pine.r_source of a voyage run
@@ -270,8 +295,14 @@ def register_model(
     onnx_path: Path | None = None,
     tags: Mapping[str, str] | None = None,
     example: pd.DataFrame | None = None,
+    training_run_id: str | None = None,
+    description: str | None = None,
+    model_name: str = "model",
 ) -> dict:
     """Log ``model_dir`` as a pyfunc in the active MLflow run, register it as ``name`` and set ``alias``.
+
+    ``model_name`` names the logged model (the method, e.g. pine_lp_ld). The version's source run is ``training_run_id`` (the run that trained the model: the UI links the two both
+    ways) when given, else the active run; ``description`` goes on the registered model when it has none.
 
     Returns {"model_uri", "registered_uri", "name", "version", "alias", "alias_uri"}.
     """
@@ -290,13 +321,12 @@ def register_model(
     if onnx_path is not None:
         artifacts["onnx"] = str(onnx_path)
     info = mlflow.pyfunc.log_model(
-        name="model",
+        name=model_name,
         python_model=str(ENTRY),
         artifacts=artifacts,
         signature=signature,
         input_example=input_example,
         pip_requirements=pip_requirements(),
-        registered_model_name=name,
         metadata={
             "pine": {
                 "ship": model.ship,
@@ -307,10 +337,23 @@ def register_model(
         },
         tags=dict(tags or {}),
     )
-    version = str(info.registered_model_version)
     client = _client()
-    for key, value in (tags or {}).items():
-        client.set_model_version_tag(name, version, key, str(value))
+    try:
+        registered = client.get_registered_model(name)
+    except mlflow.exceptions.MlflowException:
+        registered = client.create_registered_model(name)
+    if description and not registered.description:
+        client.update_registered_model(name, description=description)
+    run_id = training_run_id or mlflow.active_run().info.run_id
+    mv = client.create_model_version(
+        name,
+        info.model_uri,
+        run_id=run_id,
+        tags={k: str(v) for k, v in (tags or {}).items()},
+        model_id=info.model_id,
+        description=f"trained by run {run_id}; exported by run {mlflow.active_run().info.run_id}",
+    )
+    version = str(mv.version)
     if alias:
         client.set_registered_model_alias(name, alias, version)
     return {

@@ -132,6 +132,9 @@ def run(cfg: DictConfig, out: Path) -> dict:
             config_text,
             onnx_path,
             tags={k: v for k, v in tags.items() if v},
+            training_run_id=prov.get("run_id") if prov.get("source") == "mlflow" else None,
+            description=registry.model_description(name, model, prov),
+            model_name=str(prov.get("model_key") or "model"),
         )
         metrics["registry/version"] = int(reg["version"])
         if cfg.verify:
