@@ -85,11 +85,14 @@ def test_every_group_option_composes(group, option):
 @pytest.mark.parametrize("experiment", _options("experiment"))
 def test_every_experiment_composes_and_only_overrides(experiment):
     stage = EXPERIMENT_STAGE.get(experiment, "simulation")
-    base = OmegaConf.to_container(compose_config(stage), resolve=False)
+    # the stage without an experiment (simulation's default experiment is sim_story)
+    base = OmegaConf.to_container(
+        compose_config(stage, ["~experiment"] if stage == "simulation" else []), resolve=False
+    )
     cfg = OmegaConf.to_container(compose_config(stage, [f"experiment={experiment}"]), resolve=False)
     added = {
-        k for k in _flat(cfg) if k not in _flat(base) and not k.startswith("smooth.")
-    }  # smooth: null -> set
+        k for k in _flat(cfg) if k not in _flat(base) and not k.startswith(("smooth.", "compare."))
+    }  # smooth: null -> set; compare: {} -> its cases
     assert not added, f"experiment/{experiment}.yaml adds keys the stage does not have: {added}"
 
 
@@ -184,7 +187,7 @@ def test_check_refuses_keys_added_past_the_schema_and_missing_values():
     with pytest.raises(ConfigError, match=r"trainer\.epoch: unknown key; did you mean trainer\.epochs\?"):
         check(cfg)
     with pytest.raises(ConfigError, match=r"smooth\.sigma_s: required"):
-        compose_config("simulation", ["smooth={rts_weight: 0.5}"])
+        compose_config("simulation", ["experiment=paper_sim", "smooth={rts_weight: 0.5}"])
 
 
 def test_library_functions_fill_partial_configs_from_the_schema():

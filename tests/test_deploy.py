@@ -35,7 +35,7 @@ def trained(tmp_path_factory):
     from pine.model import fit_pine
     from pine.simulator import simulate_dataset
 
-    cfg = _compose("simulation", ["train_maneuver.duration=600", "simulator.dt=0.2"])
+    cfg = _compose("simulation", ["experiment=paper_sim", "train_maneuver.duration=600", "simulator.dt=0.2"])
     ship = instantiate(cfg.ship)
     table, meta, _, _ = simulate_dataset(
         ship, instantiate(cfg.train_maneuver), instantiate(cfg.sensors), OmegaConf.to_container(cfg.simulator)

@@ -51,7 +51,9 @@ def test_simulation_run_to_served_model(tmp_path):
     from pine.stages import export, simulation
 
     uri = f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"
-    simulation.run(_compose("simulation", TINY + [f"tracking.uri={uri}"]), tmp_path / "sim")
+    simulation.run(
+        _compose("simulation", TINY + ["experiment=paper_sim", f"tracking.uri={uri}"]), tmp_path / "sim"
+    )
     result = export.run(
         _compose("export", ["source.stage=simulation", f"tracking.uri={uri}"]), tmp_path / "export"
     )

@@ -166,6 +166,7 @@ def test_auto_tune_in_pine_ekf_and_simulation(kass, compose):
     study = compose(
         "simulation",
         [
+            "experiment=paper_sim",
             "train_maneuver.duration=150",
             "test_maneuver.duration=100",
             "ekf.tune.mode=auto",

@@ -14,7 +14,13 @@ from conftest import CONF_DIR, fresh_mlflow
 from pine.search import grid_space, overrides_for, parse_space
 
 # Shrunk simulation stage: 100 s / 60 s zigzags (1000 / 600 samples), a few full-batch epochs.
-TINY_BASE = ["train_maneuver.duration=100", "test_maneuver.duration=60", "figures=false", "log_models=false"]
+TINY_BASE = [
+    "experiment=paper_sim",
+    "train_maneuver.duration=100",
+    "test_maneuver.duration=60",
+    "figures=false",
+    "log_models=false",
+]
 TINY_SPACE = (
     "[{name:layers,key:model.hidden_layers,grid:[1,2]},{name:neurons,key:model.width,grid:[3]},"
     "{name:activation,key:model.activation,grid:[tanh,relu]}]"
@@ -125,7 +131,7 @@ def test_trial_config_is_the_simulation_config_with_the_trial_overrides(compose,
         "lambda_p": 2.0,
     }
     tc = obj.trial_config(values)
-    reference = compose("simulation", [])
+    reference = compose("simulation", ["experiment=paper_sim"])
     assert (tc.model.hidden_layers, tc.model.width, tc.model.activation) == (4, 12, "sigmoid")
     assert (
         tc.trainer.optimizer.lr == pytest.approx(0.0031)

@@ -31,6 +31,7 @@ def test_ablation_multirun_nests_four_runs_under_one_sweep_parent(tmp_path, mlfl
             "-m",
             "loss.lambda_d=0,1",
             "sensors=ideal,realistic",
+            "experiment=paper_sim",
             *TINY,
             f"hydra.sweep.dir={sweep}",
             f"tracking.uri={mlflow_uri}",

@@ -20,12 +20,13 @@ def shared_store(tmp_path_factory):
 
 
 TINY = tiny_study(**{"simulator.dt": 0.5})
+PAPER = ["experiment=paper_sim"]  # the paper's configuration alone (the default is sim_story)
 
 
 def test_ablation_override_changes_only_lambda_d(compose):
     from omegaconf import OmegaConf
 
-    base = flatten(OmegaConf.to_container(compose("simulation"), resolve=False))
+    base = flatten(OmegaConf.to_container(compose("simulation", PAPER), resolve=False))
     abl = flatten(
         OmegaConf.to_container(compose("simulation", ["experiment=ablation_physics_only"]), resolve=False)
     )
@@ -46,7 +47,7 @@ def test_simulation_stage_writes_table3_products(compose, shared_store, tmp_path
     from pine.stages.simulation import run
 
     mlflow_uri, tracking_overrides = shared_store
-    cfg = compose("simulation", TINY + tracking_overrides)
+    cfg = compose("simulation", TINY + PAPER + tracking_overrides)
     out = tmp_path / "run"
     metrics = run(cfg, out)
     printed = capsys.readouterr().out
@@ -159,3 +160,59 @@ def test_simulation_from_contract_files_physics_only(compose, shared_store, tmp_
     assert metrics["pine_lp/test/X/r2"] == metrics["pine_lp_ld/test/X/r2"]
     pred = pd.read_parquet(tmp_path / "run" / "predictions_test.parquet")
     np.testing.assert_array_equal(pred["X_pine_lp"], pred["X_pine_lp_ld"])
+
+
+@pytest.mark.slow
+def test_the_default_tells_the_story_in_one_command(compose, shared_store, tmp_path, capsys):
+    """`pine simulation-study` without overrides (experiment=sim_story), shrunk: the realistic case with the
+    paper's configuration beside it, the ideal case with the paper's beside it, the paper's own Table 3; the
+    cases run in a worker process, inherit the command's overrides and nest under the job's MLflow run."""
+    import mlflow
+
+    from pine.model import PineModel
+    from pine.stages.simulation import run
+
+    cfg = compose(
+        "simulation",
+        tiny_study(100, 60, epochs=30, val_every=10, **{"simulator.dt": 0.5})
+        + [shared_store[1][0], "tracking.experiment=pine-simulation-story", "workers=1", "log_models=false"],
+    )
+    assert set(cfg.compare) == {"paper", "ideal", "paper_ideal"} and cfg.sensors.name == "realistic"
+    out = tmp_path / "run"
+    metrics = run(cfg, out)
+    printed = capsys.readouterr().out
+    assert (
+        "Table 3, sensors realistic" in printed
+        and "Table 3, ideal sensors (experiment=sim_recommended)" in printed
+    )
+    assert printed.count("paper cfg PINE(L_p+L_d)") == 2 and "EKF+RTS" in printed
+    assert "The paper's Table 3 as published" in printed and "0.9970 / 0.053" in printed
+    for key in (
+        "rts/test/X/r2",
+        "pine_lp/test/N/r2",
+        "paper/pine_lp_ld/test/X/r2",
+        "ideal/pine_lp/test/Y/r2",
+    ):
+        assert np.isfinite(metrics[key]), key
+    assert "paper/pine_lp/test/X/r2" not in metrics  # the reference column trains PINE(L_p+L_d) only
+    # each case is its own configuration, with the command's own overrides (30 epochs) kept
+    paper = PineModel.load(out / "paper" / "models" / "pine_lp_ld")
+    ideal = PineModel.load(out / "ideal" / "models" / "pine_lp_ld")
+    assert {"x", "y", "psi"} <= set(paper.feature_names) and "x" not in ideal.feature_names
+    assert paper.info["lambda_d"] == 1.0 and ideal.info["lambda_d"] == pytest.approx(0.1)
+    assert metrics["ideal/physics/test/X/r2"] > 0.999 > metrics["physics/test/X/r2"]  # ideal vs noisy states
+    assert (out / "fig6_test.png").exists() and (out / "fig6_ideal.png").exists()
+    mlflow.set_tracking_uri(shared_store[0])
+    exp = mlflow.get_experiment_by_name("pine-simulation-story")
+    runs = mlflow.search_runs([exp.experiment_id], output_format="list")
+    job = next(r for r in runs if "mlflow.parentRunId" not in r.data.tags)
+    kids = {r.info.run_name: r for r in runs if r.data.tags.get("mlflow.parentRunId") == job.info.run_id}
+    assert set(kids) == {"ekf", "pine_lp", "pine_lp_ld", "paper", "ideal", "paper_ideal"}
+    grandkids = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == kids["ideal"].info.run_id]
+    assert {r.info.run_name for r in grandkids} == {"ekf", "pine_lp", "pine_lp_ld"}
+    assert kids["ideal"].data.metrics["pine_lp_ld/test/X/r2"] == pytest.approx(
+        metrics["ideal/pine_lp_ld/test/X/r2"], abs=1e-4
+    )
+    assert "pine_lp_ld/test/X/r2" in job.data.metrics and "tables.txt" in {
+        a.path for a in mlflow.MlflowClient().list_artifacts(job.info.run_id)
+    }

@@ -32,8 +32,10 @@ class SearchConfig:
     stage_name: str | None = (
         "simulation-study"  # the stage that trains (for the printed `pine <stage>` usage)
     )
-    base_overrides: list[str] = field(  # fixed for every trial
-        default_factory=lambda: ["trainer.epochs=3000", "trainer.val_every=500"]
+    base_overrides: list[str] = (
+        field(  # fixed for every trial; the paper's configuration, not the default story
+            default_factory=lambda: ["experiment=paper_sim", "trainer.epochs=3000", "trainer.val_every=500"]
+        )
     )
     # cfg -> data, once per process (pine.voyage.prepare.prepare_voyage for a voyage base config)
     prepare: str = "pine.data.simulated.prepare_simulation"

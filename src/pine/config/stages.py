@@ -133,11 +133,29 @@ class _Study(_Training):
 
 
 @dataclass
+class CompareCase:
+    """One more study run by the same ``pine simulation-study`` command (``compare.<name>``): the stage config
+    composed with ``overrides``; what that changes against the stage's default config is applied to the
+    command's own config (pine.stages.simulation.compare_config)."""
+
+    overrides: list[str] = field(default_factory=list)  # e.g. [experiment=paper_sim]
+    # the printed table (and figure) it joins: main (the command's own study) or its own name (a new table)
+    table: str = "main"
+    methods: list[str] = field(default_factory=lambda: ["pine_lp", "pine_lp_ld"])  # PINE trainings it runs
+    label: str = ""  # column prefix in a joined table, e.g. "paper cfg" -> "paper cfg PINE(L_p+L_d)"
+    title: str = ""  # heading of the case's own table (table = its name)
+
+
+@dataclass
 class SimulationStage(_Study):
     """pine simulation-study: paper sec. 3 (simulate, EKF, PINE(L_p) and PINE(L_p+L_d), Table 3)."""
 
     figures: bool = True  # Fig. 4, 5, 6 and parity plots as MLflow artifacts (and PNGs in the run dir)
     log_models: bool = True  # each trained model logged to MLflow with a signature
+    # more studies in the same command, each a nested MLflow run and a table (experiment=sim_story sets three)
+    compare: dict[str, CompareCase] = field(default_factory=dict)
+    # processes that run the compare cases beside the command's own study (0: one after another, in process)
+    workers: int = 2
 
 
 @dataclass

@@ -77,14 +77,15 @@ def summarize(
     print(text, flush=True)
     (out / "search_table.md").write_text(text + "\n")
     header = f"best cell of Optuna study {study.study_name}: {label} = {float(best['value']):.6g} (trial {int(best['trial'])})\n"
-    best_yaml = R.best_config_yaml(best, params, scfg.epochs_key, epoch_col, header)
+    base = list(scfg.base_overrides)
+    best_yaml = R.best_config_yaml(best, params, scfg.epochs_key, epoch_col, header, base)
     best_cfg = R.write_best_config(out, best_yaml)
     override = experiment_override(
         str(scfg.base_config), out, best, params, scfg.epochs_key, epoch_col, conf_dir
     )
     usage = f"pine {scfg.stage_name or scfg.base_config} --config-dir {out.resolve()} {override}"
     best_cfg = R.write_best_config(
-        out, R.best_config_yaml(best, params, scfg.epochs_key, epoch_col, header + f"use: {usage}")
+        out, R.best_config_yaml(best, params, scfg.epochs_key, epoch_col, header + f"use: {usage}", base)
     )
     print(f"best configuration: {best_cfg}\n  {usage}", flush=True)
     metrics["search/best_config"] = str(best_cfg)

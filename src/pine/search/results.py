@@ -152,11 +152,14 @@ def best_config_yaml(
     epochs_key: str | None,
     epoch_column: str = "epochs",
     header: str = "",
+    base_overrides: Sequence[str] = (),
 ) -> str:
-    """An experiment file (``# @package _global_``) that sets the best cell's config keys."""
+    """An experiment file (``# @package _global_``) that sets the best cell's config keys, on top of the
+    experiment the trials were composed with (``experiment=<name>`` in ``base_overrides``, e.g. paper_sim)."""
     from omegaconf import OmegaConf
 
-    node = OmegaConf.create({})
+    base = [o.split("=", 1)[1] for o in base_overrides if o.lstrip("+").startswith("experiment=")]
+    node = OmegaConf.create({"defaults": [base[-1], "_self_"]} if base else {})
     for p in params:
         v = best[p.name]
         OmegaConf.update(node, p.key, v.item() if hasattr(v, "item") else v, force_add=True)

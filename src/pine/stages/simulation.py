@@ -1,6 +1,10 @@
 """Paper sec. 3 as one stage: simulate (or read) the 10/10 and 20/20 runs, EKF on both, train PINE(L_p) and
 PINE(L_p+L_d) on the 10/10 run (chronological 75/25), evaluate EKF and both PINEs on the 20/20 run.
 
+``compare`` (set by the default experiment, sim_story) adds more studies to the same command: each a config
+(:func:`compare_config`), run by :func:`study` in a worker process beside the command's own study, a nested MLflow
+run, and a column or table of the printout, which also quotes the paper's own Table 3 (:data:`PAPER_TABLE3`).
+
 The reusable halves live in the library: :func:`pine.data.simulated.prepare_simulation` (simulate or read,
 EKF, smoothing, labels, split; also used by ``pine finetune`` and ``pine search``, which prepares once and
 trains many times) and :func:`pine.model.train_model`; ``run(cfg, out)`` is the whole stage.
@@ -11,22 +15,35 @@ from __future__ import annotations
 import copy
 import logging
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, open_dict
 
 from pine import plots, tracking
-from pine.data import forces_of, write_dataset
+from pine.data import forces_of, has_forces, write_dataset
 from pine.data.simulated import SimulationData, prepare_simulation, truth_of
 from pine.metrics import force_metrics
 from pine.model import FitResult, PineModel, train_model
 from pine.runtime import plain
-from pine.schema import EKF, FORCES
+from pine.schema import EKF, FORCES, RTS
 
 log = logging.getLogger("pine.simulation")
 
 METHODS = {"ekf": "EKF", "pine_lp": "PINE(L_p)", "pine_lp_ld": "PINE(L_p+L_d)"}
+PINES = ("pine_lp", "pine_lp_ld")
+# columns of the printed tables and figures; ekf is the forward filter, rts the batch EKF + RTS smoother
+COLUMNS = {"ekf": "forward EKF", "rts": "EKF+RTS", "pine_lp": "PINE(L_p)", "pine_lp_ld": "PINE(L_p+L_d)"}
+
+# The paper's Table 3 (20/20 zigzag, KASS with its non-public coefficients, ideal simulated states), quoted for
+# comparison: method -> force -> (R^2, NRMSE).
+PAPER_TABLE3 = {
+    "ekf": {"X": (0.820, 0.423), "Y": (0.978, 0.147), "N": (0.990, 0.100)},
+    "pine_lp": {"X": (0.951, 0.220), "Y": (0.991, 0.095), "N": (0.994, 0.074)},
+    "pine_lp_ld": {"X": (0.997, 0.053), "Y": (0.997, 0.050), "N": (0.996, 0.062)},
+}
 
 
 def with_lambda_d(cfg: DictConfig, lambda_d: float) -> DictConfig:
@@ -35,23 +52,6 @@ def with_lambda_d(cfg: DictConfig, lambda_d: float) -> DictConfig:
     with open_dict(out):
         out.loss.lambda_d = float(lambda_d)
     return out
-
-
-def table3(metrics: dict, split: str = "test") -> str:
-    """Table 3 of the paper: R^2 and NRMSE per force (rows) and method (columns)."""
-    present = [m for m in METHODS if f"{m}/{split}/X/r2" in metrics]
-    head1 = "Force " + "".join(f"{METHODS[m]:^18}" for m in present)
-    head2 = "      " + "".join(f"{'R^2':>8}{'NRMSE':>9} " for _ in present)
-    rows = [head1, head2]
-    for f in FORCES:
-        rows.append(
-            f"{f:<6}"
-            + "".join(
-                f"{metrics[f'{m}/{split}/{f}/r2']:>8.4f}{metrics[f'{m}/{split}/{f}/nrmse']:>9.4f} "
-                for m in present
-            )
-        )
-    return "\n".join(rows)
 
 
 def _save_figure(fig, path: Path) -> None:
@@ -84,8 +84,9 @@ def _log_inputs(data: SimulationData) -> None:
             log.warning("could not log dataset %s as MLflow input: %s", name, exc)
 
 
-def log_model(model: PineModel, data: SimulationData, directory: Path) -> None:
-    """The saved model directory as artifacts, and the export module as an MLflow PyTorch model with a signature."""
+def log_model(model: PineModel, data: SimulationData, directory: Path, name: str = "model") -> None:
+    """The saved model directory as artifacts, and the export module as an MLflow PyTorch model with a signature,
+    named ``name`` (the method: the experiment's Models tab then tells PINE(L_p) from PINE(L_p+L_d))."""
     import mlflow
     from mlflow.models import infer_signature
 
@@ -102,7 +103,7 @@ def log_model(model: PineModel, data: SimulationData, directory: Path) -> None:
 
         mlflow.pytorch.log_model(
             model.export_module(),
-            name="model",
+            name=name,
             signature=signature,
             input_example=feats[:5],
             pip_requirements=[
@@ -111,25 +112,57 @@ def log_model(model: PineModel, data: SimulationData, directory: Path) -> None:
             ],
         )
     except TypeError:  # older MLflow: artifact_path instead of name
-        mlflow.pytorch.log_model(model.export_module(), artifact_path="model", signature=signature)
+        mlflow.pytorch.log_model(model.export_module(), artifact_path=name, signature=signature)
 
 
-def run(cfg: DictConfig, out: Path) -> dict:
-    """The whole stage. Writes metrics.json, predictions_test.parquet, models/<method>/ and figures into ``out``."""
+@dataclass
+class StudyResult:
+    """What one study returns to the command that prints the tables: its metrics (unprefixed), the test-run
+    predictions per method (``ekf``, ``rts`` when smoothed, the PINEs), the test run's time and truth, labels."""
+
+    name: str
+    metrics: dict
+    preds: dict[str, dict[str, np.ndarray]]
+    t: np.ndarray
+    truth: dict | None
+    source: str
+    sensors: str
+    run_id: str | None = None
+    histories: dict = field(default_factory=dict)  # label -> the training's loss history (Fig. 5)
+
+
+def _start(run_name: str, parent_id: str | None, tags: dict):
+    """A run nested under ``parent_id`` (the active run in this process, or one of another process)."""
+    import mlflow
+
+    return mlflow.start_run(
+        run_name=run_name, parent_run_id=parent_id, nested=mlflow.active_run() is not None, tags=tags
+    )
+
+
+def study(
+    cfg: DictConfig, out: Path, parent_id: str | None, name: str = "main", methods=PINES, figures=None
+) -> StudyResult:
+    """One study: prepare (simulate, EKF), train ``methods``, evaluate on the test run; products in ``out``.
+
+    The command's own study (``name`` main) logs its ekf and training runs under ``parent_id`` (the stage run);
+    a compare case opens a run ``name`` there and nests its own under it, with its headline metrics on it."""
     import mlflow
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    t_start = time.perf_counter()
-    figures = cfg.figures
-    with tracking.stage_run(cfg, "simulation", run_name=f"simulation-{cfg.ship.name}") as parent:
-        # EKF (nested run): labels for both runs, Fig. 4
-        with mlflow.start_run(
-            run_name="ekf", nested=True, tags={"pine.stage": "simulation", "pine.role": "ekf"}
-        ):
-            mlflow.log_params({f"ekf.{k}": str(v)[:500] for k, v in tracking.flatten(plain(cfg.ekf)).items()})
+    figures = cfg.figures if figures is None else figures
+    tags = {"pine.stage": "simulation"}
+    case = None
+    if name != "main":
+        case = _start(name, parent_id, tags | {"pine.role": "case", "pine.case": name})
+        tracking.log_config(cfg, limit=True)
+        parent_id = case.info.run_id
+    try:
+        with _start("ekf", parent_id, tags | {"pine.role": "ekf"}):
+            mlflow.log_params(tracking.params_of(plain(cfg.ekf), "ekf."))
             data = prepare_simulation(cfg)
-            tracking.log_metrics({k: v for k, v in data.metrics.items()})
+            tracking.log_metrics(data.metrics)
             _log_inputs(data)
             if figures and truth_of(data.train_full) is not None:
                 tab = data.train_full
@@ -140,98 +173,271 @@ def run(cfg: DictConfig, out: Path) -> dict:
                     f"Fig. 4: EKF force estimates, training run ({data.meta['train'].get('source', '')})",
                 )
                 _save_figure(fig, out / "fig4_ekf_train.png")
+            ekf_run = mlflow.active_run().info.run_id
         metrics = dict(data.metrics)
-        runs = {"pine_lp": with_lambda_d(cfg, 0.0), "pine_lp_ld": cfg}
         fits: dict[str, FitResult] = {}
         preds = {"ekf": forces_of(data.test, EKF)}
+        if has_forces(data.test, RTS):
+            preds["rts"] = forces_of(data.test, RTS)
         truth = truth_of(data.test)
-        for name, run_cfg in runs.items():
-            if name == "pine_lp_ld" and float(cfg.loss.lambda_d) == 0.0:
+        for method in methods:
+            run_cfg = with_lambda_d(cfg, 0.0) if method == "pine_lp" else cfg
+            if method == "pine_lp_ld" and float(cfg.loss.lambda_d) == 0.0 and "pine_lp" in fits:
                 log.info("loss.lambda_d=0: PINE(L_p+L_d) is PINE(L_p); reusing that model")
-                fits[name] = fits["pine_lp"]
+                fits[method] = fits["pine_lp"]
             else:
-                with mlflow.start_run(
-                    run_name=name,
-                    nested=True,
-                    tags={"pine.stage": "simulation", "pine.role": "training", "pine.method": name},
-                ):
+                with _start(method, parent_id, tags | {"pine.role": "training", "pine.method": method}):
                     mlflow.log_params(
                         {
-                            f"{g}.{k}": str(v)[:500]
+                            k: v
                             for g in ("model", "loss", "trainer", "physics")
-                            for k, v in tracking.flatten(plain(run_cfg[g])).items()
+                            for k, v in tracking.params_of(plain(run_cfg[g]), f"{g}.").items()
                         }
-                        | {"seed": cfg.seed}
+                        | {"seed": tracking.canonical(cfg.seed), "pine.labels_run": ekf_run}
                     )
-                    fits[name] = train_model(run_cfg, data, name)
-                    model_dir = fits[name].model.save(out / "models" / name)
+                    fits[method] = train_model(run_cfg, data, method)
+                    model_dir = fits[method].model.save(out / "models" / method)
                     if cfg.log_models:
-                        log_model(fits[name].model, data, model_dir)
+                        log_model(fits[method].model, data, model_dir, method)
                     if truth is not None:
                         tracking.log_metrics(
                             force_metrics(
-                                truth, fits[name].model.predict(data.test, "test run"), f"{name}/test"
+                                truth, fits[method].model.predict(data.test, "test run"), f"{method}/test"
                             )
                         )
-            preds[name] = fits[name].model.predict(data.test, "test run")
-            metrics[f"time/train_{name}_s"] = fits[name].wall_s
-            for k, v in fits[name].metrics.items():
+            if not (out / "models" / method).exists():
+                fits[method].model.save(out / "models" / method)
+            preds[method] = fits[method].model.predict(data.test, "test run")
+            metrics[f"time/train_{method}_s"] = fits[method].wall_s
+            for k, v in fits[method].metrics.items():
                 if k.startswith("val/"):
-                    metrics[f"{name}/{k}"] = v
+                    metrics[f"{method}/{k}"] = v
             if truth is not None:
-                metrics.update(force_metrics(truth, preds[name], f"{name}/test"))
-        if fits["pine_lp_ld"] is fits["pine_lp"]:
-            (out / "models" / "pine_lp_ld").mkdir(parents=True, exist_ok=True)
-            fits["pine_lp"].model.save(out / "models" / "pine_lp_ld")
-
+                metrics.update(force_metrics(truth, preds[method], f"{method}/test"))
+        if case is not None:
+            tracking.log_metrics(metrics)
         pred_table = pd.DataFrame({"t": data.test["t"].to_numpy(float)})
         if truth is not None:
             for f in FORCES:
                 pred_table[f] = truth[f]
-        for name, p in preds.items():
+        for method, p in preds.items():
             for f in FORCES:
-                pred_table[f"{f}_{name}"] = p[f]
+                pred_table[f"{f}_{method}"] = p[f]
         pred_path = write_dataset(
             pred_table,
             out / "predictions_test.parquet",
             {"kind": "predictions", "methods": list(preds), "test": data.meta["test"].get("source")},
         )
-        mlflow.log_artifact(str(pred_path))
+        if case is not None:
+            mlflow.log_artifact(str(pred_path))
+            if figures:
+                hist = {METHODS[n]: fits[n].history for n in fits}
+                _save_figure(
+                    plots.loss_figure(hist, f"Fig. 5: training loss ({name})"), out / "fig5_loss.png"
+                )
+        return StudyResult(
+            name,
+            metrics,
+            preds,
+            data.test["t"].to_numpy(float),
+            truth,
+            str(data.meta["test"].get("source", "")),
+            str(cfg.sensors.name),
+            parent_id if case is not None else None,
+            {METHODS[n]: fits[n].history for n in fits},
+        )
+    finally:
+        if case is not None:
+            mlflow.end_run()
 
-        if figures:
-            hist = {METHODS[n]: fits[n].history for n in ("pine_lp", "pine_lp_ld")}
-            fig = plots.loss_figure(hist, "Fig. 5: training loss", keys=("train/loss", "val/loss"))
+
+def _study_in_worker(cfg: DictConfig, out: Path, parent_id: str, name: str, methods) -> StudyResult:
+    """A compare case in its own process: tracking set up as the stage's, one thread, then :func:`study`."""
+    import mlflow
+
+    from pine.runtime import setup_threads
+
+    setup_threads()
+    mlflow.set_tracking_uri(tracking.resolve_tracking(cfg.tracking)[0])
+    mlflow.set_experiment(experiment_id=mlflow.MlflowClient().get_run(parent_id).info.experiment_id)
+    return study(cfg, out, parent_id, name, methods)
+
+
+def compare_config(cfg: DictConfig, case) -> DictConfig:
+    """The config of a compare case: ``cfg`` with every top-level node that the case's overrides change against
+    the stage's default config replaced by the case's (so the command's own overrides of other nodes, such as
+    ``trainer.epochs`` or ``tracking``, hold for every case); without a ``compare`` node of its own."""
+    from pine.config import compose
+
+    default = compose("simulation", [])
+    variant = compose("simulation", list(case.overrides))
+    out = copy.deepcopy(cfg)
+    with open_dict(out):
+        for key in variant:
+            if plain_node(variant[key]) != plain_node(default[key]):
+                out[key] = variant[key]
+        out.compare = {}
+    return out
+
+
+def plain_node(node):
+    from omegaconf import DictConfig as _D
+    from omegaconf import ListConfig, OmegaConf
+
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, (_D, ListConfig)) else node
+
+
+def run(cfg: DictConfig, out: Path) -> dict:
+    """The whole stage. Writes metrics.json, predictions_test.parquet, models/<method>/ and figures into ``out``
+    (a compare case's into ``out/<case>/``)."""
+    import mlflow
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    cases = {name: (c, compare_config(cfg, c)) for name, c in (cfg.compare or {}).items()}
+    with tracking.stage_run(
+        cfg, "simulation", run_name=tracking.run_label(f"simulation-{cfg.ship.name}")
+    ) as parent:
+        parent_id = parent.info.run_id
+        pool, futures = None, {}
+        if cases and cfg.workers > 0:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            pool = ProcessPoolExecutor(min(cfg.workers, len(cases)), multiprocessing.get_context("spawn"))
+            futures = {
+                n: pool.submit(_study_in_worker, c_cfg, out / n, parent_id, n, tuple(c.methods))
+                for n, (c, c_cfg) in cases.items()
+            }
+        ok = False
+        try:
+            main = study(cfg, out, parent_id)
+            results = {"main": main}
+            for n, (c, c_cfg) in cases.items():
+                results[n] = (
+                    futures[n].result()
+                    if n in futures
+                    else study(c_cfg, out / n, parent_id, n, tuple(c.methods))
+                )
+            ok = True
+        finally:
+            if pool is not None:
+                if not ok:  # the command failed: do not wait for the other cases to finish training
+                    for proc in list(getattr(pool, "_processes", {}).values()):
+                        proc.terminate()
+                pool.shutdown(wait=ok, cancel_futures=True)
+        metrics = dict(main.metrics)
+        for n in cases:
+            metrics.update({f"{n}/{k}": v for k, v in results[n].metrics.items()})
+        mlflow.log_artifact(str(out / "predictions_test.parquet"))
+        tables = story_tables(cfg, cases, results)
+        if cfg.figures:
+            fig = plots.loss_figure(main.histories, "Fig. 5: training loss", keys=("train/loss", "val/loss"))
             _save_figure(fig, out / "fig5_loss.png")
-            est = {METHODS[n]: preds[n] for n in preds}
-            fig = plots.forces_figure(
-                data.test["t"].to_numpy(),
-                truth,
-                est,
-                f"Fig. 6: force estimates, test run ({data.meta['test'].get('source', '')})",
-            )
-            _save_figure(fig, out / "fig6_test.png")
-            if truth is not None:
-                fig = plots.parity_figure(truth, est, "Parity, test run")
-                _save_figure(fig, out / "parity_test.png")
+            for table, columns in tables.items():
+                est = {label: results[case].preds[m] for label, (case, m) in columns.items()}
+                first = results[next(iter(columns.values()))[0]]
+                fname = "fig6_test.png" if table == "main" else f"fig6_{table}.png"
+                fig = plots.forces_figure(
+                    first.t,
+                    first.truth,
+                    est,
+                    f"Fig. 6: force estimates, test run ({first.source}, sensors {first.sensors})",
+                )
+                _save_figure(fig, out / fname)
+                if first.truth is not None:
+                    pname = "parity_test.png" if table == "main" else f"parity_{table}.png"
+                    _save_figure(
+                        plots.parity_figure(first.truth, est, f"Parity, test run (sensors {first.sensors})"),
+                        out / pname,
+                    )
         metrics["time/total_s"] = time.perf_counter() - t_start
         tracking.write_metrics_json(metrics, out)
+        text = story_text(cfg, cases, results, tables, metrics)
+        (out / "tables.txt").write_text(text + "\n")
+        mlflow.log_artifact(str(out / "tables.txt"))
         mlflow.set_tag("pine.run_dir", str(out.resolve()))
-        run_id = parent.info.run_id
-    uri, _ = tracking.resolve_tracking(cfg.tracking)
-    text = table3(metrics) if truth is not None else "(no ground truth in the test run: no Table 3)"
-    print(
-        f"\nTable 3: hydrodynamic force estimation on the test run ({data.meta['test'].get('source', '')}, sensors {cfg.sensors.name})\n{text}"
-    )
-    if "physics/test/X/r2" in metrics:
-        print(
-            "reference, eq. 1-3 by finite differences of the test run's own states (R^2): "
-            + "  ".join(f"{f} {metrics[f'physics/test/{f}/r2']:.4f}" for f in FORCES)
-        )
-    if cfg.model.inputs == "paper" and not cfg.model.history:
-        print(
-            "note: the paper's inputs [u v r x y psi] do not generalize well from the 10/10 to the 20/20 zigzag; "
-            "compare with `pine simulation experiment=sim_recommended` (README, 'PINE model')"
-        )
-    print(f"\nrun dir: {out.resolve()}   MLflow run {run_id}   total {metrics['time/total_s']:.1f} s")
-    print(f"look at the runs:  mlflow ui --backend-store-uri {uri}")
+        tracking.finish_job(metrics, HEADLINE)
+    print("\n" + text)
+    print(f"\nrun dir: {out.resolve()}   MLflow run {parent_id}   total {metrics['time/total_s']:.1f} s")
+    print(f"look at the runs:  {tracking.ui_command(cfg.tracking)}")
     return metrics
+
+
+# the metrics a sweep's summary table and best job are ranked by (the first), on every job run
+HEADLINE = tuple(f"pine_lp_ld/test/{f}/r2" for f in FORCES) + tuple(f"ekf/test/{f}/r2" for f in FORCES)
+
+
+def story_tables(cfg, cases, results) -> dict[str, dict[str, tuple[str, str]]]:
+    """table -> {column label: (study, method)}: the command's own table (main) with the methods of its study
+    and of the cases joined to it, then each case that opens a table of its own."""
+    tables: dict[str, dict[str, tuple[str, str]]] = {"main": {}}
+    for n, (c, _) in cases.items():
+        if c.table == n:
+            tables[n] = {}
+    for n in ["main", *cases]:
+        table = "main" if n == "main" else cases[n][0].table
+        label = "" if n == "main" else cases[n][0].label
+        if table not in tables:
+            table = "main"
+        for m in results[n].preds:
+            if label and m in ("ekf", "rts"):
+                continue  # the same EKF as the table's own study: shown once
+            tables[table][f"{label} {COLUMNS[m]}".strip()] = (n, m)
+    return tables
+
+
+def _cell(r2: float, nrmse: float, width: int) -> str:
+    return f"{r2:.4f} / {nrmse:.3f}".rjust(width)
+
+
+def story_text(cfg, cases, results, tables, metrics) -> str:
+    """The printed story: one R^2 / NRMSE table per sensor case, the eq. 1-3 reference, the paper's Table 3."""
+    lines = []
+    for table, columns in tables.items():
+        first = results[next(iter(columns.values()))[0]]
+        if first.truth is None:
+            lines.append("(no ground truth in the test run: no Table 3)")
+            continue
+        title = (
+            f"sensors {first.sensors} (this command's configuration)"
+            if table == "main"
+            else cases[table][0].title or f"{table} (sensors {first.sensors})"
+        )
+        w = max(16, *(len(c) + 1 for c in columns))
+        lines.append(f"Table 3, {title}: trained on the training run, tested on {first.source}; R^2 / NRMSE")
+        lines.append("Force " + "".join(c.rjust(w) for c in columns))
+        for f in FORCES:
+            row = f"{f:<6}"
+            for case, m in columns.values():
+                mm = results[case].metrics
+                row += _cell(mm[f"{m}/test/{f}/r2"], mm[f"{m}/test/{f}/nrmse"], w)
+            lines.append(row)
+        phys = first.metrics
+        if "physics/test/X/r2" in phys:
+            lines.append(
+                "  eq. 1-3 by finite differences of the test run's own states (what L_p fits), R^2: "
+                + "  ".join(f"{f} {phys[f'physics/test/{f}/r2']:.4f}" for f in FORCES)
+            )
+        best = first.metrics
+        if all(f"pine_lp_ld/test/{f}/r2" in best for f in FORCES):
+            above = [f for f in FORCES if best[f"pine_lp_ld/test/{f}/r2"] > best[f"ekf/test/{f}/r2"]]
+            lines.append(
+                f"  PINE(L_p+L_d) above the forward EKF on {', '.join(above) or 'no force'}"
+                + ("" if len(above) == 3 else f" (not on {', '.join(f for f in FORCES if f not in above)})")
+            )
+        lines.append("")
+    w = 16
+    lines.append(
+        "The paper's Table 3 as published (KASS with its own coefficients, ideal sensors); R^2 / NRMSE"
+    )
+    lines.append("Force " + "".join(METHODS[m].rjust(w) for m in PAPER_TABLE3))
+    for f in FORCES:
+        lines.append(f"{f:<6}" + "".join(_cell(*PAPER_TABLE3[m][f], w) for m in PAPER_TABLE3))
+    if cfg.model.inputs == "paper" and not cfg.model.history:
+        lines.append(
+            "note: the paper's inputs [u v r x y psi] do not generalize well from the 10/10 to the 20/20 zigzag on "
+            "the KASS-proxy; `pine simulation-study` (the default, sim_story) shows the configuration that does"
+        )
+    return "\n".join(lines)
