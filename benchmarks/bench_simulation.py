@@ -1,4 +1,5 @@
-"""Wall time of the whole default `pine simulation` (paper sec. 3) as a user runs it; target < 90 s on 2 cores.
+"""Wall time of the whole default `pine simulation-study` (the story: experiment=sim_story, four studies) as a user
+runs it; target < 90 s on 2 cores.
 
 Usage: .venv/bin/python benchmarks/bench_simulation.py [hydra overrides]   (MLflow goes to a temporary store)
 """
