@@ -156,7 +156,10 @@ def test_simulate_writes_dataset_metrics_and_mlflow_run(tmp_path, mlflow_uri):
     mlflow.set_tracking_uri(mlflow_uri)
     runs = mlflow.search_runs(experiment_names=["pine-simulate"], output_format="list")
     assert len(runs) == 1 and runs[0].info.status == "FINISHED"
-    assert runs[0].data.metrics["zigzag/overshoot_1_deg"] == pytest.approx(metrics["zigzag/overshoot_1_deg"])
+    # MLflow shows 5 significant digits (pine.tracking.shown); metrics.json keeps them all
+    assert runs[0].data.metrics["zigzag/overshoot_1_deg"] == pytest.approx(
+        metrics["zigzag/overshoot_1_deg"], rel=1e-4
+    )
     assert runs[0].data.params["ship.name"] == "kvlcc2"
     arts = {a.path for a in mlflow.MlflowClient().list_artifacts(runs[0].info.run_id)}
     assert {"fig3_states.png", "metrics.json", "data"} <= arts
