@@ -60,6 +60,25 @@ def style(i: int) -> dict:
     return STYLES[i % len(STYLES)]
 
 
+def _error_scale(ax, truth, estimates, f: str, scale: float) -> list[str]:
+    """Scale an error panel to the methods whose RMS error is within 5x the smallest, so that one far-off method
+    does not flatten the others into a line; the others are left out of the panel and their names returned (the
+    force panel shows them)."""
+    errs = {n: (np.asarray(e[f]) - np.asarray(truth)) * scale for n, e in estimates.items()}
+    rms = {n: float(np.sqrt(np.mean(e**2))) for n, e in errs.items()}
+    if not rms or min(rms.values()) <= 0:
+        return []
+    near = [n for n in errs if rms[n] <= 5 * min(rms.values())]
+    lim = 1.15 * max(float(np.percentile(np.abs(errs[n]), 99.5)) for n in near)
+    if lim > 0:
+        ax.set_ylim(-lim, lim)
+    off = [n for n in errs if n not in near]
+    for line in list(ax.lines):
+        if line.get_label() in off:
+            line.remove()  # drawn clipped it would cover the panel; its force panel shows it whole
+    return off
+
+
 def forces_figure(
     t,
     truth: Mapping[str, np.ndarray] | None,
@@ -87,9 +106,12 @@ def forces_figure(
             axes[row, 1].axhline(0.0, color="0.55", lw=1)
             axes[row, 1].set_ylabel(f"error {FORCE_LABELS[f]}")
             axes[row, 1].grid(alpha=0.3)
+            off = _error_scale(axes[row, 1], truth[f], estimates, f, scale)
+            if off:
+                axes[row, 1].set_title("off scale: " + ", ".join(off), fontsize=8, loc="right")
     axes[0, 0].legend(loc="upper right", fontsize=8)
     if truth is not None:
-        axes[0, 1].set_title("estimate - truth", fontsize=9)
+        axes[0, 1].set_title("estimate - truth", fontsize=9, loc="left")
     for ax in axes[-1]:
         ax.set_xlabel(t_label)
     fig.suptitle(title)
