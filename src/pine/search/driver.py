@@ -17,6 +17,7 @@ import optuna
 from omegaconf import DictConfig
 from optuna.trial import TrialState
 
+from pine.progress import Progress
 from pine.runtime import log, setup_threads
 from pine.search.objective import Objective, compose_trial, load_callable, parent_run
 from pine.search.report import summarize
@@ -35,6 +36,17 @@ def optimize(study: optuna.Study, objective: Objective, scfg: DictConfig, params
 
     def budget() -> int | None:
         return None if max_trials is None else int(max_trials) - done_here
+
+    ended = (TrialState.COMPLETE, TrialState.PRUNED)
+    progress = Progress(
+        f"search {study.study_name}", n_cells(params) if str(scfg.sampler) == "grid" else int(scfg.n_trials)
+    )
+
+    def report(study: optuna.Study, _trial) -> None:
+        done = study.get_trials(deepcopy=False, states=ended)
+        values = [t.value for t in done if t.value is not None]
+        best = (min if str(scfg.direction) == "minimize" else max)(values) if values else None
+        progress.update(len(done), "" if best is None else f"best {best:.4g}")
 
     while budget() is None or budget() > 0:
         n_before = len(study.get_trials(deepcopy=False))
@@ -73,8 +85,11 @@ def optimize(study: optuna.Study, objective: Objective, scfg: DictConfig, params
                 )
             ]
         )
-        study.optimize(objective, n_trials=n, gc_after_trial=False, show_progress_bar=False, callbacks=stop)
+        study.optimize(
+            objective, n_trials=n, gc_after_trial=False, show_progress_bar=False, callbacks=[*stop, report]
+        )
         done_here += len(study.get_trials(deepcopy=False)) - n_before
+    progress.close()
 
 
 def run_search(

@@ -23,6 +23,7 @@ from pine import plots, tracking
 from pine.data import forces_of, has_forces
 from pine.metrics import force_metrics
 from pine.model import train_model
+from pine.progress import Progress
 from pine.schema import EKF, FORCES, PHYS, PINE, RAW, RTS, STATE_COLUMNS, TIME, VELOCITIES, suffixed
 from pine.voyage.prepare import load_ship, prepare_voyage
 
@@ -53,6 +54,8 @@ def run_voyage(cfg: DictConfig, out: Path) -> dict:
         tags={"pine.data": str(data_name)},
     ) as run:
         t_start = time.perf_counter()
+        progress = Progress("pine voyage", 3)
+        progress.step("read the log, body-frame states, EKF labels")
         data = prepare_voyage(cfg)
         _log_info(data, run)
         ship, states, train_piece, train_lab, test_lab = (
@@ -70,7 +73,9 @@ def run_voyage(cfg: DictConfig, out: Path) -> dict:
             data.metrics,
             data.notes,
         )
+        progress.step("train PINE")
         fit = train_model(cfg, data)
+        progress.step("estimate the test stretch, figures")
         for k in ("val/loss", "val/loss_d", "val/loss_p", "train/loss", "train/wall_s"):
             if k in fit.metrics:
                 metrics[k] = float(fit.metrics[k])
