@@ -205,7 +205,10 @@ def test_end_to_end_latency_in_metrics_json_and_mlflow(stream_model, tmp_path, m
     assert saved["stream/latency_ms_p99"] == metrics["stream/latency_ms_p99"]
     mlflow.set_tracking_uri(mlflow_uri)
     run = mlflow.search_runs(search_all_experiments=True, output_format="list")[0]
-    assert run.data.metrics["stream/latency_ms_p99"] == pytest.approx(metrics["stream/latency_ms_p99"])
+    # MLflow shows 5 significant digits (pine.tracking.shown); metrics.json keeps them all
+    assert run.data.metrics["stream/latency_ms_p99"] == pytest.approx(
+        metrics["stream/latency_ms_p99"], rel=1e-4
+    )
 
 
 def test_stream_counts_add_up_with_every_kind_of_bad_fix(stream_model):
