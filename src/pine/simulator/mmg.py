@@ -95,8 +95,8 @@ def propeller_force(p, u, v, r, n):
 
 
 @register_jitable
-def _rudder_behind(p, u, v, r, delta, one_minus_w, J_P, K_T):
-    """Rudder forces (X_R, Y_R, N_R) behind the propeller's (1 - w_P, J_P, K_T)."""
+def _normal_force(p, u, v, r, delta, one_minus_w, J_P, K_T):
+    """Rudder normal force F_N [N] behind the propeller's (1 - w_P, J_P, K_T)."""
     U = np.maximum(np.sqrt(u * u + v * v), 1e-9)
     beta_R = np.arctan2(-v, u) - p.l_R * r * p.L / U
     gamma_R = select(beta_R < 0.0, p.gamma_R_minus, p.gamma_R_plus)
@@ -104,7 +104,13 @@ def _rudder_behind(p, u, v, r, delta, one_minus_w, J_P, K_T):
     slip = np.sqrt(1.0 + 8.0 * K_T / (math.pi * J_P**2))
     u_R = p.epsilon * u * one_minus_w * np.sqrt(p.eta * (1.0 + p.kappa * (slip - 1.0)) ** 2 + (1.0 - p.eta))
     alpha_R = delta - np.arctan2(v_R, u_R)
-    F_N = 0.5 * p.rho * p.A_R * (u_R**2 + v_R**2) * p.f_alpha * np.sin(alpha_R)
+    return 0.5 * p.rho * p.A_R * (u_R**2 + v_R**2) * p.f_alpha * np.sin(alpha_R)
+
+
+@register_jitable
+def _rudder_behind(p, u, v, r, delta, one_minus_w, J_P, K_T):
+    """Rudder forces (X_R, Y_R, N_R) behind the propeller's (1 - w_P, J_P, K_T)."""
+    F_N = _normal_force(p, u, v, r, delta, one_minus_w, J_P, K_T)
     X_R = -(1.0 - p.t_R) * F_N * np.sin(delta)
     Y_R = -(1.0 + p.a_H) * F_N * np.cos(delta)
     N_R = -(p.x_R + p.a_H * p.x_H) * F_N * np.cos(delta)
@@ -116,6 +122,13 @@ def rudder_forces(p, u, v, r, delta, n):
     """Rudder forces (X_R, Y_R, N_R) for rudder angle delta [rad] and revolutions n [rps]."""
     _, one_minus_w, J_P, K_T = propeller_force(p, u, v, r, n)
     return _rudder_behind(p, u, v, r, delta, one_minus_w, J_P, K_T)
+
+
+@register_jitable
+def rudder_normal_force(p, u, v, r, delta, n):
+    """Rudder normal force F_N [N] (X_R, Y_R, N_R are its components through t_R, a_H, x_R, x_H)."""
+    _, one_minus_w, J_P, K_T = propeller_force(p, u, v, r, n)
+    return _normal_force(p, u, v, r, delta, one_minus_w, J_P, K_T)
 
 
 @register_jitable
