@@ -106,3 +106,32 @@ def loss_figure(
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def prediction_figure(reference, predicted, title: str = "", reference_label: str = "truth") -> plt.Figure:
+    """A predicted maneuver over its reference (tables with t, x, y, psi, delta): track (East, North) and
+    heading, rudder against time."""
+    fig = plt.figure(figsize=(11, 5))
+    track = fig.add_subplot(1, 2, 1)
+    for tab, style, label in ((reference, "k-", reference_label), (predicted, "C1--", "identified model")):
+        track.plot(np.asarray(tab["y"]), np.asarray(tab["x"]), style, lw=1.2, label=label)
+    track.set_xlabel("East [m]")
+    track.set_ylabel("North [m]")
+    track.set_aspect("equal", adjustable="datalim")
+    track.grid(alpha=0.3)
+    track.legend(fontsize=8)
+    heading = fig.add_subplot(1, 2, 2)
+    for tab, style, label in ((reference, "k-", reference_label), (predicted, "C1--", "identified model")):
+        heading.plot(
+            np.asarray(tab["t"]), np.degrees(np.asarray(tab["psi"])), style, lw=1.2, label=f"psi {label}"
+        )
+    heading.plot(
+        np.asarray(reference["t"]), np.degrees(np.asarray(reference["delta"])), "C2:", lw=1.0, label="delta"
+    )
+    heading.set_xlabel("t [s]")
+    heading.set_ylabel("[deg]")
+    heading.grid(alpha=0.3)
+    heading.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

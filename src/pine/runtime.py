@@ -94,6 +94,12 @@ STAGES: tuple[Stage, ...] = (
         "pine.stages.finetune:run",
         "fine-tune a registered model on another ship's data",
     ),
+    Stage(
+        "identify",
+        "identify",
+        "pine.stages.identify:run",
+        "MMG coefficients from force labels (prior, bootstrap), validation maneuvers predicted",
+    ),
 )
 
 

@@ -24,6 +24,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from pine.config.deploy import FrameConfig, ModelSource
 from pine.config.ekf import EKFConfig
+from pine.config.identify import IdentifyConfig
 from pine.config.model import LossConfig, ModelConfig, PhysicsConfig, TrainerConfig
 from pine.config.search import SearchConfig
 from pine.config.ship import ShipConfig
@@ -51,6 +52,7 @@ GROUP_SCHEMAS: dict[str, dict[str, type]] = {
     "voyage": {"schema": VoyageConfig},
     "data": {"simulated_schema": SimulatedData, "voyage_log_schema": VoyageLog},
     "synthetic": {"schema": SyntheticConfig},
+    "identify": {"schema": IdentifyConfig},
 }
 
 
@@ -232,6 +234,7 @@ __all__ = [
     "ConfigError",
     "EKFConfig",
     "FrameConfig",
+    "IdentifyConfig",
     "LossConfig",
     "ModelConfig",
     "ModelSource",

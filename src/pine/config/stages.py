@@ -22,6 +22,7 @@ from pine.config.deploy import (
     StreamSource,
 )
 from pine.config.ekf import EKFConfig
+from pine.config.identify import IdentifyConfig, PredictConfig
 from pine.config.model import LossConfig, ModelConfig, PhysicsConfig, TrainerConfig
 from pine.config.search import SearchConfig
 from pine.config.ship import ShipConfig
@@ -229,6 +230,20 @@ class FinetuneStage(_Study):
     register: RegisterConfig = field(default_factory=RegisterConfig)
 
 
+@dataclass
+class IdentifyStage(_Filtered):
+    """pine identify: MMG coefficients from a labelled run (data.path, or the training maneuver simulated), with
+    bootstrap intervals, and the validation maneuvers predicted by the identified model."""
+
+    identify: IdentifyConfig = MISSING
+    # validation maneuvers (maneuver configs) simulated with the ship config's reference model and the sensors;
+    # without a reference model (mmg: null) give measured runs in validation_data instead
+    validation: dict[str, Any] = field(default_factory=dict)
+    validation_data: dict[str, str] = field(default_factory=dict)  # name -> contract dataset (measured run)
+    predict: PredictConfig = field(default_factory=PredictConfig)
+    figures: bool = True
+
+
 # config name (conf/<name>.yaml) -> schema, stored as <name>_schema
 STAGE_SCHEMAS = {
     "simulate": SimulateStage,
@@ -241,4 +256,5 @@ STAGE_SCHEMAS = {
     "export": ExportStage,
     "estimate": EstimateStage,
     "finetune": FinetuneStage,
+    "identify": IdentifyStage,
 }

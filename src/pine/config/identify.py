@@ -1,0 +1,65 @@
+"""Schema of the ``identify`` group (``conf/identify/``): MMG coefficient identification (:mod:`pine.identify`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class IdentifyConfig:
+    """Least squares of the MMG coefficients on force labels, toward a prior (:func:`pine.identify.identify`)."""
+
+    # force source: rts (RTS-smoothed EKF, states u_rts...) | ekf (forward filter, its states) | pine (columns
+    # X_pine, Y_pine, N_pine of the dataset) | truth (X, Y, N and the exact states: the ceiling)
+    labels: str = "rts"
+    # empirical (published formulas of the main particulars only) | zero (linear parameters 0, the rest
+    # empirical) | config (the ship config's own mmg block: for comparison only)
+    prior: str = "empirical"
+    # coefficient groups regressed: hull (R0, X_vv ... N_rrr), rudder (f_alpha, t_R, x_R through the three
+    # rudder products), propeller (t_P), added_masses (m_x, m_y, J_z; not identifiable from force labels, which
+    # are m x acceleration: they share one scale with the force polynomial)
+    free: list[str] = field(default_factory=lambda: ["hull", "rudder"])
+    # coefficients that enter the rudder inflow / wake nonlinearly, searched by variable projection in their
+    # physical bounds (pine.identify.regression.INFLOW_BOUNDS); [] holds them all at the prior
+    # (the wake w_P0, C2 and the flow straightening gamma_R, l_R, epsilon: the empirical ones leave a force
+    # residual that the linear terms cannot take up)
+    inflow: list[str] = field(
+        default_factory=lambda: [
+            "w_P0",
+            "C2_plus",
+            "C2_minus",
+            "gamma_R_minus",
+            "gamma_R_plus",
+            "l_R",
+            "epsilon",
+        ]
+    )
+    hold: list[str] = field(
+        default_factory=list
+    )  # coefficients held at the prior although their group is free
+    # regularisation strengths tried; the one with the smallest force error on the last val_fraction of the run
+    # (fitted on the rest) is used on the whole run
+    lambdas: list[float] = field(default_factory=lambda: [1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1])
+    val_fraction: float = 0.25
+    stride: int = 5  # the inflow search sees every stride-th sample (the linear solve sees them all)
+    bootstrap: int = 200  # refits over resampled maneuver segments (0: no intervals)
+    min_segments: int = 6  # fewer rudder reversals than this: segments are blocks of block_s seconds
+    block_s: float = 60.0
+    seed: int = 0
+    # a free parameter whose change by its prior's size moves the forces by less than this fraction of their RMS
+    # is not excited by the run; one whose variance inflation exceeds max_vif is not separable from the others
+    # (columns dependent to machine precision): either is an InputError naming them. Collinear but separable
+    # parameters (VIF 1e3-1e15 on a zigzag) are resolved by the prior, and their intervals say so.
+    min_excitation: float = 1.0e-6
+    max_vif: float = 1.0e18
+    trim_s: float = 10.0  # [s] dropped at both ends of the run (filter start-up, smoother end effects)
+
+
+@dataclass
+class PredictConfig:
+    """Validation maneuvers simulated with the identified model (:mod:`pine.identify.predict`)."""
+
+    # [s] the initial state is a quadratic fit over this first window of the measured states (0: first sample)
+    initial_window_s: float = 10.0
+    max_step: float = 0.2  # [s] RK4 sub-step
+    figures: bool = True  # overlay of predicted and reference trajectories per maneuver

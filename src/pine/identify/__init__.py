@@ -1,0 +1,288 @@
+"""Maneuvering-model identification (``pine identify``): the MMG coefficients of a ship from a run's states, rudder,
+revolutions and force labels, by least squares toward a prior, with bootstrap intervals over maneuver segments.
+
+:func:`identify` is the whole regression of one run: the prior (:func:`prior_coefficients`; ``empirical`` reads
+the main particulars only, never the ship config's ``mmg`` block), the labelled run (:func:`labelled_run`), the
+regressors (:mod:`.regressors`), the fit with its regularisation chosen on a held-out part of the run and the
+inflow searched (:mod:`.regression`), the excitation check, the segment bootstrap. The predictions of the
+validation maneuvers are :mod:`.predict`. No MLflow calls here.
+
+Added masses are held by default: the labels are eq. 1-3, i.e. m times the acceleration, so (m + m_x, m + m_y,
+I_zz + J_z) and the force polynomial share one scale per equation that no run determines; the prediction
+depends on their ratio only, so an added-mass error is mostly absorbed by the identified forces.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from pine.config import typed
+from pine.config.identify import IdentifyConfig
+from pine.errors import ConfigError, InputError
+from pine.identify.empirical import empirical_coefficients
+from pine.identify.regression import INFLOW_BOUNDS, NotIdentifiable, Problem, Solution, segments_of
+from pine.identify.regressors import (
+    ADDED_MASSES,
+    GROUPS,
+    HULL,
+    RUDDER,
+    RUDDER_PRODUCTS,
+    THRUST_FACTOR,
+    linear_parameters,
+    parameter_values,
+    regressors,
+    with_coefficients,
+)
+from pine.schema import EKF, FORCES, PINE, PROPELLER, RTS, TIME, TRUE, VELOCITIES
+from pine.schema import RUDDER as DELTA
+from pine.ship import MMGCoefficients, Ship
+
+log = logging.getLogger("pine.identify")
+
+LABELS = {"rts": RTS, "ekf": EKF, "pine": PINE, "truth": ""}  # label source -> force column suffix
+PRIORS = ("empirical", "zero", "config")
+NUMERIC = tuple(f.name for f in dataclasses.fields(MMGCoefficients) if f.name != "wake_model")
+
+
+@dataclass
+class Identified:
+    """One identification: ``coefficients`` (every MMGCoefficients field), ``table`` (one row per coefficient:
+    name, status identified|held, prior, identified, ci_low, ci_high, reference, rel_error_pct, source),
+    ``metrics``, ``vif`` {parameter: variance inflation}, ``lambda_errors`` {lam: validation error}."""
+
+    coefficients: dict
+    table: pd.DataFrame
+    metrics: dict
+    vif: dict
+    lambda_errors: dict
+    ship: Ship
+
+    def identified_ship(self) -> Ship:
+        """The ship with the identified MMG set (what the predictions simulate)."""
+        return with_coefficients(
+            dataclasses.replace(self.ship, name=f"{self.ship.name}-identified"), self.coefficients
+        )
+
+
+def prior_coefficients(ship: Ship, prior: str) -> tuple[dict, dict, bool]:
+    """(values, sources, zero_linear) of ``prior``: every MMGCoefficients field. ``empirical`` and ``zero`` use
+    :func:`pine.identify.empirical.empirical_coefficients` (main particulars only); ``zero`` moves the linear
+    parameters' prior to 0 (zero_linear True); ``config`` is the ship config's own mmg block."""
+    if prior not in PRIORS:
+        raise ConfigError(f"identify.prior={prior}: must be one of {', '.join(PRIORS)}")
+    if prior == "config":
+        values = dataclasses.asdict(ship.require_mmg())
+        return values, dict.fromkeys(values, "ship config"), False
+    emp = empirical_coefficients(ship)
+    return {k: v for k, (v, _) in emp.items()}, {k: s for k, (_, s) in emp.items()}, prior == "zero"
+
+
+def check_controls(table: pd.DataFrame, source: str) -> None:
+    """InputError naming the rudder angle or the revolutions when the run lacks them."""
+    if DELTA not in table.columns:
+        raise InputError(
+            source,
+            "the rudder angle is missing: every free coefficient needs it (the labels hold the rudder force, "
+            "which would go into the hull terms); without it nothing is identifiable",
+            column=DELTA,
+        )
+    if PROPELLER not in table.columns:
+        raise InputError(
+            source,
+            "the propeller revolutions [rps] are missing: the propeller terms (t_P) and the rudder inflow need "
+            "them; without them nothing is identifiable",
+            column=PROPELLER,
+        )
+
+
+def labelled_run(table: pd.DataFrame, labels: str, source: str) -> tuple[np.ndarray, ...]:
+    """(t, u, v, r, delta, n, X, Y, N) of a run for the label source ``labels``: the forces ``X<suffix>``; the
+    states u, v, r with the same suffix where the table has them (u_rts of the RTS smoother, u_true of the
+    simulator for truth), else the measured ones. Raises InputError naming a missing column."""
+    if labels not in LABELS:
+        raise ConfigError(f"identify.labels={labels}: must be one of {', '.join(LABELS)}")
+    suffix = LABELS[labels]
+    check_controls(table, source)
+    for f in FORCES:
+        if f + suffix not in table.columns:
+            how = {
+                "rts": "ekf.smoother=rts",
+                "ekf": "the EKF",
+                "pine": "a PINE model's estimates",
+                "truth": "a simulation",
+            }
+            raise InputError(
+                source, f"identify.labels={labels} needs this force column ({how[labels]})", column=f + suffix
+            )
+    state_suffix = TRUE if labels == "truth" else suffix
+    states = [table[c + state_suffix] if c + state_suffix in table.columns else table[c] for c in VELOCITIES]
+    cols = [table[TIME], *states, table[DELTA], table[PROPELLER], *(table[f + suffix] for f in FORCES)]
+    out = tuple(np.asarray(c, dtype=float) for c in cols)
+    for name, a in zip((TIME, *VELOCITIES, DELTA, PROPELLER, *FORCES), out):
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise InputError(
+                source, f"{bad.size} non-finite values (first shown)", column=name, row=int(bad[0])
+            )
+    return out
+
+
+def free_parameters(cfg: IdentifyConfig) -> tuple[set[str], list[str]]:
+    """(free coefficient names, inflow names) of the config; ConfigError names an unknown group or name."""
+    unknown = [g for g in cfg.free if g not in GROUPS]
+    if unknown:
+        raise ConfigError(f"identify.free: unknown group {unknown[0]!r} (groups: {', '.join(GROUPS)})")
+    bad = [k for k in cfg.inflow if k not in INFLOW_BOUNDS]
+    if bad:
+        raise ConfigError(
+            f"identify.inflow: {bad[0]!r} is not an inflow coefficient ({', '.join(INFLOW_BOUNDS)})"
+        )
+    bad = [k for k in cfg.hold if k not in NUMERIC]
+    if bad:
+        raise ConfigError(f"identify.hold: {bad[0]!r} is not an MMG coefficient")
+    free = {c for g in cfg.free for c in GROUPS[g]} - set(cfg.hold)
+    if set(RUDDER) & set(cfg.hold):  # the three rudder products come together
+        free -= set(RUDDER)
+    return free, [k for k in cfg.inflow if k not in cfg.hold]
+
+
+def _names_of(parameters) -> list[str]:
+    """Coefficient names of regression parameters (a rudder product names the rudder coefficients)."""
+    out: list[str] = []
+    for p in parameters:
+        names = list(RUDDER) if p in RUDDER_PRODUCTS else ["t_P"] if p == THRUST_FACTOR else [p]
+        out += [n for n in names if n not in out]
+    return out
+
+
+def identify(
+    table: pd.DataFrame, ship: Ship, cfg: IdentifyConfig | None = None, source: str = "<run>"
+) -> Identified:
+    """Identify the MMG coefficients of ``ship`` from one labelled run (a contract table with delta, n and the
+    forces of ``cfg.labels``). ``ship.mmg``, when present, is only the reference the errors are measured
+    against (and the prior with ``prior=config``). Raises InputError for missing columns or a run that does not
+    excite a free coefficient."""
+    cfg = typed(IdentifyConfig, cfg)
+    prior, sources, zero_linear = prior_coefficients(ship, cfg.prior)
+    free, inflow = free_parameters(cfg)
+    t, u, v, r, delta, n, X, Y, N = labelled_run(table, cfg.labels, source)
+    keep = (t >= t[0] + cfg.trim_s) & (t <= t[-1] - cfg.trim_s)
+    if keep.sum() < 50:
+        raise InputError(
+            source, f"{int(keep.sum())} samples after trimming {cfg.trim_s:g} s at both ends: too short"
+        )
+    t, u, v, r, delta, n, X, Y, N = (a[keep] for a in (t, u, v, r, delta, n, X, Y, N))
+    if not np.all(n > 0):
+        raise InputError(
+            source,
+            "propeller revolutions must be positive (ahead)",
+            column=PROPELLER,
+            row=int(np.argmin(n > 0)),
+        )
+    R = regressors(ship, prior, t, u, v, r, delta, n, {"X": X, "Y": Y, "N": N})
+    linear = linear_parameters(free)
+    P = Problem(R, prior, linear, inflow)
+    if zero_linear:
+        P.theta0 = np.zeros_like(P.theta0)
+    quiet = _unexcited(P, cfg.min_excitation)
+    if quiet:
+        names = _names_of(quiet)
+        raise InputError(
+            source,
+            f"the run does not excite {', '.join(names)} (a change of the prior's size moves the forces by less "
+            f"than {cfg.min_excitation:g} of their RMS): hold them (identify.hold=[{','.join(names)}]) or use a "
+            "maneuver that moves them",
+        )
+    sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride)
+    try:
+        vif = P.excitation(sol, cfg.max_vif)
+    except NotIdentifiable as exc:
+        names = _names_of(exc.names)
+        raise InputError(
+            source,
+            f"the run cannot separate {', '.join(names)} (variance inflation above {cfg.max_vif:.0e}, their "
+            f"columns are linearly dependent): hold them (identify.hold=[{','.join(names)}]) or use a maneuver "
+            "that moves them independently",
+        ) from None
+    coefficients = P.coefficients(sol)
+    identified = [*_names_of(linear), *inflow]
+    intervals = _bootstrap(P, sol, delta, t, cfg, identified)
+    rows = []
+    reference = dataclasses.asdict(ship.mmg) if ship.mmg is not None else {}
+    for name in NUMERIC:
+        status = "identified" if name in identified else "held"
+        lo, hi = intervals.get(name, (math.nan, math.nan))
+        ref = float(reference[name]) if name in reference else math.nan
+        value = float(coefficients[name])
+        rel = 100.0 * (value - ref) / abs(ref) if ref and math.isfinite(ref) else math.nan
+        p0 = 0.0 if zero_linear and name in identified and name not in inflow else float(prior[name])
+        rows.append((name, status, p0, value, lo, hi, ref, rel, sources.get(name, "")))
+    columns = [
+        "name",
+        "status",
+        "prior",
+        "identified",
+        "ci_low",
+        "ci_high",
+        "reference",
+        "rel_error_pct",
+        "source",
+    ]
+    out = pd.DataFrame(rows, columns=columns)
+    metrics = {
+        "fit/lambda": sol.lam,
+        "fit/val_error": errors[sol.lam],
+        "fit/samples": float(len(t)),
+        "fit/identified": float(len(identified)),
+        "fit/max_vif": max(vif.values()) if vif else 0.0,
+        **_force_fit(P, sol),
+    }
+    for row in out.itertuples():
+        if row.status == "identified" and math.isfinite(row.rel_error_pct):
+            metrics[f"coef/{row.name}/rel_error_pct"] = row.rel_error_pct
+    return Identified(coefficients, out, metrics, vif, errors, ship)
+
+
+def _unexcited(P: Problem, tol: float) -> list[str]:
+    """Free parameters whose change by the prior's magnitude (1 where the prior is 0) moves the weighted forces
+    (RMS 1 per equation) by less than ``tol``: the run does not excite them."""
+    values = parameter_values(P.prior, P.R.ship.L)
+    size = np.array(
+        [abs(values[k]) or 1.0 for k in P.linear] + [abs(float(P.prior[k])) or 1.0 for k in P.inflow]
+    )
+    moved = np.concatenate([P.S, P.S_eta]) * size
+    return [k for k, m in zip([*P.linear, *P.inflow], moved) if not m >= tol]
+
+
+def _force_fit(P: Problem, sol: Solution) -> dict[str, float]:
+    """R^2 of the identified model's forces against the labels, per equation (prime system)."""
+    y, A = P._system(P.R, sol.eta)
+    res = y - A @ sol.theta
+    labels = P.R.y * P.weights[:, None]
+    out = {}
+    for i, f in enumerate(FORCES):
+        ss = float(np.sum((labels[i] - labels[i].mean()) ** 2))
+        out[f"fit/{f}/r2"] = 1.0 - float(np.sum(res[i] ** 2)) / ss if ss > 0 else math.nan
+    return out
+
+
+def _bootstrap(
+    P: Problem, sol: Solution, delta, t, cfg: IdentifyConfig, names
+) -> dict[str, tuple[float, float]]:
+    """95 % percentile intervals of the identified coefficients over ``cfg.bootstrap`` segment resamples."""
+    if cfg.bootstrap <= 0:
+        return {}
+    dt = float(np.median(np.diff(t)))
+    segments = segments_of(delta, cfg.min_segments, max(1, round(cfg.block_s / dt)))
+    draws = P.bootstrap(sol, segments, cfg.bootstrap, cfg.seed)
+    values = [P.coefficients_of(p) for p in draws]
+    return {k: tuple(np.percentile([d[k] for d in values], [2.5, 97.5]).tolist()) for k in names}
+
+
+__all__ = ["Identified", "identify", "labelled_run", "prior_coefficients", "ADDED_MASSES", "HULL"]
