@@ -29,6 +29,7 @@ GROUP_STAGE = {
     "voyage": ("voyage", "voyage"),
     "data": ("voyage", "data"),
     "synthetic": ("simulate_voyage", "synthetic"),
+    "identify": ("identify", "identify"),
 }
 DATA_STAGE = {
     "simulated": ("simulation", "finetune")

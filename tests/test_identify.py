@@ -1,0 +1,138 @@
+"""pine identify: the regression recovers the reference with the reference inflow, the empirical prior never
+reads the reference coefficients, bad input is one line and exit 2, the stage writes a usable ship config."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from hydra.utils import instantiate
+
+from pine.config import typed
+from pine.config.identify import IdentifyConfig
+from pine.data import write_dataset
+from pine.data.simulated import read_or_simulate
+from pine.errors import InputError
+from pine.identify import identify
+from pine.identify.empirical import empirical_coefficients
+from pine.runtime import run_stage, stage_named
+
+SHORT = ["maneuver.duration=400", "simulator.dt=0.5"]
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    """(cfg, ship, table): a 400 s 10/10 zigzag of the KASS-proxy at 2 Hz, ideal sensors, exact forces."""
+    from conftest import compose_config
+
+    cfg = compose_config("identify", SHORT)
+    ship = instantiate(cfg.ship)
+    table, _, _ = read_or_simulate(cfg, ship, None, cfg.maneuver)
+    return cfg, ship, table
+
+
+def _quick(**keys) -> IdentifyConfig:
+    return typed(IdentifyConfig, {"labels": "truth", "bootstrap": 20, "lambdas": [1e-6, 1e-3], **keys})
+
+
+def test_with_the_reference_inflow_the_regression_returns_the_reference(short_run):
+    """prior=config holds the inflow at the reference: the exact labels then give the reference back."""
+    _, ship, table = short_run
+    res = identify(table, ship, _quick(prior="config", inflow=[], free=["hull", "rudder", "propeller"]))
+    ident = res.table[res.table.status == "identified"]
+    assert {"Y_v", "N_r", "f_alpha", "t_P"} <= set(ident.name)
+    assert np.nanmax(np.abs(ident.rel_error_pct.to_numpy())) < 0.5
+    assert res.metrics["fit/Y/r2"] > 0.999999
+
+
+def test_the_empirical_prior_does_not_read_the_reference_coefficients(short_run):
+    _, ship, table = short_run
+    bare = dataclasses.replace(ship, mmg=None)
+    assert empirical_coefficients(bare) == empirical_coefficients(ship)
+    cfg = _quick(inflow=["gamma_R_plus", "l_R"])
+    with_ref, without = identify(table, ship, cfg), identify(table, bare, cfg)
+    assert with_ref.coefficients == without.coefficients
+    assert without.table.reference.isna().all() and with_ref.table.reference.notna().all()
+    # the prior is not the answer: the empirical values differ from the reference
+    prior = with_ref.table.set_index("name")
+    assert abs(prior.loc["Y_v", "prior"] - prior.loc["Y_v", "reference"]) > 0.02
+
+
+def test_the_interval_holds_the_identified_value(short_run):
+    _, ship, table = short_run
+    res = identify(table, ship, _quick(inflow=["l_R"]))
+    ident = res.table[res.table.status == "identified"]
+    assert (ident.ci_low <= ident.identified + 1e-12).all() and (
+        ident.identified <= ident.ci_high + 1e-12
+    ).all()
+    assert res.table[res.table.status == "held"].ci_low.isna().all()
+
+
+@pytest.mark.parametrize("column", ["delta", "n"])
+def test_a_run_without_rudder_or_revolutions_names_what_is_missing(short_run, column):
+    _, ship, table = short_run
+    with pytest.raises(InputError, match=rf"column '{column}'.*nothing is identifiable"):
+        identify(table.drop(columns=[column]), ship, _quick())
+
+
+def test_a_straight_run_names_the_coefficients_it_does_not_excite(short_run):
+    _, ship, table = short_run
+    straight = table.copy()
+    straight["delta"] = 0.0
+    for c in ("v", "r", "X", "Y", "N"):
+        straight[c] = 0.0
+    straight["v_true"] = straight["r_true"] = 0.0
+    with pytest.raises(InputError, match=r"does not excite .*Y_v.*N_r.*f_alpha, t_R, x_R") as info:
+        identify(straight, ship, _quick(inflow=[]))
+    assert "R0" not in str(info.value).split("excite")[1].split("(")[0]  # the resistance is excited
+
+
+def test_the_stage_bad_input_is_one_line_and_exit_2(short_run, tmp_path, capsys):
+    from conftest import compose_config
+
+    _, _, table = short_run
+    path = write_dataset(table.drop(columns=["delta"]), tmp_path / "no_rudder.parquet")
+    cfg = compose_config("identify", [f"data.path={path}", f"tracking.uri=sqlite:///{tmp_path}/m.db"])
+    with pytest.raises(SystemExit) as stop:
+        run_stage(stage_named("identify"), cfg, tmp_path / "run")
+    assert stop.value.code == 2
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if "mlflow" not in line]
+    assert len(err) == 1 and err[0].startswith(
+        f"pine identify: file {path}, column 'delta': the rudder angle"
+    )
+
+
+@pytest.mark.slow
+def test_the_stage_writes_coefficients_a_ship_config_and_predictions(tmp_path, mlflow_uri):
+    """The whole stage on short runs (EKF + RTS labels): its identified.yaml composes as ship=identified and
+    simulates; the predicted 20/20 overshoots are near the truth."""
+    from conftest import compose_config
+
+    overrides = [
+        *SHORT,
+        "validation.zigzag_20_20.duration=300",
+        "validation.turning_35.duration=300",
+        "identify.bootstrap=30",
+        f"tracking.uri={mlflow_uri}",
+    ]
+    out = tmp_path / "run"
+    metrics = run_stage(stage_named("identify"), compose_config("identify", overrides), out)
+    coef = pd.read_csv(out / "coefficients.csv")
+    assert list(coef.columns[:8]) == [
+        "name", "status", "prior", "identified", "ci_low", "ci_high", "reference", "rel_error_pct"
+    ]  # fmt: skip
+    assert set(coef[coef.status == "held"].name) >= {"m_x", "m_y", "J_z", "k0"}
+    for k in ("overshoot_1_deg", "overshoot_2_deg"):
+        assert abs(metrics[f"predict/zigzag_20_20/{k}/error"]) < 3.0, metrics
+    assert math.isfinite(metrics["predict/turning_35/advance_m/error_pct"])
+    assert (out / "predicted_zigzag_20_20.png").exists() and (out / "metrics.json").exists()
+    cfg = compose_config("simulate", ["ship=identified", f"hydra.searchpath=[file://{out}]"])
+    ship = instantiate(cfg.ship)
+    assert ship.name == "kass-identified" and ship.mmg.Y_v == pytest.approx(
+        coef.set_index("name").identified["Y_v"]
+    )
+    sim, _, _ = read_or_simulate(cfg, ship, None, {**cfg.maneuver, "duration": 60.0})
+    assert np.isfinite(sim[["u", "v", "r"]].to_numpy()).all()
