@@ -47,11 +47,12 @@ class IdentifyConfig:
     block_s: float = 60.0
     seed: int = 0
     # a free parameter whose change by its prior's size moves the forces by less than this fraction of their RMS
-    # is not excited by the run; one whose variance inflation exceeds max_vif is not separable from the others
-    # (columns dependent to machine precision): either is an InputError naming them. Collinear but separable
-    # parameters (VIF 1e3-1e15 on a zigzag) are resolved by the prior, and their intervals say so.
+    # is not excited by the run: an InputError names them
     min_excitation: float = 1.0e-6
-    max_vif: float = 1.0e18
+    # a variance inflation above max_vif is an InputError naming the parameters too (None: reported as
+    # fit/max_vif only). Collinear but excited parameters (VIF 1e3-1e18 on a zigzag: the rudder inflow and the
+    # hull's linear terms act on the same v, r) are resolved by the prior, and their intervals say so
+    max_vif: float | None = None
     trim_s: float = 10.0  # [s] dropped at both ends of the run (filter start-up, smoother end effects)
 
 

@@ -201,7 +201,7 @@ def identify(
         )
     sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride)
     try:
-        vif = P.excitation(sol, cfg.max_vif)
+        vif = P.excitation(sol, math.inf if cfg.max_vif is None else cfg.max_vif)
     except NotIdentifiable as exc:
         names = _names_of(exc.names)
         raise InputError(

@@ -201,7 +201,7 @@ class Problem:
         # diag(C^-1): a zero eigenvalue inflates only the parameters its eigenvector holds
         vif = np.sum(np.where(V**2 > 1e-24, V**2 / np.maximum(w, 1e-300)[None, :], 0.0), axis=1)
         out = dict(zip(names, map(float, vif)))
-        bad = [n for n, v in out.items() if not v <= max_vif]
+        bad = [n for n, v in out.items() if v > max_vif]
         if bad:
             raise NotIdentifiable(bad, f"variance inflation {', '.join(f'{n} {out[n]:.1e}' for n in bad)}")
         return out

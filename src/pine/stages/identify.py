@@ -17,13 +17,14 @@ from omegaconf import DictConfig, OmegaConf
 
 from pine import plots, tracking
 from pine.config.identify import IdentifyConfig
-from pine.data.dataset import read_dataset
-from pine.data.simulated import data_path, read_or_simulate
+from pine.data.dataset import forces_of, read_dataset
+from pine.data.simulated import data_path, read_or_simulate, truth_of
 from pine.errors import ConfigError
 from pine.identify import LABELS, Identified, check_controls, identify
 from pine.identify.predict import compare, initial_state, predict_history
+from pine.metrics import force_metrics
 from pine.runtime import log, plain
-from pine.schema import EKF, PROPELLER, RUDDER, STATE_COLUMNS, TIME, TRUE, VELOCITIES
+from pine.schema import EKF, FORCES, PROPELLER, RUDDER, STATE_COLUMNS, TIME, TRUE, VELOCITIES
 from pine.ship import MMGCoefficients
 from pine.simulator.mmg import MMGModel
 
@@ -42,6 +43,9 @@ def run(cfg: DictConfig, out: Path) -> dict:
     with tracking.stage_run(cfg, "identify", run_name=f"{ship.name}-{label}-{icfg.labels}-{icfg.prior}"):
         metrics: dict[str, float] = {}
         table = _with_labels(cfg, icfg, ship, table, meta, source, metrics)
+        truth, suffix = truth_of(table), LABELS.get(icfg.labels)
+        if truth is not None and suffix and all(f + suffix in table.columns for f in FORCES):
+            metrics.update(force_metrics(truth, forces_of(table, suffix), "labels"))  # label quality
         t1 = time.perf_counter()
         result = identify(table, ship, icfg, source)
         metrics["time/identify_s"] = time.perf_counter() - t1

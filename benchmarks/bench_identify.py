@@ -1,0 +1,83 @@
+"""Issue 15 targets: `pine identify` trained on the 10/10 zigzag only (identify.prior=empirical), predicting the
+20/20 zigzag and the 35 deg turning circle, for KASS-proxy and KVLCC2, ideal and realistic sensors, RTS labels
+(and the exact forces as the ceiling). Each case is one real stage run (MLflow in outputs/bench_identify/mlruns).
+
+Prints one row per case: 1st/2nd overshoot error [deg], tactical diameter error [%], the relative error of
+Y_v, Y_r, N_v, N_r [%], the stage wall time [s] (1200 s at 10 Hz, 200 bootstrap refits, both validation
+maneuvers), and which targets it meets. Usage: python benchmarks/bench_identify.py [--quick] [--ships kass,kvlcc2]
+[--labels rts,truth] [--sensors ideal,realistic]; --quick shortens every run (a check that it works, no figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from pine.config import compose
+from pine.runtime import run_stage, stage_named
+
+ROOT = Path(__file__).resolve().parents[1]
+LINEAR = ("Y_v", "Y_r", "N_v", "N_r")
+# (overshoot [deg], tactical diameter [%], linear coefficients [%] or None) per sensors
+TARGETS = {"ideal": (0.5, 5.0, 10.0), "realistic": (1.5, 10.0, None)}
+
+
+def run_case(ship: str, sensors: str, labels: str, quick: bool) -> dict:
+    out = ROOT / "outputs" / "bench_identify" / f"{ship}-{sensors}-{labels}"
+    overrides = [
+        f"ship={ship}",
+        f"sensors={sensors}",
+        f"identify.labels={labels}",
+        f"tracking.uri=sqlite:///{ROOT / 'outputs' / 'bench_identify' / 'mlruns' / 'mlflow.db'}",
+        "figures=false",
+    ]
+    if quick:
+        overrides += ["maneuver.duration=300", "simulator.dt=0.5", "identify.bootstrap=20"]
+        overrides += ["validation.zigzag_20_20.duration=300", "validation.turning_35.duration=400"]
+    t0 = time.perf_counter()
+    metrics = run_stage(stage_named("identify"), compose("identify", overrides), out)
+    return {**metrics, "wall_s": time.perf_counter() - t0}
+
+
+def row(ship: str, sensors: str, labels: str, m: dict) -> str:
+    z, tc = "predict/zigzag_20_20/", "predict/turning_35/"
+    os1 = m.get(f"{z}overshoot_1_deg/error", float("nan"))
+    os2 = m.get(f"{z}overshoot_2_deg/error", float("nan"))
+    td = m.get(f"{tc}tactical_diameter_m/error_pct", float("nan"))
+    lin = [m.get(f"coef/{c}/rel_error_pct", float("nan")) for c in LINEAR]
+    t_os, t_td, t_lin = TARGETS[sensors]
+    met = [
+        f"overshoots {'met' if max(abs(os1), abs(os2)) <= t_os else 'MISSED'}",
+        f"TD {'met' if abs(td) <= t_td else 'MISSED'}",
+    ]
+    if t_lin is not None:
+        met.append(f"linear {'met' if max(map(abs, lin)) <= t_lin else 'MISSED'}")
+    r2 = "/".join(f"{m.get(f'labels/{f}/r2', 1.0):.2f}" for f in "XYN")  # truth: 1 by definition
+    cells = [r2, f"{os1:+6.2f}", f"{os2:+6.2f}", f"{td:+6.1f}", *(f"{v:+6.1f}" for v in lin)]
+    return (
+        f"| {ship} | {sensors} | {labels} | "
+        + " | ".join(cells)
+        + f" | {m['time/stage_s']:.1f} | {', '.join(met)} |"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--ships", default="kass,kvlcc2")
+    ap.add_argument("--sensors", default="ideal,realistic")
+    ap.add_argument("--labels", default="rts,truth")
+    args = ap.parse_args()
+    print("| ship | sensors | labels | label R^2 X/Y/N | OS1 err [deg] | OS2 err [deg] | TD err [%] | Y_v [%] | Y_r [%] | N_v [%] "
+          "| N_r [%] | stage [s] | targets |")  # fmt: skip
+    print("|" + "---|" * 13)
+    for ship in args.ships.split(","):
+        for sensors in args.sensors.split(","):
+            for labels in args.labels.split(","):
+                m = run_case(ship, sensors, labels, args.quick)
+                print(row(ship, sensors, labels, m), flush=True)
+
+
+if __name__ == "__main__":
+    main()
