@@ -54,7 +54,15 @@ def row(ship: str, sensors: str, labels: str, m: dict) -> str:
     if t_lin is not None:
         met.append(f"linear {'met' if max(map(abs, lin)) <= t_lin else 'MISSED'}")
     r2 = "/".join(f"{m.get(f'labels/{f}/r2', 1.0):.2f}" for f in "XYN")  # truth: 1 by definition
-    cells = [r2, f"{os1:+6.2f}", f"{os2:+6.2f}", f"{td:+6.1f}", *(f"{v:+6.1f}" for v in lin)]
+    reached = m.get(f"{tc}predicted_fraction", float("nan"))  # < 1: the turn's prediction left 5-300 % of U0
+    cells = [
+        r2,
+        f"{os1:+6.2f}",
+        f"{os2:+6.2f}",
+        f"{td:+6.1f}",
+        f"{reached:.2f}",
+        *(f"{v:+6.1f}" for v in lin),
+    ]
     return (
         f"| {ship} | {sensors} | {labels} | "
         + " | ".join(cells)
@@ -69,9 +77,9 @@ def main() -> None:
     ap.add_argument("--sensors", default="ideal,realistic")
     ap.add_argument("--labels", default="rts,truth")
     args = ap.parse_args()
-    print("| ship | sensors | labels | label R^2 X/Y/N | OS1 err [deg] | OS2 err [deg] | TD err [%] | Y_v [%] | Y_r [%] | N_v [%] "
+    print("| ship | sensors | labels | label R^2 X/Y/N | OS1 err [deg] | OS2 err [deg] | TD err [%] | turn reached | Y_v [%] | Y_r [%] | N_v [%] "
           "| N_r [%] | stage [s] | targets |")  # fmt: skip
-    print("|" + "---|" * 13)
+    print("|" + "---|" * 14)
     for ship in args.ships.split(","):
         for sensors in args.sensors.split(","):
             for labels in args.labels.split(","):

@@ -111,8 +111,15 @@ def test_the_stage_writes_coefficients_a_ship_config_and_predictions(tmp_path, m
     simulates; the predicted 20/20 overshoots are near the truth."""
     from conftest import compose_config
 
+    zz = compose_config("identify", ["maneuver=zigzag_20_20", "maneuver.duration=200", "simulator.dt=0.5"])
+    ship = instantiate(zz.ship)
+    measured, _, _ = read_or_simulate(zz, ship, None, zz.maneuver)
+    trial = write_dataset(
+        measured.drop(columns=[c for c in measured if c.endswith("_true")]), tmp_path / "trial.parquet"
+    )
     overrides = [
         *SHORT,
+        f"validation_data=[{trial}]",
         "validation.zigzag_20_20.duration=300",
         "validation.turning_35.duration=300",
         "identify.bootstrap=30",
@@ -128,6 +135,7 @@ def test_the_stage_writes_coefficients_a_ship_config_and_predictions(tmp_path, m
     for k in ("overshoot_1_deg", "overshoot_2_deg"):
         assert abs(metrics[f"predict/zigzag_20_20/{k}/error"]) < 3.0, metrics
     assert math.isfinite(metrics["predict/turning_35/advance_m/error_pct"])
+    assert metrics["predict/trial/heading_rmse_deg"] < 5.0  # against the measured run (no truth in it)
     assert (out / "predicted_zigzag_20_20.png").exists() and (out / "metrics.json").exists()
     cfg = compose_config("simulate", ["ship=identified", f"hydra.searchpath=[file://{out}]"])
     ship = instantiate(cfg.ship)

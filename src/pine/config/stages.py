@@ -239,7 +239,8 @@ class IdentifyStage(_Filtered):
     # validation maneuvers (maneuver configs) simulated with the ship config's reference model and the sensors;
     # without a reference model (mmg: null) give measured runs in validation_data instead
     validation: dict[str, Any] = field(default_factory=dict)
-    validation_data: dict[str, str] = field(default_factory=dict)  # name -> contract dataset (measured run)
+    # measured runs (contract datasets) predicted as well, named by their file stem
+    validation_data: list[str] = field(default_factory=list)
     predict: PredictConfig = field(default_factory=PredictConfig)
     figures: bool = True
 

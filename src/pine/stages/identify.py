@@ -150,8 +150,9 @@ def _validate(cfg, ship, result: Identified, out: Path) -> dict[str, float]:
             table, _, _ = read_or_simulate(cfg, ship, None, mcfg)
             psi = plain(mcfg).get("psi_deg")
             runs[str(name)] = (table, None if psi is None else float(psi))
-    for name, path in (cfg.validation_data or {}).items():
-        runs[str(name)] = (read_dataset(Path(str(path)).expanduser())[0], None)
+    for path in cfg.validation_data or []:
+        path = Path(str(path)).expanduser()
+        runs[path.stem] = (read_dataset(path)[0], None)
     params = MMGModel(result.identified_ship()).params
     metrics: dict[str, float] = {}
     for name, (table, psi_check) in runs.items():
