@@ -169,6 +169,7 @@ def fit_pine(
         history_stride=mc.history_stride,
         L=sd["L"],
         history_frame=mc.history_frame,
+        x_G=sd["x_G"],
     )
     outputs, U_floor = mc.outputs, mc.U_floor
     require_labels(train, val, lc.lambda_d)
@@ -221,6 +222,7 @@ def run_info(tc: TrainerConfig, lc: LossConfig, seed: int, train: pd.DataFrame, 
         "seed": int(seed),
         "n_train": len(train),
         "n_val": len(val),
+        "dt": sample_time(train) if len(train) > 1 else None,  # [s] the sample time it was trained at
     }
 
 

@@ -82,11 +82,13 @@ def _with_labels(
         raise ConfigError("identify.labels=rts needs the RTS smoother: set ekf.smoother=rts")
     from pine.ekf import run_ekf
     from pine.ekf.smoothing import with_rts_states
+    from pine.ekf.tune import auto_tune
 
     t0 = time.perf_counter()
-    res = run_ekf(
-        table, ship.mass_properties(), cfg.ekf, sensor_sigmas=meta.get("sensor_sigmas"), source=source
-    )
+    sigmas = meta.get("sensor_sigmas")
+    ekf_cfg, tune_metrics = auto_tune(table, ship, cfg.ekf, sigmas)  # ekf.tune.mode=auto: on this run
+    metrics.update(tune_metrics)
+    res = run_ekf(table, ship, ekf_cfg, sensor_sigmas=sigmas, source=source)
     metrics["time/ekf_s"] = time.perf_counter() - t0
     labelled = with_rts_states(res.label(table), res)
     for c in VELOCITIES:  # the forward filter's own states go with its forces
