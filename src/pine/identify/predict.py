@@ -3,10 +3,9 @@ rudder and propeller history, and the figures that compare it with the truth (or
 
 :func:`predict_history` integrates the MMG equations of a coefficient set (``pine.simulator.mmg``, compiled
 with numba) with RK4 on the data's own time grid, sub-stepped to at most ``max_step`` seconds, the rudder angle
-and revolutions linear between samples: open loop, so the rudder does what it did in the data. Any model with an
-``accelerations(u, v, r, delta, n)`` method (the neural variant) runs through :func:`predict_history_generic`,
-the same RK4 in Python. A prediction that leaves the physical range (speed below 5 % or above 300 % of the
-initial one, or non-finite) stops there and is flagged ``diverged``.
+and revolutions linear between samples: open loop, so the rudder does what it did in the data. A prediction
+that leaves the physical range (speed below 5 % or above 300 % of the initial one, or non-finite) stops there
+and is flagged ``diverged``.
 """
 
 from __future__ import annotations
@@ -99,39 +98,6 @@ def predict_history(params, table: pd.DataFrame, s0: np.ndarray, max_step: float
         float(max_step),
         states,
     )
-    return _as_prediction(table, states, reached)
-
-
-def predict_history_generic(model, table: pd.DataFrame, s0: np.ndarray, max_step: float = 0.2) -> Prediction:
-    """:func:`predict_history` for any model with ``accelerations(u, v, r, delta, n)`` on floats (Python RK4)."""
-    t = table[TIME].to_numpy(float)
-    delta, n = table[RUDDER].to_numpy(float), table[PROPELLER].to_numpy(float)
-    states = np.full((len(t), 6), np.nan)
-    s = np.asarray(s0, dtype=float).copy()
-    states[0] = s
-    U0 = math.hypot(s[0], s[1])
-
-    def f(x, d, nn):
-        du, dv, dr = model.accelerations(x[0], x[1], x[2], d, nn)
-        c, sn = math.cos(x[5]), math.sin(x[5])
-        return np.array([du, dv, dr, x[0] * c - x[1] * sn, x[0] * sn + x[1] * c, x[2]])
-
-    reached = len(t)
-    for i in range(len(t) - 1):
-        m = max(1, math.ceil((t[i + 1] - t[i]) / max_step - 1e-9))
-        h = (t[i + 1] - t[i]) / m
-        for j in range(m):
-            d0, d5, d1 = (delta[i] + (j + c) / m * (delta[i + 1] - delta[i]) for c in (0.0, 0.5, 1.0))
-            n0, n5, n1 = (n[i] + (j + c) / m * (n[i + 1] - n[i]) for c in (0.0, 0.5, 1.0))
-            k1 = f(s, d0, n0)
-            k2 = f(s + 0.5 * h * k1, d5, n5)
-            k3 = f(s + 0.5 * h * k2, d5, n5)
-            k4 = f(s + h * k3, d1, n1)
-            s = s + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if not (np.isfinite(s).all() and 0.05 * U0 < math.hypot(s[0], s[1]) < 3.0 * U0):
-            reached = i + 1
-            break
-        states[i + 1] = s
     return _as_prediction(table, states, reached)
 
 
