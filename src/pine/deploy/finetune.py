@@ -98,6 +98,7 @@ def scratch_config(base: PineModel, model_cfg: Mapping | None = None) -> dict:
     """The model config of an equal-architecture scratch run: the base's network and inputs."""
     mc = dict(plain(model_cfg))
     mc.update(base.net_cfg)
-    mc.update({k: v for k, v in base.spec.to_dict().items() if k != "L"})
+    # L and x_G are the ship's (fit_pine takes them from it), not model config keys
+    mc.update({k: v for k, v in base.spec.to_dict().items() if k not in ("L", "x_G")})
     mc["outputs"], mc["U_floor"] = base.norm.outputs, base.norm.U_floor
     return mc
