@@ -23,6 +23,7 @@ from pine.config.deploy import (
     StreamSource,
 )
 from pine.config.ekf import EKFConfig
+from pine.config.identify import IdentifyConfig, PredictConfig
 from pine.config.model import LossConfig, ModelConfig, PhysicsConfig, TrainerConfig
 from pine.config.search import SearchConfig
 from pine.config.ship import ShipConfig
@@ -252,6 +253,21 @@ class FinetuneStage(_Study):
     register: RegisterConfig = field(default_factory=RegisterConfig)
 
 
+@dataclass
+class IdentifyStage(_Filtered):
+    """pine identify: MMG coefficients from a labelled run (data.path, or the training maneuver simulated), with
+    bootstrap intervals, and the validation maneuvers predicted by the identified model."""
+
+    identify: IdentifyConfig = MISSING
+    # validation maneuvers (maneuver configs) simulated with the ship config's reference model and the sensors;
+    # without a reference model (mmg: null) give measured runs in validation_data instead
+    validation: dict[str, Any] = field(default_factory=dict)
+    # measured runs (contract datasets) predicted as well, named by their file stem
+    validation_data: list[str] = field(default_factory=list)
+    predict: PredictConfig = field(default_factory=PredictConfig)
+    figures: bool = True
+
+
 # config name (conf/<name>.yaml) -> schema, stored as <name>_schema
 STAGE_SCHEMAS = {
     "simulate": SimulateStage,
@@ -264,4 +280,5 @@ STAGE_SCHEMAS = {
     "export": ExportStage,
     "estimate": EstimateStage,
     "finetune": FinetuneStage,
+    "identify": IdentifyStage,
 }
