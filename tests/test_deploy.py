@@ -31,7 +31,9 @@ def trained(tmp_path_factory):
     """A real PINE(L_p) for the KASS-proxy: 600 s 10/10 zigzag at 0.2 s, 600 epochs; saved to a model dir."""
     from omegaconf import OmegaConf
 
-    model, table, cfg = fit_small_pine(["train_maneuver.duration=600", "simulator.dt=0.2"], 600, 300)
+    model, table, cfg = fit_small_pine(
+        ["experiment=paper_sim", "train_maneuver.duration=600", "simulator.dt=0.2"], 600, 300
+    )
     d = tmp_path_factory.mktemp("model")
     model.save(d / "models" / "pine_lp")
     (d / ".hydra").mkdir()
