@@ -100,6 +100,12 @@ STAGES: tuple[Stage, ...] = (
         "pine.stages.lag_study:run",
         "real-time PINE vs the fixed-lag smoother at each lag: R^2, NRMSE, 95 % coverage",
     ),
+    Stage(
+        "identify",
+        "identify",
+        "pine.stages.identify:run",
+        "MMG coefficients from force labels (prior, bootstrap), validation maneuvers predicted",
+    ),
 )
 
 
