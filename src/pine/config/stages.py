@@ -254,6 +254,19 @@ class FinetuneStage(_Study):
 
 
 @dataclass
+class LagStudyStage(_Study):
+    """pine lag-study: window models (real-time PINE) at each lag against the forward EKF, the fixed-lag
+    smoother of the same lag and the batch RTS smoother, on simulated runs or a voyage data config."""
+
+    voyage: VoyageConfig = MISSING
+    data: Any = MISSING  # data=simulated (SimulatedData) or a voyage log config (VoyageLog) with a truth
+    lags_s: list[float] = field(default_factory=lambda: [0.0, 1.0, 2.0, 5.0, 10.0, 30.0])  # [s]; batch = RTS
+    figures: bool = True  # tradeoff.png (R^2, NRMSE vs lag) and bands_lag_<l>.png, logged to MLflow
+    band_lags_s: list[float] = field(default_factory=lambda: [0.0, 5.0])  # lags drawn with their 95 % bands
+    band_samples: int = 3000  # samples of the test stretch drawn in the band figures (the start of it)
+
+
+@dataclass
 class IdentifyStage(_Filtered):
     """pine identify: MMG coefficients from a labelled run (data.path, or the training maneuver simulated), with
     bootstrap intervals, and the validation maneuvers predicted by the identified model."""
@@ -280,5 +293,6 @@ STAGE_SCHEMAS = {
     "export": ExportStage,
     "estimate": EstimateStage,
     "finetune": FinetuneStage,
+    "lag_study": LagStudyStage,
     "identify": IdentifyStage,
 }

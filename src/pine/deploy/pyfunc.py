@@ -14,7 +14,10 @@ Input: a DataFrame in one of two schemas, told apart by their columns:
 Inputs are validated first (:mod:`pine.deploy.validate`: sentinels, NaN/inf, time order, ranges; a refusal is
 an HTTP 400 naming the row, the column and the rule); params ``{"on_invalid": "skip"}`` leaves invalid rows
 out instead. Output: a DataFrame ``row`` (input row position), ``X, Y`` [N], ``N`` [N m], one row per
-estimate: every valid row but the first history x stride rows (of each segment) of a history model.
+estimate: every valid row but the first history x stride rows (of each segment) of a history model; and
+``X_std, Y_std, N_std`` (one standard deviation of each estimate) for a model with an uncertainty head. A window
+model (real-time PINE, ``lag_s``) estimates row j from the rows up to t_j + lag: the last rows of a request (or
+of a segment), whose future is not in it, have no estimate yet (counted as ``lag`` in ``attrs["dropped"]``).
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ try:
 except ImportError:  # pragma: no cover - the package works without MLflow for the stream
     PythonModel = object
 
-from pine.schema import FORCES, LOG_COLUMNS, STATE_COLUMNS, TIME
+from pine.schema import FORCES, LOG_COLUMNS, STATE_COLUMNS, STD, TIME
 
 ARTIFACT = "pine_model"
 ROW = "row"  # output column: the 0-based position of the input row an estimate belongs to
@@ -47,9 +50,11 @@ def load_deployed(directory: str | Path):
     return model, deploy
 
 
-def model_forces(model, states: pd.DataFrame, checked) -> np.ndarray:
-    """The model call: forces (n, 3) [N, N, N m] for the estimable rows of ``checked`` (history windows never
-    reach across a left-out row: the features are computed per segment). ``states``: one row per kept row."""
+def model_forces(model, states: pd.DataFrame, checked) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """The model call for the estimable rows of ``checked`` (history windows never reach across a left-out row:
+    the features are computed per segment). ``states``: one row per kept row. Returns the forces (n, 3)
+    [N, N, N m], their standard deviations (n, 3) or None (no uncertainty head), and the mask (n,) of the rows
+    a window model cannot estimate yet (their lag reaches past the segment's end; forces NaN there)."""
     import torch
 
     estimable = checked.estimable()
@@ -59,8 +64,18 @@ def model_forces(model, states: pd.DataFrame, checked) -> np.ndarray:
             part = np.flatnonzero(checked.segments == seg)
             f = model.features(states.iloc[part].reset_index(drop=True), "request")
             feats.append(f[estimable[part]])
+    feats = np.concatenate(feats)
+    pending = (
+        np.isnan(feats).any(axis=1)
+        if getattr(model, "lag_s", None) is not None
+        else np.zeros(len(feats), bool)
+    )
+    F = np.full((len(feats), 3), np.nan)
     with torch.no_grad():
-        return model.export_module()(torch.from_numpy(np.concatenate(feats))).double().numpy()
+        F[~pending] = model.export_module()(torch.from_numpy(feats[~pending])).double().numpy()
+    std = getattr(model, "std", None)
+    S = std(feats) if std is not None else None
+    return F, S, pending
 
 
 def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refuse") -> pd.DataFrame:
@@ -77,8 +92,12 @@ def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refu
         states = states_from_log(checked.table, FrameSpec.from_dict(deploy.get("frame")), "request")
     else:
         states = checked.table
-    F = model_forces(model, states, checked)
+    F, S, pending = model_forces(model, states, checked)
     rows = checked.rows[checked.estimable()]
+    if pending.any():  # a window model's last rows: their future is not in the request
+        checked.dropped["lag"] += int(pending.sum())
+        F, rows = F[~pending], rows[~pending]
+        S = S[~pending] if S is not None else None
     finite = np.isfinite(F).all(axis=1)
     if not finite.all():
         i = int(np.flatnonzero(~finite)[0])
@@ -91,7 +110,11 @@ def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refu
             )
         checked.dropped["non_finite_estimate"] += int((~finite).sum())
         F, rows = F[finite], rows[finite]
+        S = S[finite] if S is not None else None
     out = pd.DataFrame({k: F[:, i] for i, k in enumerate(FORCES)})
+    if S is not None:  # each estimate's standard deviation beside it
+        for i, k in enumerate(FORCES):
+            out[k + STD] = S[:, i]
     out.insert(0, ROW, rows.astype(np.int64))
     # the rows without an estimate, per rule, and the repairs made
     out.attrs.update(dropped=dict(checked.dropped), repaired=dict(checked.repaired))
@@ -134,7 +157,13 @@ def signature_and_example(model, example_states: pd.DataFrame):
 
     names = list(dict.fromkeys([*model.feature_columns, TIME, *STATE_COLUMNS, *LOG_COLUMNS]))
     inputs = Schema([ColSpec(AnyType(), n, required=False) for n in names])
-    outputs = Schema([ColSpec("long", ROW), *(ColSpec("double", f) for f in FORCES)])
+    with_std = getattr(model, "uncertainty", None) is not None
+    outputs = Schema(
+        [
+            ColSpec("long", ROW),
+            *(ColSpec("double", f) for f in (*FORCES, *((f + STD for f in FORCES) if with_std else ()))),
+        ]
+    )
     params = ParamSchema([ParamSpec("on_invalid", "string", "refuse")])
     cols = [
         c

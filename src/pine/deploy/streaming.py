@@ -334,8 +334,9 @@ class ForceStep:
 class StreamingEstimator:
     """Fixes -> estimates on the model's grid. ``dt``: grid step [s] (None: one estimate per fix).
 
-    ``on_estimate(t, X, Y, N)`` is called for every estimate the moment it exists; ``check`` compares the
-    model with the stream (:class:`ModelCheck`; None: no comparison).
+    ``on_estimate(t, X, Y, N[, X_std, Y_std, N_std])`` is called for every estimate the moment it exists (the
+    standard deviations when the model has an uncertainty head); ``check`` compares the model with the stream
+    (:class:`ModelCheck`; None: no comparison).
     """
 
     def __init__(
@@ -361,7 +362,11 @@ class StreamingEstimator:
         self.max_gap_s = float(max_gap_s) if max_gap_s else (10.0 * self.dt if self.dt else None)
         self.step = ForceStep(model, backend, onnx_path)
         spec = getattr(model, "spec", None)
-        self.window = (spec.history * spec.history_stride + 1) if spec is not None else 1
+        # a window model (real-time PINE) keeps its own filter and window: pine.model.window.WindowStream
+        self.window_stream = window_stream(spec, self.dt)
+        self.window = (
+            (spec.history * spec.history_stride + 1) if self.window_stream is None and spec is not None else 1
+        )
         self._grid: list = []
         self._prev: dict | None = None
         self._t0: float | None = None
@@ -379,6 +384,8 @@ class StreamingEstimator:
         self._t0 = None
         self.frame.reset()
         self._prev = None
+        if self.window_stream is not None:
+            self.window_stream.reset()
 
     def estimates(self, lines: Iterable[str | bytes], assembler: NmeaAssembler) -> Iterator[tuple]:
         """(t, X, Y, N) for every estimate the NMEA ``lines`` complete, as each completes (bad lines are counted in
@@ -399,8 +406,10 @@ class StreamingEstimator:
             if fix is not None:
                 yield from self.push_fix(fix)
 
-    def push_fix(self, fix) -> list[tuple[float, float, float, float]]:
-        """Consume one fix; return the estimates (t, X, Y, N) it completes (0, 1 or a few)."""
+    def push_fix(self, fix) -> list[tuple]:
+        """Consume one fix; return the estimates (t, X, Y, N[, X_std, Y_std, N_std]) it completes (0, 1 or a
+        few; a window model's estimate is for t - lag, and its first ones come together once its filter has its
+        initial samples)."""
         self.stats.fixes += 1
         problem = check_fix(fix)
         if problem is not None:
@@ -424,22 +433,18 @@ class StreamingEstimator:
             return []
         prev, self._prev = self._prev, state
         if self.dt is None:
-            return self._emit([self._estimate(state)])
+            return self._estimate(state)
         if self._t0 is None:  # the grid t0 + k dt starts at the first state (or the first after a gap)
             self._t0, self._k = state["t"], 0
-            return self._emit([self._estimate_at(state["t"], prev, state)])
+            return self._estimate_at(state["t"], prev, state)
         out = []
         tol = 1e-6 * self.dt  # k dt, not a running sum: no drift over a long voyage
         while self._t0 + (self._k + 1) * self.dt <= state["t"] + tol:
             self._k += 1
-            out.append(self._estimate_at(min(self._t0 + self._k * self.dt, state["t"]), prev, state))
-        return self._emit(out)
+            out.extend(self._estimate_at(min(self._t0 + self._k * self.dt, state["t"]), prev, state))
+        return out
 
-    @staticmethod
-    def _emit(estimates: list) -> list:
-        return [e for e in estimates if e is not None]
-
-    def _estimate_at(self, t: float, a: dict | None, b: dict) -> tuple | None:
+    def _estimate_at(self, t: float, a: dict | None, b: dict) -> list[tuple]:
         if a is None or b["t"] <= a["t"]:
             row = dict(b, t=t)
         else:
@@ -448,13 +453,17 @@ class StreamingEstimator:
             row["t"] = t
         return self._estimate(row)
 
-    def _estimate(self, row: dict) -> tuple | None:
+    def _estimate(self, row: dict) -> list[tuple]:
+        """The estimates the state ``row`` completes: none while a history window fills, one, or (a window
+        model) those for t - lag."""
+        if self.window_stream is not None:
+            return self._window_estimates(row)
         self._grid.append([row[k] for k in TIMED_STATE_COLUMNS])
         if len(self._grid) > self.window:
             del self._grid[0]
         elif len(self._grid) < self.window:  # the history window is not full yet: its rates would be padded
             self.stats.warmup += 1
-            return None
+            return []
         t0 = time.perf_counter()
         window = np.asarray(self._grid, dtype=np.float64)
         try:
@@ -462,13 +471,49 @@ class StreamingEstimator:
         except (AttributeError, TypeError):  # a feature code that needs a real DataFrame
             feats = self.model.features(pd.DataFrame(window, columns=list(TIMED_STATE_COLUMNS)))[-1:]
         X, Y, N = self.step(feats)[0]
+        est = self._finish((float(row["t"]), float(X), float(Y), float(N), *self._std(feats)), t0)
+        return [] if est is None else [est]
+
+    def _std(self, feats: np.ndarray) -> tuple:
+        """(X_std, Y_std, N_std) of one feature row when the model has an uncertainty head, else ()."""
+        std = getattr(self.model, "std", None)
+        S = std(np.asarray(feats, dtype=float).reshape(1, -1)) if std is not None else None
+        return tuple(float(v) for v in S[0]) if S is not None else ()
+
+    def _window_estimates(self, row: dict) -> list[tuple]:
+        """The estimates for t - lag that the state ``row`` at t completes (with their standard deviations)."""
+        t0 = time.perf_counter()
+        out = []
+        for t_est, feats in self.window_stream.push(row):
+            F = self.step(feats[None, :].astype(np.float32))[0]
+            est = self._finish((t_est, *(float(v) for v in F), *self._std(feats)), t0)
+            if est is not None:
+                out.append(est)
+            t0 = time.perf_counter()
+        return out
+
+    def _finish(self, est: tuple, t0: float) -> tuple | None:
+        """Count, time and hand on one estimate (t, X, Y, N[, std]); None for a non-finite force (counted)."""
         self.stats.step.add(time.perf_counter() - t0)
-        if not (math.isfinite(X) and math.isfinite(Y) and math.isfinite(N)):
+        if not all(math.isfinite(v) for v in est[1:4]):
             self.stats.nonfinite += 1
             return None
         self.stats.estimates += 1
-        est = (float(row["t"]), float(X), float(Y), float(N))
         if self.on_estimate is not None:
             self.on_estimate(*est)
         self.stats.latency.add(time.perf_counter() - self._received)
         return est
+
+
+def window_stream(spec, dt: float | None):
+    """A WindowStream for a window model's ``spec`` (None for a pointwise model); the grid step must be the
+    sample time the model was trained at."""
+    from pine.model.window import WindowStream, is_window
+
+    if not is_window(spec):
+        return None
+    if dt is None or abs(dt - spec.dt) > 1e-6 * spec.dt:
+        raise ConfigError(
+            f"dt={dt}: a window model estimates on the grid it was trained on, dt = {spec.dt:g} s (resample=true, dt=null)"
+        )
+    return WindowStream(spec)

@@ -28,7 +28,7 @@ from pine.data.simulated import SimulationData, prepare_simulation, truth_of
 from pine.metrics import force_metrics
 from pine.model import FitResult, PineModel, train_model
 from pine.runtime import plain
-from pine.schema import EKF, FORCES, RTS
+from pine.schema import EKF, FORCES, RTS, STD
 
 log = logging.getLogger("pine.simulation")
 
@@ -177,6 +177,8 @@ def study(
         metrics = dict(data.metrics)
         fits: dict[str, FitResult] = {}
         preds = {"ekf": forces_of(data.test, EKF)}
+        if has_forces(data.test, EKF + STD):  # the filter's covariance std (pine.ekf.EKFResult.label)
+            preds["ekf"] |= {f + STD: v for f, v in forces_of(data.test, EKF + STD).items()}
         if has_forces(data.test, RTS):
             preds["rts"] = forces_of(data.test, RTS)
         truth = truth_of(data.test)
@@ -223,6 +225,8 @@ def study(
         for method, p in preds.items():
             for f in FORCES:
                 pred_table[f"{f}_{method}"] = p[f]
+                if f + STD in p:  # the estimate's standard deviation beside it
+                    pred_table[f"{f}_{method}{STD}"] = p[f + STD]
         pred_path = write_dataset(
             pred_table,
             out / "predictions_test.parquet",
