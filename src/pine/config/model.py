@@ -49,6 +49,9 @@ class TrainerConfig:
     history_every: int = 1  # record train/loss... every N epochs (MLflow per-epoch curves)
     # auto: the Lightning bar when stderr is a terminal (a person), off otherwise (tests, logs) | true | false
     progress_bar: Any = "auto"
+    # auto: a plain MLP with Adam trains on the packed engine (pine.model.packed: manual backpropagation, one
+    # Lightning step per validation interval); other networks and optimizers, or autograd: PineLightning
+    engine: str = "auto"
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
 
 

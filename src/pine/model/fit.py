@@ -292,56 +292,82 @@ def train_full_batch(
     val_data: dict,
     callbacks: Sequence[Callable[[int, dict], None]],
     batch: tuple,
-) -> tuple[PineLightning, float]:
+) -> tuple[Any, float]:
     """Run the Lightning loop: one full-batch Adam step per epoch on whole tensors ``batch`` =
     (x, F_phys, F_ekf or None), validation inside the module every ``val_every`` epochs, no checkpoints.
     Returns (module with its history and last validation, wall time [s]); the network is left in eval mode.
-    ``trainer_cfg``: the ``trainer`` node or a mapping (pine.config.model.TrainerConfig)."""
+    ``trainer_cfg``: the ``trainer`` node or a mapping (pine.config.model.TrainerConfig).
+
+    A plain MLP with Adam trains as a pack of one (:mod:`pine.model.packed`: feature-major products, manual
+    backpropagation, one Lightning step per validation interval); other networks or optimizers, and
+    ``trainer.engine=autograd``, through :class:`PineLightning` (autograd, one Lightning step per epoch)."""
+    from pine.model import packed
+
+    tc = typed(TrainerConfig, trainer_cfg)
+    factory = _optimizer_factory(tc)
+    adam = packed.adam_settings(factory)
+    if tc.engine == "auto" and adam is not None and packed.mlp_structure(net) is not None:
+        member = packed.Member.from_net(net, lambda_d, lambda_p, adam[0], batch[2] is not None)
+        runs, wall = packed.train_packed(
+            [net],
+            [member],
+            batch,
+            val_data,
+            epochs,
+            val_every,
+            tc.history_every,
+            [list(callbacks)],
+            isolate=False,
+            adam=adam[1],
+            progress_bar=_progress_bar(tc),
+        )
+        return runs[0], wall
+    if tc.engine not in ("auto", "autograd"):
+        raise ConfigError(f"trainer.engine must be auto or autograd, got {tc.engine!r}")
+    module = PineLightning(
+        net, factory, lambda_d, lambda_p, epochs, val_every, val_data, callbacks, tc.history_every
+    )
+    wall = fit_lightning(module, epochs, _progress_bar(tc), batch)
+    net.eval()
+    return module, wall
+
+
+def _progress_bar(tc: TrainerConfig) -> bool:
+    return sys.stderr.isatty() if tc.progress_bar == "auto" else bool(tc.progress_bar)
+
+
+def fit_lightning(module, steps: int, progress_bar: bool, batch: tuple = ()) -> float:
+    """``Trainer.fit`` of ``module`` for ``steps`` steps, each on the whole ``batch`` (no checkpoints, no
+    logger, no Lightning validation loop: the module validates itself). Returns the wall time [s]."""
     import lightning as L
     from lightning.pytorch.callbacks import TQDMProgressBar
 
-    tc = typed(TrainerConfig, trainer_cfg)
-    module = PineLightning(
-        net,
-        _optimizer_factory(tc),
-        lambda_d,
-        lambda_p,
-        epochs,
-        val_every,
-        val_data,
-        callbacks,
-        tc.history_every,
-    )
     loader = torch.utils.data.DataLoader(RepeatBatch(batch), batch_size=None, collate_fn=lambda b: b)
-    bar = tc.progress_bar
-    bar = sys.stderr.isatty() if bar == "auto" else bool(bar)
     _quiet_lightning()  # before the Trainer: it announces accelerators and tips when it is built
     trainer = L.Trainer(
         accelerator="cpu",
         devices=1,
         max_epochs=1,
-        max_steps=epochs,
+        max_steps=steps,
         logger=False,
         enable_checkpointing=False,
-        enable_progress_bar=bar,
-        callbacks=[TQDMProgressBar(refresh_rate=max(1, epochs // 100))] if bar else None,
+        enable_progress_bar=progress_bar,
+        callbacks=[TQDMProgressBar(refresh_rate=max(1, steps // 100))] if progress_bar else None,
         enable_model_summary=False,
         num_sanity_val_steps=0,
         limit_val_batches=0,
         inference_mode=False,
         deterministic=False,
-        log_every_n_steps=max(epochs, 1),
+        log_every_n_steps=max(steps, 1),
     )
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.filterwarnings(
             "ignore",
-            message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger).*",
+            message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger|configure_optimizers).*",
         )
         trainer.fit(module, train_dataloaders=loader)
-    wall = time.perf_counter() - t0
-    net.eval()
-    return module, wall
+    return time.perf_counter() - t0
 
 
 def _quiet_lightning():
@@ -354,14 +380,17 @@ def _quiet_lightning():
         logging.getLogger(name).setLevel(logging.WARNING)
 
 
-def log_history(result: FitResult) -> None:
-    """Per-epoch history and final metrics to the active MLflow run (batched: one request per 1000 points)."""
+def log_history(result: FitResult, run_id: str | None = None) -> None:
+    """Per-epoch history and final metrics to the MLflow run ``run_id`` (default: the active run; none: nothing
+    logged), batched: one request per 1000 points."""
     import mlflow
     from mlflow.entities import Metric
 
-    run = mlflow.active_run()
-    if run is None:
-        return
+    if run_id is None:
+        active = mlflow.active_run()
+        if active is None:
+            return
+        run_id = active.info.run_id
     now = int(time.time() * 1000)
     points = [
         Metric(k, float(v), now, int(e))
@@ -371,5 +400,8 @@ def log_history(result: FitResult) -> None:
     ]
     client = mlflow.MlflowClient()
     for i in range(0, len(points), 1000):
-        client.log_batch(run.info.run_id, metrics=points[i : i + 1000], synchronous=True)
-    mlflow.log_metrics({f"final/{k}": float(v) for k, v in result.metrics.items() if math.isfinite(float(v))})
+        client.log_batch(run_id, metrics=points[i : i + 1000], synchronous=True)
+    final = [
+        Metric(f"final/{k}", float(v), now, 0) for k, v in result.metrics.items() if math.isfinite(float(v))
+    ]
+    client.log_batch(run_id, metrics=final, synchronous=True)

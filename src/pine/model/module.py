@@ -67,25 +67,29 @@ class PineLightning(L.LightningModule):
 
     @torch.no_grad()
     def validate(self) -> dict[str, float]:
-        """val/loss, val/loss_d, val/loss_p (normalized units) and, with truth, val/{X,Y,N}/{nrmse,r2}, val/nrmse_mean."""
-        vd = self.val_data
+        """The metrics of :func:`validation_metrics` for the network on the validation data."""
         was_training = self.net.training
         self.net.eval()
-        z = self.net(vd["x"])
+        z = self.net(self.val_data["x"])
         self.net.train(was_training)
-        loss, L_d, L_p = total_loss(z, vd["F_phys"], vd["F_ekf"], self.lambda_d, self.lambda_p)
-        out = {"val/loss": float(loss), "val/loss_d": float(L_d), "val/loss_p": float(L_p)}
-        if vd.get("truth") is not None:
-            F = vd["to_si"](z.double().numpy())
-            vals = []
-            for i, f in enumerate(FORCES):
-                out[f"val/{f}/nrmse"] = nrmse(vd["truth"][:, i], F[:, i])
-                out[f"val/{f}/r2"] = r2_score(vd["truth"][:, i], F[:, i])
-                vals.append(out[f"val/{f}/nrmse"])
-            out["val/nrmse_mean"] = (
-                float(np.mean(vals)) if all(math.isfinite(v) for v in vals) else float("nan")
-            )
-        return out
+        return validation_metrics(z, self.val_data, self.lambda_d, self.lambda_p)
+
+
+@torch.no_grad()
+def validation_metrics(z: torch.Tensor, vd: dict, lambda_d: float, lambda_p: float) -> dict[str, float]:
+    """val/loss, val/loss_d, val/loss_p (normalized units) of the network outputs ``z`` (n, 3) on the validation
+    data ``vd`` (``pine.model.fit.training_tensors``) and, with truth, val/{X,Y,N}/{nrmse,r2}, val/nrmse_mean."""
+    loss, L_d, L_p = total_loss(z, vd["F_phys"], vd["F_ekf"], lambda_d, lambda_p)
+    out = {"val/loss": float(loss), "val/loss_d": float(L_d), "val/loss_p": float(L_p)}
+    if vd.get("truth") is not None:
+        F = vd["to_si"](z.double().numpy())
+        vals = []
+        for i, f in enumerate(FORCES):
+            out[f"val/{f}/nrmse"] = nrmse(vd["truth"][:, i], F[:, i])
+            out[f"val/{f}/r2"] = r2_score(vd["truth"][:, i], F[:, i])
+            vals.append(out[f"val/{f}/nrmse"])
+        out["val/nrmse_mean"] = float(np.mean(vals)) if all(math.isfinite(v) for v in vals) else float("nan")
+    return out
 
 
 class RepeatBatch(torch.utils.data.IterableDataset):
