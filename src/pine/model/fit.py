@@ -139,6 +139,57 @@ def training_tensors(train: TableTargets, val: TableTargets, norm: Normalization
     return batch, val_data
 
 
+@dataclass
+class FitSetup:
+    """What a training prepares before its network: the configs read through their schemas, the ship, the
+    feature spec, the (train, val) targets and the normalization fitted on the training split."""
+
+    mc: ModelConfig
+    lc: LossConfig
+    tc: TrainerConfig
+    pc: PhysicsConfig
+    sd: dict
+    spec: FeatureSpec
+    tr: TableTargets
+    va: TableTargets
+    norm: Normalization
+
+
+def fit_setup(train, val, ship, model_cfg, loss_cfg, trainer_cfg, physics_cfg=None) -> FitSetup:
+    """The data preparation of :func:`fit_pine` (and of every network of a pack, ``pine.model.fit_pack``)."""
+    mc, lc, tc = typed(ModelConfig, model_cfg), typed(LossConfig, loss_cfg), trainer_config(trainer_cfg)
+    pc = typed(PhysicsConfig, physics_cfg)
+    sd = ship_dict(ship)
+    spec = FeatureSpec(
+        inputs=mc.inputs,
+        rudder=mc.rudder,
+        history=mc.history,
+        history_stride=mc.history_stride,
+        L=sd["L"],
+        history_frame=mc.history_frame,
+    )
+    outputs, U_floor = mc.outputs, mc.U_floor
+    require_labels(train, val, lc.lambda_d)
+    tr = table_targets(train, "train", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d)
+    va = table_targets(val, "val", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d)
+    # output statistics of the physics targets (always present)
+    norm = Normalization.fit(tr.features, tr.phys, outputs, U_floor)
+    return FitSetup(mc, lc, tc, pc, sd, spec, tr, va, norm)
+
+
+def seeded_network(mc: ModelConfig, n_in: int, seed: int) -> tuple[dict, torch.nn.Module]:
+    """(net_cfg, network) of ``model`` on ``n_in`` features, initialized after seeding torch and numpy."""
+    torch.manual_seed(int(seed))
+    np.random.seed(int(seed) % 2**32)
+    net_cfg = {
+        "hidden_layers": mc.hidden_layers,
+        "width": mc.width,
+        "activation": mc.activation,
+        "skip": mc.skip,
+    }
+    return net_cfg, build_network(n_in, **net_cfg)
+
+
 def fit_pine(
     train: pd.DataFrame,
     val: pd.DataFrame,
@@ -159,35 +210,10 @@ def fit_pine(
     MLflow run, the per-epoch history and the final metrics are logged to it. The configs are config nodes or
     mappings; a key they lack takes its schema's default (pine.config.model).
     """
-    mc, lc, tc = typed(ModelConfig, model_cfg), typed(LossConfig, loss_cfg), trainer_config(trainer_cfg)
-    pc = typed(PhysicsConfig, physics_cfg)
-    sd = ship_dict(ship)
-    spec = FeatureSpec(
-        inputs=mc.inputs,
-        rudder=mc.rudder,
-        history=mc.history,
-        history_stride=mc.history_stride,
-        L=sd["L"],
-        history_frame=mc.history_frame,
-    )
-    outputs, U_floor = mc.outputs, mc.U_floor
-    require_labels(train, val, lc.lambda_d)
-    tr = table_targets(train, "train", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d)
-    va = table_targets(val, "val", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d)
-    norm = Normalization.fit(
-        tr.features, tr.phys, outputs, U_floor
-    )  # output statistics of the physics targets (always present)
-
-    torch.manual_seed(int(seed))
-    np.random.seed(int(seed) % 2**32)
-    net_cfg = {
-        "hidden_layers": mc.hidden_layers,
-        "width": mc.width,
-        "activation": mc.activation,
-        "skip": mc.skip,
-    }
-    net = build_network(len(spec.names), **net_cfg)
-    info = {**run_info(tc, lc, seed, train, val), "physics": plain(pc)}
+    st = fit_setup(train, val, ship, model_cfg, loss_cfg, trainer_cfg, physics_cfg)
+    mc, lc, tc, spec, norm, sd, tr, va = st.mc, st.lc, st.tc, st.spec, st.norm, st.sd, st.tr, st.va
+    net_cfg, net = seeded_network(mc, len(spec.names), seed)
+    info = {**run_info(tc, lc, seed, train, val), "physics": plain(st.pc)}
     result = train_network(net, net_cfg, spec, norm, sd, (tr, va), tc, lc, callbacks, log_to_mlflow, info)
     log.info(
         "trained PINE (lambda_d=%g) %d epochs in %.1f s: %s",
@@ -244,12 +270,17 @@ def train_network(
     module, wall = train_full_batch(
         net, tc, lc.lambda_d, lc.lambda_p, tc.epochs, tc.val_every, val_data, callbacks, batch
     )
-    metrics = {**module.last_val, "train/loss": module.history["train/loss"][-1][1], "train/wall_s": wall}
-    model = PineModel(spec, norm, net_cfg, sd, net=net, info=info)
-    result = FitResult(model, module.history, metrics, wall, info)
+    result = fit_result(net, net_cfg, spec, norm, sd, module, wall, info)
     if log_to_mlflow:
         log_history(result)
     return result
+
+
+def fit_result(net, net_cfg, spec, norm, sd, module, wall: float, info: dict) -> FitResult:
+    """The FitResult of a trained ``net``: ``module`` is its training's PineLightning or packed MemberRun."""
+    metrics = {**module.last_val, "train/loss": module.history["train/loss"][-1][1], "train/wall_s": wall}
+    model = PineModel(spec, norm, net_cfg, sd, net=net, info=info)
+    return FitResult(model, module.history, metrics, wall, info)
 
 
 def train_model(cfg, data, name: str = "pine", callbacks=(), log_to_mlflow: bool = True) -> FitResult:
