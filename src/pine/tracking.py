@@ -210,3 +210,23 @@ def log_figure(fig, name: str) -> None:
     if mlflow.active_run() is not None:
         mlflow.log_figure(fig, name)
     plt.close(fig)
+
+
+def _locked(exc: BaseException) -> bool:
+    return "database is locked" in str(exc) or "database table is locked" in str(exc)
+
+
+def retry_locked(fn, *args, attempts: int = 8, **kwargs):
+    """``fn(*args, **kwargs)``, retried with a growing pause while a SQLite store answers "database is locked"
+    (jobs of a parallel sweep write one store); any other error, or the last attempt's, propagates."""
+    import random
+    import time
+
+    for attempt in range(attempts):
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:
+            if not _locked(exc) or attempt == attempts - 1:
+                raise
+            log.warning("MLflow store locked (%s); retry %d", type(exc).__name__, attempt + 1)
+            time.sleep(min(5.0, 0.1 * 2**attempt) * (0.5 + random.random()))

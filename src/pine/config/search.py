@@ -39,6 +39,11 @@ class SearchConfig:
     prepare: str = "pine.data.simulated.prepare_simulation"
     # (cfg, data, name, callbacks, log_to_mlflow) -> FitResult
     train: str = "pine.model.train_model"
+    # trials trained together as one computation (pine.model.packed): a number, or auto (grid: 25 cells;
+    # TPE / random: n_startup_trials); 1 trains each trial alone through `train`
+    pack_size: Any = "auto"
+    # (cfgs, data, names, callbacks) -> [FitResult or exception]; packs are used only with the default `train`
+    train_pack: str | None = "pine.model.fit_pack.train_models"
     sampler: str = "grid"  # grid | tpe | random
     pruner: str = "none"  # none | median | hyperband
     pruner_startup_trials: int = 5  # median pruner: trials before pruning

@@ -31,9 +31,13 @@ def pack_key(cfg) -> str:
     model = {k: v for k, v in plain(cfg.model).items() if k not in PER_NETWORK["model"]}
     trainer = plain(cfg.trainer)
     trainer["optimizer"] = {
-        k: v for k, v in dict(trainer.get("optimizer") or {}).items() if k not in PER_NETWORK["trainer.optimizer"]
+        k: v
+        for k, v in dict(trainer.get("optimizer") or {}).items()
+        if k not in PER_NETWORK["trainer.optimizer"]
     }
-    return json.dumps({"model": model, "trainer": trainer, "physics": plain(cfg.physics)}, sort_keys=True, default=str)
+    return json.dumps(
+        {"model": model, "trainer": trainer, "physics": plain(cfg.physics)}, sort_keys=True, default=str
+    )
 
 
 def train_models(
@@ -80,7 +84,9 @@ def _train_pack(cfgs: Sequence, data, callbacks: Sequence[Sequence[Callable]], t
     """Train configs that share their :func:`pack_key` as one pack; entries ``_ALONE`` for networks that cannot
     be packed."""
     losses = [typed(LossConfig, c.loss) for c in cfgs]
-    widest = max(range(len(cfgs)), key=lambda i: losses[i].lambda_d)  # the labels are needed if anyone uses L_d
+    widest = max(
+        range(len(cfgs)), key=lambda i: losses[i].lambda_d
+    )  # the labels are needed if anyone uses L_d
     cfg0 = cfgs[widest]
     st = fit.fit_setup(data.train, data.val, data.ship, cfg0.model, cfg0.loss, cfg0.trainer, cfg0.physics)
     batch, val_data = fit.training_tensors(st.tr, st.va, st.norm)
@@ -101,7 +107,9 @@ def _train_pack(cfgs: Sequence, data, callbacks: Sequence[Sequence[Callable]], t
         where.append(i)
     if not members:
         return out
-    adams = {packed.adam_settings(fit._optimizer_factory(fit.trainer_config(cfgs[i].trainer)))[1] for i in where}
+    adams = {
+        packed.adam_settings(fit._optimizer_factory(fit.trainer_config(cfgs[i].trainer)))[1] for i in where
+    }
     if len(adams) > 1:  # pack_key keeps the optimizer's other keys equal: cannot happen
         raise ValueError(f"one pack with different Adam settings: {adams}")
     tc = st.tc

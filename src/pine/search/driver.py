@@ -17,17 +17,27 @@ import optuna
 from omegaconf import DictConfig
 from optuna.trial import TrialState
 
+from pine.config.search import SearchConfig
 from pine.runtime import log, setup_threads
 from pine.search.objective import Objective, compose_trial, load_callable, parent_run
+from pine.search.packs import pack_size, run_pack
 from pine.search.report import summarize
 from pine.search.space import Param, n_cells, parse_space
 from pine.search.storage import resolve_storage_url
 from pine.search.study import grid_todo, open_study, queue_missing_cells, safe_url
 
 
-def optimize(study: optuna.Study, objective: Objective, scfg: DictConfig, params: Sequence[Param]) -> None:
+def optimize(
+    study: optuna.Study,
+    objective: Objective,
+    scfg: DictConfig,
+    params: Sequence[Param],
+    train_pack: Callable | None = None,
+) -> None:
     """Run trials until the study is done: for the grid every cell has a result (waiting for cells that other,
-    possibly dead, workers hold until they finish or their heartbeat goes stale); otherwise ``n_trials``."""
+    possibly dead, workers hold until they finish or their heartbeat goes stale); otherwise ``n_trials``. With
+    ``train_pack`` and ``search.pack_size`` > 1, trials train in packs (:mod:`pine.search.packs`)."""
+    size = pack_size(scfg, params) if train_pack is not None else 1
     hb = max(1, int(scfg.heartbeat_interval))
     max_retry = int(scfg.max_retry)
     max_trials = scfg.max_trials_per_worker  # a budget for this process (used by the resume test)
@@ -73,7 +83,12 @@ def optimize(study: optuna.Study, objective: Objective, scfg: DictConfig, params
                 )
             ]
         )
-        study.optimize(objective, n_trials=n, gc_after_trial=False, show_progress_bar=False, callbacks=stop)
+        if size > 1:
+            run_pack(study, objective, min(size, n), train_pack)
+        else:
+            study.optimize(
+                objective, n_trials=n, gc_after_trial=False, show_progress_bar=False, callbacks=stop
+            )
         done_here += len(study.get_trials(deepcopy=False)) - n_before
 
 
@@ -110,6 +125,10 @@ def run_search(
         else f"{scfg.n_trials} trials",
     )
     prepare = load_callable(prepare or scfg.prepare)
+    # packs train through search.train_pack: only when the trials would otherwise train through the library's
+    # own train_model (a replaced search.train trains trials alone)
+    packable = train is None and scfg.train == SearchConfig.train and scfg.train_pack
+    train_pack = load_callable(scfg.train_pack) if packable else None
     train = load_callable(train or scfg.train)
     base_cfg = compose_trial(str(scfg.base_config), list(scfg.base_overrides), conf_dir)
     t0 = time.perf_counter()
@@ -118,7 +137,7 @@ def run_search(
     parent = parent_run(cfg, study, storage_url)
     objective = Objective(cfg, params, report_epochs, data, train, parent, conf_dir)
     t1 = time.perf_counter()
-    optimize(study, objective, scfg, params)
+    optimize(study, objective, scfg, params, train_pack)
     t_search = time.perf_counter() - t1
     return summarize(
         cfg,

@@ -13,6 +13,7 @@ import math
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -183,8 +184,12 @@ class Objective:
         trial_cfg.tracking = OmegaConf.to_container(self.cfg.tracking, resolve=True)
         return trial_cfg
 
-    def __call__(self, trial: optuna.Trial) -> float:
+    def start(self, trial: optuna.Trial, fluent: bool = True) -> TrialRun:
+        """Begin ``trial``: suggest its values, skip a duplicate cell (raises TrialPruned), close the MLflow run of
+        an interrupted attempt, compose its config and open its MLflow run nested under the study's parent (the
+        active run with ``fluent``, where ``search.train`` logs; else a run addressed by id, for packs)."""
         import mlflow
+        from mlflow.entities import Param as RunParam
 
         values = {p.name: p.suggest(trial) for p in self.params}
         if self.dedupe:
@@ -195,71 +200,126 @@ class Objective:
                 raise optuna.TrialPruned(f"duplicate of trial {dup}")
         _terminate_stale_run(trial)
         trial_cfg = self.trial_config(values)
-        reported: dict[int, float] = {}
-        wall: dict[str, float] = {}
-        t0 = time.perf_counter()
+        tags = {
+            "pine.stage": "search",
+            "optuna.trial": str(trial.number),
+            "optuna.study": trial.study.study_name,
+        }
+        name = f"trial-{trial.number}"
+        if fluent:
+            run_id = mlflow.start_run(run_name=name, parent_run_id=self.parent, tags=tags).info.run_id
+        else:
+            client = mlflow.MlflowClient()
+            experiment_id = client.get_run(self.parent).info.experiment_id
+            run_id = tracking.retry_locked(
+                client.create_run,
+                experiment_id,
+                run_name=name,
+                tags={**tags, "mlflow.parentRunId": self.parent},
+            ).info.run_id
+        trial.set_user_attr("mlflow_run_id", run_id)
+        run = TrialRun(trial, values, trial_cfg, run_id, fluent)
+        tracking.retry_locked(
+            mlflow.MlflowClient().log_batch,
+            run_id,
+            params=[RunParam(f"trial.{k}", str(v)) for k, v in values.items()],
+        )
+        self.trainings += 1
+        return run
+
+    def callback(self, run: TrialRun) -> Callable[[int, Mapping[str, float]], None]:
+        """The validation callback of ``run``'s training: trial.report at the report epochs, prune between them."""
 
         def callback(epoch: int, metrics: Mapping[str, float]) -> None:
             epoch = int(epoch)
             if epoch not in self.report_epochs or any(k not in metrics for k in self.objective_terms):
                 return
             value = float(sum(float(metrics[k]) for k in self.objective_terms))
-            reported[epoch] = value
-            wall[str(epoch)] = time.perf_counter() - t0
-            trial.report(value if math.isfinite(value) else math.inf, epoch)
+            run.reported[epoch] = value
+            run.wall[str(epoch)] = time.perf_counter() - run.t0
+            run.trial.report(value if math.isfinite(value) else math.inf, epoch)
             # at the last report nothing is left to save: the trial completes with its full value
-            if self.prune and epoch < max(self.report_epochs) and trial.should_prune():
+            if self.prune and epoch < max(self.report_epochs) and run.trial.should_prune():
                 raise optuna.TrialPruned(f"pruned at epoch {epoch} ({self.objective_key}={value:.4g})")
 
-        label = ", ".join(f"{k}={v}" for k, v in values.items())
-        run = mlflow.start_run(
-            run_name=f"trial-{trial.number}",
-            parent_run_id=self.parent,
-            tags={
-                "pine.stage": "search",
-                "optuna.trial": str(trial.number),
-                "optuna.study": trial.study.study_name,
-            },
+        return callback
+
+    def finish(self, run: TrialRun, error: BaseException | None) -> float:
+        """End ``run`` after its training stopped with ``error`` (None: it finished): record its wall times and
+        best value, close its MLflow run, and return the trial's value (its best reported value); re-raises a
+        TrialPruned; a training that failed is a result (math.nan: FAIL, the error in the trial's user attrs)."""
+        import mlflow
+
+        trial = run.trial
+        status = (
+            "FINISHED" if error is None else "KILLED" if isinstance(error, optuna.TrialPruned) else "FAILED"
         )
-        trial.set_user_attr("mlflow_run_id", run.info.run_id)
-        status = "FAILED"
-        try:
-            mlflow.log_params({f"trial.{k}": v for k, v in values.items()})
-            self.trainings += 1
-            self.train(
-                trial_cfg, self.data, f"trial-{trial.number}", callbacks=(callback,), log_to_mlflow=True
-            )
-            status = "FINISHED"
-        except optuna.TrialPruned:
-            status = "KILLED"
-            mlflow.set_tag("optuna.state", "PRUNED")
-            raise
-        except Exception as exc:
-            # A cell that cannot be trained (diverged, bad config) is a result, not a reason to stop the search.
-            trial.set_user_attr("error", f"{type(exc).__name__}: {exc}"[:1000])
-            log.error("trial %d (%s) failed: %s: %s", trial.number, label, type(exc).__name__, exc)
-            return math.nan  # -> FAIL with the error recorded
-        finally:
-            trial.set_user_attr(R.WALL_ATTR, wall)
-            if reported:
-                mlflow.log_metric("search/value", min(reported.values()))
+        client = mlflow.MlflowClient()
+        trial.set_user_attr(R.WALL_ATTR, run.wall)
+        if run.reported:
+            tracking.retry_locked(client.log_metric, run.run_id, "search/value", min(run.reported.values()))
+        if isinstance(error, optuna.TrialPruned):
+            tracking.retry_locked(client.set_tag, run.run_id, "optuna.state", "PRUNED")
+        if run.fluent:
             while mlflow.active_run() is not None:
                 mlflow.end_run(status=status)
-        missing = [e for e in self.report_epochs if e not in reported]
+        else:
+            tracking.retry_locked(client.set_terminated, run.run_id, status)
+        if isinstance(error, optuna.TrialPruned):
+            raise error
+        if error is not None:
+            # A cell that cannot be trained (diverged, bad config) is a result, not a reason to stop the search.
+            trial.set_user_attr("error", f"{type(error).__name__}: {error}"[:1000])
+            log.error("trial %d (%s) failed: %s: %s", trial.number, run.label, type(error).__name__, error)
+            return math.nan  # -> FAIL with the error recorded
+        missing = [e for e in self.report_epochs if e not in run.reported]
         if missing:
             raise ValueError(
                 f"trial {trial.number}: no {self.objective_key!r} at epochs {missing}; the validation schedule "
                 f"(trainer.val_every, trainer.max_epochs of the trial config) must include search.report_epochs={self.report_epochs}"
             )
-        best_epoch = min(reported, key=lambda e: (reported[e], e))
+        best_epoch = min(run.reported, key=lambda e: (run.reported[e], e))
         trial.set_user_attr("best_epoch", best_epoch)
         log.info(
             "trial %d (%s): %s = %.4g at epoch %d (%.1f s)",
             trial.number,
-            label,
+            run.label,
             self.objective_key,
-            reported[best_epoch],
+            run.reported[best_epoch],
             best_epoch,
-            wall[str(max(reported))],
+            run.wall[str(max(run.reported))],
         )
-        return reported[best_epoch]
+        return run.reported[best_epoch]
+
+    def __call__(self, trial: optuna.Trial) -> float:
+        """One trial, trained alone through ``search.train`` (``search.pack_size=1``)."""
+        run = self.start(trial)
+        error = None
+        try:
+            self.train(run.cfg, self.data, run.name, callbacks=(self.callback(run),), log_to_mlflow=True)
+        except Exception as exc:
+            error = exc
+        return self.finish(run, error)
+
+
+@dataclass
+class TrialRun:
+    """A trial being trained: its values, composed config, MLflow run, the values it reported at the report
+    epochs and the wall time [s] since it started at each."""
+
+    trial: optuna.Trial
+    values: dict[str, Any]
+    cfg: DictConfig
+    run_id: str
+    fluent: bool
+    reported: dict[int, float] = field(default_factory=dict)
+    wall: dict[str, float] = field(default_factory=dict)
+    t0: float = field(default_factory=time.perf_counter)
+
+    @property
+    def name(self) -> str:
+        return f"trial-{self.trial.number}"
+
+    @property
+    def label(self) -> str:
+        return ", ".join(f"{k}={v}" for k, v in self.values.items())
