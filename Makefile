@@ -3,6 +3,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 PINE   := $(VENV)/bin/pine
 STAMP  := $(VENV)/.pine-installed
+RAY    := $(VENV)/.pine-ray-installed
 export MLFLOW_DISABLE_TELEMETRY := true
 export OMP_NUM_THREADS := 1
 
@@ -13,6 +14,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev]"
 	@touch $(STAMP)
+
+# the Ray launcher (hydra/launcher=ray) is an optional extra, heavy (~250 MB); the tests need it
+$(RAY): $(STAMP)
+	$(PY) -m pip install --quiet -e ".[dev,ray]"
+	@touch $(RAY)
 
 install: $(STAMP)
 
@@ -31,7 +37,7 @@ format: $(STAMP)
 	$(VENV)/bin/ruff format .
 
 ## test: lint, then the whole suite (slow tests included; < 10 min on 2 cores)
-test: lint
+test: lint $(RAY)
 	$(PY) -m pytest -q
 
 test-fast: $(STAMP)

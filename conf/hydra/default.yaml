@@ -8,3 +8,8 @@ sweep:
 job:
   name: ${hydra.job.config_name}
   chdir: false
+# The MLflow parent run of a multirun is created once, before the jobs, and its id handed to each job: jobs in
+# parallel (hydra/launcher=joblib, ray, submitit_slurm) nest under one parent.
+callbacks:
+  mlflow_sweep_parent:
+    _target_: pine.tracking.SweepParentCallback

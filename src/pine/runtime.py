@@ -31,6 +31,12 @@ class Stage:
     run: str
     help: str
     aliases: tuple[str, ...] = ()
+    tracking: str | None = None  # the name its MLflow runs carry (pine.tracking.stage_run), if not ``config``
+
+    @property
+    def tracking_name(self) -> str:
+        """The stage name of its MLflow runs: experiment ``pine-<tracking_name>`` unless tracking.experiment."""
+        return self.tracking or self.config
 
     def load(self) -> Callable:
         module, func = self.run.split(":")
@@ -58,6 +64,7 @@ STAGES: tuple[Stage, ...] = (
         "ekf_tune",
         "pine.stages.ekf_tune:run",
         "Optuna tuning of the EKF noise (innovation likelihood)",
+        tracking="ekf-tune",
     ),
     Stage(
         "simulation-study",

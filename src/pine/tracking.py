@@ -59,6 +59,7 @@ def configure(cfg: Mapping | None, experiment: str) -> str:
     uri, artifact_root = resolve_tracking(cfg)
     if uri.startswith("sqlite:///"):
         Path(uri[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
+        sqlite_wal(uri)
     mlflow.set_tracking_uri(uri)
     found = mlflow.get_experiment_by_name(experiment)
     if found is None:
@@ -77,6 +78,26 @@ def configure(cfg: Mapping | None, experiment: str) -> str:
         exp_id = found.experiment_id
     mlflow.set_experiment(experiment_id=exp_id)
     return exp_id
+
+
+_WAL_DONE: set[str] = set()
+
+
+def sqlite_wal(uri: str) -> None:
+    """Put a SQLite store in write-ahead-log mode (a property of the file; once per process and file): readers
+    then never block the writer, so parallel jobs of a sweep (joblib, Ray) wait less on each other's writes.
+    The store must be on a local disk (WAL needs shared memory); over a network file system use a server."""
+    import sqlite3
+
+    if uri in _WAL_DONE:
+        return
+    path = uri[len("sqlite:///") :]
+    try:
+        with contextlib.closing(sqlite3.connect(path, timeout=60)) as db:
+            db.execute("PRAGMA journal_mode=WAL")
+        _WAL_DONE.add(uri)
+    except sqlite3.Error as exc:  # a read-only or busy file: keep its mode
+        log.warning("could not switch %s to WAL mode: %s", path, exc)
 
 
 def flatten(node: Any, prefix: str = "") -> dict[str, Any]:
@@ -107,8 +128,11 @@ def config_params(cfg) -> dict[str, str]:
     return {k: str(v)[:6000] for k, v in flatten(container).items()}
 
 
-def _sweep_parent(experiment_id: str, stage: str) -> str | None:
-    """In a Hydra multirun, the id of the sweep's parent run (created by the first job)."""
+SWEEP_PARENT_ENV = "PINE_MLFLOW_SWEEP_PARENT"  # the parent run id, set for every job by SweepParentCallback
+
+
+def _sweep_dir() -> str | None:
+    """The resolved sweep dir of the Hydra multirun this job belongs to; None outside a multirun."""
     try:
         from hydra.core.hydra_config import HydraConfig
         from hydra.types import RunMode
@@ -116,26 +140,96 @@ def _sweep_parent(experiment_id: str, stage: str) -> str | None:
         hc = HydraConfig.get()
         if hc.mode != RunMode.MULTIRUN:
             return None
-        sweep_dir = str(Path(hc.sweep.dir).resolve())
+        return str(Path(hc.sweep.dir).resolve())
     except Exception:
         return None
+
+
+def _sweep_parent(experiment_id: str, stage: str) -> str | None:
+    """In a Hydra multirun, the id of the sweep's parent run: the one :class:`SweepParentCallback` created before
+    the jobs started (its id in every job's environment, whichever launcher runs them), else the one found by
+    the sweep dir's tag, else one created here."""
     import mlflow
 
-    found = mlflow.search_runs(
-        experiment_ids=[experiment_id],
-        filter_string=f"tags.`{SWEEP_TAG}` = '{sweep_dir}' and tags.`pine.role` = 'sweep'",
-        output_format="list",
-        max_results=1,
-    )
+    sweep_dir = _sweep_dir()
+    if sweep_dir is None:
+        return None
+    client = mlflow.MlflowClient()
+    given = os.environ.get(SWEEP_PARENT_ENV)
+    if given:
+        try:
+            run = retry_locked(client.get_run, given)
+            if run.info.experiment_id == experiment_id and run.data.tags.get(SWEEP_TAG) == sweep_dir:
+                return given
+        except Exception as exc:  # another store, or deleted: fall back to the tag
+            log.warning("sweep parent %s not usable here (%s); looking it up by the sweep dir", given, exc)
+    return find_or_create_sweep_parent(experiment_id, stage, sweep_dir)
+
+
+def find_or_create_sweep_parent(experiment_id: str, stage: str, sweep_dir: str) -> str:
+    """The parent run tagged with ``sweep_dir`` in the experiment, created if missing. Creators that raced keep
+    the oldest (start time, then run id) and delete their own."""
+    import mlflow
+
+    client = mlflow.MlflowClient()
+    query = f"tags.`{SWEEP_TAG}` = '{sweep_dir}' and tags.`pine.role` = 'sweep'"
+
+    def search(n: int):
+        return retry_locked(
+            client.search_runs,
+            [experiment_id],
+            filter_string=query,
+            max_results=n,
+            order_by=["attributes.start_time ASC", "attributes.run_id ASC"],
+        )
+
+    found = search(1)
     if found:
         return found[0].info.run_id
-    parent = mlflow.MlflowClient().create_run(
+    parent = retry_locked(
+        client.create_run,
         experiment_id,
         run_name=f"{stage}-sweep",
         tags={SWEEP_TAG: sweep_dir, "pine.role": "sweep", "pine.stage": stage},
     )
-    mlflow.MlflowClient().set_terminated(parent.info.run_id, "FINISHED")
-    return parent.info.run_id
+    retry_locked(client.set_terminated, parent.info.run_id, "FINISHED")
+    oldest = search(10)[0].info.run_id
+    if oldest != parent.info.run_id:
+        retry_locked(client.delete_run, parent.info.run_id)
+    return oldest
+
+
+try:
+    from hydra.experimental.callback import Callback as _HydraCallback
+except ImportError:  # pragma: no cover - hydra-core < 1.1
+    _HydraCallback = object
+
+
+class SweepParentCallback(_HydraCallback):
+    """Hydra callback (conf/hydra/default.yaml): at the start of a multirun, in the launching process, create
+    the MLflow parent run of the sweep and hand its id to every job through ``hydra.job.env_set``, so jobs run
+    in parallel by any launcher (joblib, Ray, SLURM) nest under one parent without racing to create it."""
+
+    def on_multirun_start(self, config, **kwargs) -> None:
+        from omegaconf import open_dict
+
+        from pine.runtime import stage_named
+
+        stage = stage_named(str(config.hydra.job.config_name))
+        if (
+            stage is None or "tracking" not in config or stage.config == "search"
+        ):  # search: one parent per study
+            return
+        try:
+            exp_id = configure(config.tracking, config.tracking.experiment or f"pine-{stage.tracking_name}")
+            parent = find_or_create_sweep_parent(
+                exp_id, stage.tracking_name, str(Path(config.hydra.sweep.dir).resolve())
+            )
+        except Exception as exc:  # the jobs find or create it themselves
+            log.warning("could not create the MLflow sweep parent before the jobs: %s", exc)
+            return
+        with open_dict(config):
+            config.hydra.job.env_set[SWEEP_PARENT_ENV] = parent
 
 
 @contextlib.contextmanager
@@ -147,7 +241,7 @@ def stage_run(
     import mlflow
 
     experiment = cfg.tracking.experiment or f"pine-{stage}"
-    exp_id = configure(cfg.tracking, experiment)
+    exp_id = retry_locked(configure, cfg.tracking, experiment)
     parent = _sweep_parent(exp_id, stage)
     run = mlflow.start_run(
         run_name=run_name or stage, parent_run_id=parent, tags={"pine.stage": stage, **(tags or {})}

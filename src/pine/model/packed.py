@@ -33,6 +33,7 @@ pack of one), ``pine.model.fit_pack.train_models`` many at once. Networks that a
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -181,6 +182,24 @@ def _ones_buffer(rows: int, n: int) -> torch.Tensor:
     buf = torch.empty(rows + 1, n)
     buf[rows].fill_(1.0)
     return buf
+
+
+def _balance(costs: Sequence[float], lanes: int) -> list[list[int]]:
+    """Indices of ``costs`` split into ``lanes`` groups of nearly equal total (largest first, to the lightest)."""
+    groups: list[list[int]] = [[] for _ in range(lanes)]
+    totals = [0.0] * lanes
+    for i in sorted(range(len(costs)), key=lambda i: -costs[i]):
+        k = totals.index(min(totals))
+        groups[k].append(i)
+        totals[k] += costs[i]
+    return [sorted(g) for g in groups]
+
+
+@functools.cache
+def _thread_pool(workers: int):
+    from concurrent.futures import ThreadPoolExecutor
+
+    return ThreadPoolExecutor(max_workers=workers, thread_name_prefix="pine-pack")
 
 
 def augment(x: torch.Tensor) -> torch.Tensor:
@@ -347,27 +366,49 @@ class PackedMLP:
             row += k3
         return OUT.view(self.K, 3, n).transpose(1, 2)[self._position_order]
 
-    def bind(self, x: torch.Tensor, F_phys: torch.Tensor, F_ekf: torch.Tensor | None) -> None:
+    def bind(
+        self, x: torch.Tensor, F_phys: torch.Tensor, F_ekf: torch.Tensor | None, threads: int = 1
+    ) -> None:
         """Fix the training data of :meth:`epoch`: inputs x (n, k), targets F_phys, F_ekf (n, 3) (F_ekf None:
-        no member has labels); precompute every buffer, view and constant an epoch uses."""
+        no member has labels); precompute every buffer, view and constant an epoch uses. ``threads`` > 1 splits
+        the tiles into that many lanes (balanced by their arithmetic), each with its own scratch, run by as many
+        Python threads (torch releases the GIL in its kernels; every kernel stays single-threaded)."""
         xa, n = augment(x), x.shape[0]
         F_phys = F_phys.t().contiguous().float()
         F_ekf = F_ekf.t().contiguous().float() if F_ekf is not None and bool(self.labels.any()) else None
-        scratch = {(layer, t.rows): _ones_buffer(t.rows, n) for t in self.tiles for layer in range(t.depth)}
-        depth, rows = max(t.depth for t in self.tiles), max(t.rows for t in self.tiles)
+        self._sums = torch.zeros(2, self.K)  # norms of F - F_ekf, F - F_phys per output slot
+        first_slot = list(itertools.accumulate([0] + [len(t.members) for t in self.tiles]))
+        lanes = _balance(
+            [self._tile_cost(t, n) for t in self.tiles], max(1, min(int(threads), len(self.tiles)))
+        )
+        self._lanes = [self._lane_plan(tiles, first_slot, xa, n, F_phys, F_ekf) for tiles in lanes if tiles]
+        self._F_phys, self._F_ekf, self._bound_n = F_phys, F_ekf, n
+        self._pool = _thread_pool(len(self._lanes) - 1) if len(self._lanes) > 1 else None
+
+    def _tile_cost(self, t: _Tile, n: int) -> float:
+        """Estimated work of a tile per epoch: its products plus a few passes over its activations."""
+        flops = sum(
+            2.0 * n * r * (2 * c + (c - 1 if layer else 0))
+            for layer, (_, r, c) in enumerate(self._shapes[self.tiles.index(t)])
+        )
+        return flops + 40.0 * n * (t.rows * t.depth + 3 * len(t.members))
+
+    def _lane_plan(self, tiles: list[int], first_slot: list[int], xa, n: int, F_phys, F_ekf) -> list[tuple]:
+        """The epoch's steps for the tiles of one lane, on that lane's scratch buffers."""
+        chosen = [self.tiles[ti] for ti in tiles]
+        scratch = {(layer, t.rows): _ones_buffer(t.rows, n) for t in chosen for layer in range(t.depth)}
+        depth, rows = max(t.depth for t in chosen), max(t.rows for t in chosen)
         dH = [torch.empty(rows, n) for _ in range(depth)]
-        k3 = 3 * max(len(t.members) for t in self.tiles)
+        k3 = 3 * max(len(t.members) for t in chosen)
         out, g, E = torch.empty(k3, n), torch.empty(k3, n), torch.empty(k3, n)
-        self._sums = torch.zeros(2, self.K)  # sum of squares of F - F_ekf, F - F_phys per output slot
-        plan, slot = [], 0
-        for ti, t in enumerate(self.tiles):
+        plan = []
+        for ti in tiles:
+            t, slot = self.tiles[ti], first_slot[ti]
             m = len(t.members)
             H = [scratch[(layer, t.rows)] for layer in range(t.depth)]
-            lam_p = self.lambda_p[slot : slot + m].view(m, 1, 1)
-            lam_d = self.lambda_d[slot : slot + m].view(m, 1, 1)
-            # dL/dF = 2/n (lambda_p (F - F_phys) + lambda_d (F - F_ekf)) = c F - A per member (eq. 13-15)
-            c = ((2.0 / n) * (lam_p + lam_d)).expand(m, 3, 1).reshape(3 * m, 1)
-            A = (2.0 / n) * (lam_p * F_phys + (lam_d * F_ekf if F_ekf is not None else 0.0))
+            # dL/dF = c_p (F - F_phys) + c_d (F - F_ekf), c = 2 lambda / n per member (eq. 13-15)
+            c_p = (2.0 / n) * self.lambda_p[slot : slot + m].view(m, 1, 1)
+            c_d = (2.0 / n) * self.lambda_d[slot : slot + m].view(m, 1, 1)
             layers, h = [], xa
             for layer in range(t.depth):
                 z, d = H[layer][: t.rows], dH[layer][: t.rows]
@@ -396,37 +437,54 @@ class PackedMLP:
                     h,
                     out[: 3 * m],
                     out[: 3 * m].view(m, 3, n),
-                    c.contiguous(),
-                    A.expand(m, 3, n).reshape(3 * m, n).contiguous(),
+                    c_p,
+                    c_d,
                     g[: 3 * m],
+                    g[: 3 * m].view(m, 3, n),
                     E[: 3 * m].view(m, 3, n),
                     E[: 3 * m].view(m, 3 * n),
                     self._sums[0, slot : slot + m],
                     self._sums[1, slot : slot + m],
                 )
             )
-            slot += m
-        self._plan, self._F_phys, self._F_ekf, self._bound_n = plan, F_phys, F_ekf, n
+        return plan
 
     def epoch(self) -> torch.Tensor:
         """One full-batch Adam step of every member on the data of :meth:`bind`. Returns the (K, 3) losses
         [L, L_d, L_p] before the step (pack positions).
 
         Tile after tile: forward, loss, backward, on scratch that stays in cache (a member's gradient needs only
-        its own loss); then one Adam step for the whole pack."""
-        mm, vecdot, F_phys, F_ekf = torch.mm, torch.linalg.vecdot, self._F_phys, self._F_ekf
-        for layers, W_out, W_out_T, dH_top, GW_out, h, out, F, c, A, g, E, E_flat, S_d, S_p in self._plan:
+        its own loss); the lanes of :meth:`bind` in parallel; then one Adam step for the whole pack."""
+        if self._pool is None:
+            self._run_lane(self._lanes[0])
+        else:
+            futures = [self._pool.submit(self._run_lane, lane) for lane in self._lanes[1:]]
+            self._run_lane(self._lanes[0])
+            for f in futures:
+                f.result()
+        L_d = self._sums[0].square() * self.labels / self._bound_n
+        L_p = self._sums[1].square() / self._bound_n
+        if self.masked:
+            self.G.mul_(self.mask)
+        self._adam()
+        return torch.stack([self.lambda_d * L_d + self.lambda_p * L_p, L_d, L_p], 1)[self._position_order]
+
+    def _run_lane(self, plan: list[tuple]) -> None:
+        mm, norm, F_phys, F_ekf = torch.mm, torch.linalg.vector_norm, self._F_phys, self._F_ekf
+        for layers, W_out, W_out_T, dH_top, GW_out, h, out, F, c_p, c_d, g, g3, E, E_flat, S_d, S_p in plan:
             for W, h_in, z, runs, *_ in layers:
                 mm(W, h_in, out=z)
                 for act, zr in runs:
                     act(zr)
             mm(W_out, h, out=out)
+            # L_p, L_d (eq. 14-15) as norms per member (squared in epoch) and the output gradient g
             torch.sub(F, F_phys, out=E)
-            vecdot(E_flat, E_flat, out=S_p)
+            norm(E_flat, dim=1, out=S_p)
+            torch.mul(E, c_p, out=g3)
             if F_ekf is not None:
                 torch.sub(F, F_ekf, out=E)
-                vecdot(E_flat, E_flat, out=S_d)
-            torch.mul(out, c, out=g).sub_(A)
+                norm(E_flat, dim=1, out=S_d)
+                g3.addcmul_(E, c_d)
             mm(g, h.t(), out=GW_out)
             if W_out_T is not None:
                 mm(W_out_T, g, out=dH_top)
@@ -436,11 +494,6 @@ class PackedMLP:
                 mm(d, h_in.t(), out=GW)
                 if W_T is not None:
                     mm(W_T, d, out=below)
-        L_d, L_p = self._sums[0] * self.labels / self._bound_n, self._sums[1] / self._bound_n
-        if self.masked:
-            self.G.mul_(self.mask)
-        self._adam()
-        return torch.stack([self.lambda_d * L_d + self.lambda_p * L_p, L_d, L_p], 1)[self._position_order]
 
     def _adam(self) -> None:
         """torch.optim.Adam's update (its single-tensor form, L2 weight decay) on the flat buffers."""
