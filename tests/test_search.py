@@ -250,6 +250,21 @@ def test_tiny_grid_end_to_end(compose, tmp_path, shared_mlflow):
     assert again["search/trainings_this_worker"] == 0
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "run2" / "search_results.csv"), df)
 
+    # the trials trained in packs (search.pack_size=auto, the default); one by one (pack_size=1, the
+    # autograd loop) the table is the same within float tolerance, with the same best cell
+    alone_ov = [
+        *search_overrides(tmp_path, study="tiny_alone", mlflow_uri=shared_mlflow),
+        "search.pack_size=1",
+    ]
+    alone_ov[0] = alone_ov[0].replace('"figures=false"', '"figures=false","trainer.engine=autograd"')
+    run_search(compose("search", alone_ov), tmp_path / "alone", conf_dir=CONF_DIR)
+    alone = pd.read_csv(tmp_path / "alone" / "search_results.csv")
+    key = ["layers", "neurons", "activation", "epochs"]
+    merged = df.merge(alone, on=key, suffixes=("", "_alone"))
+    assert len(merged) == len(df) == 8
+    assert merged["value"].to_numpy() == pytest.approx(merged["value_alone"].to_numpy(), rel=1e-5)
+    assert alone.loc[alone["value"].idxmin(), key].tolist() == best[key].tolist()
+
 
 @pytest.mark.slow
 def test_tpe_with_pruner_tunes_lr_and_loss_weights(compose, tmp_path, shared_mlflow):
@@ -285,4 +300,14 @@ def test_tpe_with_pruner_tunes_lr_and_loss_weights(compose, tmp_path, shared_mlf
     df = pd.read_csv(tmp_path / "run" / "search_results.csv")
     assert {"lr", "lambda_d"} <= set(df.columns) and df.groupby("trial").ngroups == 6
     pruned = [t for t in done if t.state == optuna.trial.TrialState.PRUNED]
-    assert all(max(t.intermediate_values) < 20 for t in pruned)  # a pruned trial stops training early
+    assert pruned and all(max(t.intermediate_values) < 20 for t in pruned)  # a pruned trial stops early
+    # trained in packs of n_startup_trials (pack_size=auto): each trial its own nested MLflow run
+    import mlflow
+
+    mlflow.set_tracking_uri(shared_mlflow)
+    runs = mlflow.search_runs(experiment_names=["pine-search"], output_format="list")
+    trial_runs = [
+        r for r in runs if r.data.tags.get("optuna.study") == "tpe_tiny" and "optuna.trial" in r.data.tags
+    ]
+    assert sorted(int(r.data.tags["optuna.trial"]) for r in trial_runs) == sorted(t.number for t in done)
+    assert {r.info.status for r in trial_runs if r.data.tags.get("optuna.state") == "PRUNED"} <= {"KILLED"}

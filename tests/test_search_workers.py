@@ -56,7 +56,10 @@ def values(csv: Path) -> pd.Series:
 
 
 @pytest.mark.slow
-def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path, mlflow_template):
+@pytest.mark.parametrize("pack_size", [1, 2])
+def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path, mlflow_template, pack_size):
+    """Trials alone (pack_size=1) or in packs: SIGKILL mid-training, rerun, the interrupted cell is re-run once
+    and the table equals an uninterrupted run's (packs: within float tolerance)."""
     from pine.search import run_search
 
     space = (
@@ -69,6 +72,7 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
         *search_overrides(tmp_path / "a", mlflow_uri=uri, **common),
         "search.heartbeat_interval=1",
         "search.grace_period=3",
+        f"search.pack_size={pack_size}",
     ]
     (tmp_path / "a").mkdir()
     storage = f"sqlite:///{tmp_path / 'a' / 'optuna.db'}"
@@ -139,7 +143,10 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
     assert metrics["search/trainings_this_worker"] == 3 - n_complete_before
 
     # an uninterrupted run of the same search gives the same table
-    cfg = compose("search", search_overrides(tmp_path / "b", mlflow_uri=uri, **common))
+    cfg = compose(
+        "search",
+        [*search_overrides(tmp_path / "b", mlflow_uri=uri, **common), f"search.pack_size={pack_size}"],
+    )
     (tmp_path / "b").mkdir()
     run_search(cfg, tmp_path / "ref", conf_dir=CONF_DIR)
     resumed, reference = (
@@ -148,7 +155,9 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
     )
     assert len(reference) == 6
     pd.testing.assert_index_equal(resumed.index, reference.index)
-    np.testing.assert_allclose(resumed.to_numpy(), reference.to_numpy(), rtol=1e-9)
+    np.testing.assert_allclose(
+        resumed.to_numpy(), reference.to_numpy(), rtol=1e-9 if pack_size == 1 else 1e-5
+    )
 
 
 @pytest.fixture(scope="module")
