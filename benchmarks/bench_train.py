@@ -1,11 +1,13 @@
 """One 3000-epoch PINE training (5 x 15 tanh, full batch, the 10/10 training split) through Lightning
-(fit_pine) against a plain torch loop doing the same steps. Target: Lightning <= 1.5 x plain.
+(fit_pine: the packed engine, a pack of one; and trainer.engine=autograd, PineLightning) against a plain torch
+loop doing the same steps with autograd. Targets: fit_pine <= 6 s; Lightning (autograd) <= 1.5 x plain.
 
 Usage: .venv/bin/python benchmarks/bench_train.py [epochs]
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -43,6 +45,10 @@ def main(epochs: int = 3000) -> None:
 
     t0 = time.perf_counter()
     fit = fit_pine(train, val, ship, mc, lc, tc, log_to_mlflow=False)
+    t_packed = time.perf_counter() - t0
+    tc.engine = "autograd"
+    t0 = time.perf_counter()
+    fit_autograd = fit_pine(train, val, ship, mc, lc, tc, log_to_mlflow=False)
     t_lightning = time.perf_counter() - t0
 
     # the same steps in plain torch: same tensors, network, optimizer, loss, validation cadence
@@ -73,15 +79,27 @@ def main(epochs: int = 3000) -> None:
             with torch.no_grad():
                 float(((net(xv) - zpv) ** 2).sum(1).mean())
     t_plain = time.perf_counter() - t0
-    print(f"bench_train: {epochs} epochs, {len(train)} training samples, 5 x 15 tanh, 1 thread")
     print(
-        f"  lightning (fit_pine): {t_lightning:7.2f} s   ({1e3 * t_lightning / epochs:.2f} ms/epoch, includes setup)"
+        f"bench_train: {epochs} epochs, {len(train)} training samples, 5 x 15 tanh, 1 thread, "
+        f"load average {os.getloadavg()[0]:.2f} (1 min)"
+    )
+    print(
+        f"  fit_pine, packed:     {t_packed:7.2f} s   ({1e3 * t_packed / epochs:.2f} ms/epoch, includes setup; target <= 6 s)"
+    )
+    print(
+        f"  fit_pine, autograd:   {t_lightning:7.2f} s   ({1e3 * t_lightning / epochs:.2f} ms/epoch, includes setup)"
     )
     print(
         f"  plain torch loop:     {t_plain:7.2f} s   ({1e3 * t_plain / epochs:.2f} ms/epoch, includes setup)"
     )
-    print(f"  ratio lightning/plain: {t_lightning / t_plain:.2f}  (target <= 1.5)")
-    print(f"  final train/loss lightning {fit.metrics['train/loss']:.5f}, plain {float(loss.detach()):.5f}")
+    print(f"  ratio autograd lightning/plain: {t_lightning / t_plain:.2f}  (target <= 1.5)")
+    print(
+        f"  speed-up packed vs autograd lightning: {t_lightning / t_packed:.2f}x, vs plain: {t_plain / t_packed:.2f}x"
+    )
+    print(
+        f"  final train/loss packed {fit.metrics['train/loss']:.5f}, autograd {fit_autograd.metrics['train/loss']:.5f}, "
+        f"plain {float(loss.detach()):.5f}"
+    )
 
 
 if __name__ == "__main__":

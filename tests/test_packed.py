@@ -99,6 +99,18 @@ def test_a_pack_trains_each_network_as_alone(data, tile_rows):
         np.testing.assert_allclose(pack.predict(x)[i].numpy(), ref(x).detach().numpy(), rtol=1e-4, atol=1e-5)
 
 
+def test_a_pack_on_two_threads_trains_as_on_one(data):
+    """trainer.pack_threads: the tiles split into two lanes run by two Python threads; the same updates."""
+    one, two = PackedMLP(members(nets()), N_IN), PackedMLP(members(nets()), N_IN)
+    one.bind(*data)
+    two.bind(*data, threads=2)
+    assert len(two._lanes) == 2
+    for _ in range(20):
+        np.testing.assert_allclose(two.epoch().numpy(), one.epoch().numpy(), rtol=1e-6, atol=1e-9)
+    for i in range(len(NETS)):
+        assert relative(packed_weights(two, i), packed_weights(one, i)) < 1e-6
+
+
 def test_adam_weight_decay_and_betas_as_torch(data):
     adam = dict(betas=(0.8, 0.99), eps=1e-6, weight_decay=1e-2)
     networks = nets()[:3]

@@ -52,6 +52,9 @@ class TrainerConfig:
     # auto: a plain MLP with Adam trains on the packed engine (pine.model.packed: manual backpropagation, one
     # Lightning step per validation interval); other networks and optimizers, or autograd: PineLightning
     engine: str = "auto"
+    # packed engine: Python threads a pack's networks are spread over (each kernel stays single-threaded);
+    # 2 uses both cores of a 2-core machine for a pack of several networks
+    pack_threads: int = 1
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
 
 

@@ -126,6 +126,7 @@ def _train_pack(cfgs: Sequence, data, callbacks: Sequence[Sequence[Callable]], t
         adam=adams.pop(),
         tile_rows=tile_rows,
         progress_bar=fit._progress_bar(tc),
+        threads=tc.pack_threads,
     )
     log.info("trained a pack of %d PINE networks, %d epochs, in %.1f s", len(members), tc.epochs, wall)
     for k, i in enumerate(where):

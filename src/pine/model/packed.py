@@ -570,6 +570,7 @@ class PackedLightning(L.LightningModule):
         history_every: int = 1,
         callbacks: Sequence[Sequence[Callable]] | None = None,
         isolate: bool = True,
+        threads: int = 1,
     ):
         super().__init__()
         self.automatic_optimization = False
@@ -581,8 +582,8 @@ class PackedLightning(L.LightningModule):
         self.runs = [MemberRun() for _ in nets]
         self.active = list(range(pack.K))  # member index at each pack position
         self.done = 0
-        self.batch = batch
-        pack.bind(*batch)
+        self.batch, self.threads = batch, int(threads)
+        pack.bind(*batch, threads=self.threads)
 
     @property
     def steps(self) -> int:
@@ -636,7 +637,7 @@ class PackedLightning(L.LightningModule):
             self.active = [i for pos, i in enumerate(self.active) if pos not in set(leave)]
             self.pack = self.pack.without(leave)
             if self.pack is not None:
-                self.pack.bind(*self.batch)
+                self.pack.bind(*self.batch, threads=self.threads)
 
     def write_back(self) -> None:
         """Copy the parameters of the members still in the pack into their networks."""
@@ -657,10 +658,12 @@ def train_packed(
     adam: AdamSettings = AdamSettings(),
     tile_rows: int = DEFAULT_TILE_ROWS,
     progress_bar: bool = False,
+    threads: int = 1,
 ) -> tuple[list[MemberRun], float]:
     """Train ``members`` (made from ``nets`` by :meth:`Member.from_net`) as one pack through Lightning on the
     full ``batch`` (x, F_phys, F_ekf or None) with validation on ``val_data`` every ``val_every`` epochs (see
-    :class:`PackedLightning`). The trained parameters are written back into ``nets`` (left in eval mode).
+    :class:`PackedLightning`) on ``threads`` Python threads. The trained parameters are written back into
+    ``nets`` (left in eval mode).
     Returns (one :class:`MemberRun` per member, wall time [s])."""
     from pine.model.fit import fit_lightning
 
@@ -675,6 +678,7 @@ def train_packed(
         history_every,
         callbacks,
         isolate,
+        threads,
     )
     wall = fit_lightning(module, module.steps, progress_bar)
     module.write_back()
