@@ -167,6 +167,7 @@ def fit_setup(train, val, ship, model_cfg, loss_cfg, trainer_cfg, physics_cfg=No
         history_stride=mc.history_stride,
         L=sd["L"],
         history_frame=mc.history_frame,
+        x_G=sd["x_G"],
     )
     outputs, U_floor = mc.outputs, mc.U_floor
     require_labels(train, val, lc.lambda_d)
@@ -247,6 +248,7 @@ def run_info(tc: TrainerConfig, lc: LossConfig, seed: int, train: pd.DataFrame, 
         "seed": int(seed),
         "n_train": len(train),
         "n_val": len(val),
+        "dt": sample_time(train) if len(train) > 1 else None,  # [s] the sample time it was trained at
     }
 
 
