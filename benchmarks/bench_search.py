@@ -3,6 +3,10 @@
     .venv/bin/python benchmarks/bench_search.py                 # the full grid: 100 trainings x 3000 epochs, 2 workers
     .venv/bin/python benchmarks/bench_search.py --quick         # 8 cells (layers {1,3,5,..} x 15 x tanh/relu): per-training figures
     .venv/bin/python benchmarks/bench_search.py --workers 1 --epochs 1000
+    .venv/bin/python benchmarks/bench_search.py --workers 1                                    # packs (search.pack_size=auto)
+    .venv/bin/python benchmarks/bench_search.py --workers 1 --engine autograd search.pack_size=1  # the path before packing
+    .venv/bin/python benchmarks/bench_search.py --workers 1 search=tpe search.n_trials=60       # TPE + median pruner
+    .venv/bin/python benchmarks/bench_search.py --compare A/worker0 B/worker0                  # two runs' tables equal?
 
 Every run uses a fresh SQLite study and MLflow store under --dir (default /tmp/pine-bench-search/<time>), so it
 measures a cold search: data preparation (simulation + EKF) once per worker, then the trainings. Prints the
@@ -14,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -36,8 +41,19 @@ def main() -> int:
     ap.add_argument(
         "--dir", type=Path, default=Path("/tmp/pine-bench-search") / time.strftime("%Y%m%d-%H%M%S")
     )
+    ap.add_argument(
+        "--engine", default="auto", help="trainer.engine of every trial (autograd: the loop before packing)"
+    )
+    ap.add_argument(
+        "--compare",
+        nargs=2,
+        type=Path,
+        help="only compare the search_results.csv of two run dirs (cell by cell)",
+    )
     ap.add_argument("extra", nargs="*", help="more Hydra overrides for pine search")
     args = ap.parse_args()
+    if args.compare:
+        return compare(*args.compare)
     d = args.dir.resolve()
     d.mkdir(parents=True, exist_ok=True)
     step = max(1, args.epochs // 6)
@@ -45,7 +61,7 @@ def main() -> int:
     ov = [
         f"search.storage=sqlite:///{d / 'optuna.db'}",
         f"tracking.uri=sqlite:///{d / 'mlruns' / 'mlflow.db'}",
-        f'search.base_overrides=["trainer.epochs={args.epochs}","trainer.val_every={step}"]',
+        f'search.base_overrides=["trainer.epochs={args.epochs}","trainer.val_every={step}","trainer.engine={args.engine}"]',
         f"search.report_epochs=[{','.join(map(str, report))}]",
         "search.study_name=bench",
         *args.extra,
@@ -84,8 +100,14 @@ def main() -> int:
     what = "quick 8-cell grid" if args.quick else "paper grid"
     if any(e.startswith("search=") for e in args.extra):
         what = " ".join(args.extra)
-    print(f"pine search: {what}, {args.epochs} epochs, {args.workers} worker(s), {os.cpu_count()} CPUs")
+    print(
+        f"pine search: {what}, {args.epochs} epochs, {args.workers} worker(s), engine {args.engine}, {os.cpu_count()} CPUs"
+    )
     print(f"  wall time            {wall:8.1f} s  ({wall / 60:.1f} min)")
+    cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
+    print(
+        f"  CPU time, workers    {cpu.ru_utime + cpu.ru_stime:8.1f} s  (the wall time on an otherwise idle core)"
+    )
     print(
         f"  trainings            {n} (per worker {[m['search/trainings_this_worker'] for m in metrics]}), rows {len(df)}, duplicates {metrics[0]['search/duplicates']}"
     )
@@ -102,6 +124,22 @@ def main() -> int:
     print(f"  load average         before {load0[0]:.2f}, after {load1[0]:.2f} (1 min)")
     print(f"  results              {d / 'worker0'}")
     return 0
+
+
+def compare(a: Path, b: Path) -> int:
+    """The two runs' results cell by cell (layers, neurons, activation, epochs): largest relative difference of
+    the values, and the best cell of each."""
+    keys = ["layers", "neurons", "activation", "epochs"]
+    ra, rb = (pd.read_csv(p / "search_results.csv").set_index(keys).sort_index() for p in (a, b))
+    common = ra.index.intersection(rb.index)
+    va, vb = ra.loc[common, "value"], rb.loc[common, "value"]
+    rel = ((va - vb).abs() / vb.abs()).max()
+    best = [r["value"].idxmin() for r in (ra, rb)]
+    print(f"compare: {len(ra)} / {len(rb)} rows, {len(common)} common cells")
+    print(f"  max relative difference of the values  {rel:.2e}")
+    print(f"  best cell  {best[0]} {ra['value'].min():.6f}  |  {best[1]} {rb['value'].min():.6f}")
+    print(f"  same best cell: {best[0] == best[1]}; ranks equal: {bool((va.rank() == vb.rank()).all())}")
+    return 0 if best[0] == best[1] else 1
 
 
 if __name__ == "__main__":
