@@ -100,6 +100,7 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
             if sum(t.state == TrialState.COMPLETE for t in trials) >= 1 and running:
                 os.killpg(proc.pid, signal.SIGKILL)  # mid-training: no chance to clean up
                 killed_trial = running[0].number
+                killed_at = max(running[0].intermediate_values)  # its last report before the kill
                 break
     finally:
         if proc.poll() is None:
@@ -137,7 +138,9 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
     client = mlflow.MlflowClient(
         tracking_uri=uri
     )  # the dead attempt's MLflow run is closed as KILLED, the retry's FINISHED
-    assert client.get_run(study.trials[killed_trial].user_attrs["mlflow_run_id"]).info.status == "KILLED"
+    status = client.get_run(study.trials[killed_trial].user_attrs["mlflow_run_id"]).info.status
+    # killed after its last report (200), the attempt may have closed its run before Optuna heard of it
+    assert status == "KILLED" or (killed_at == 200 and status == "FINISHED"), (status, killed_at)
     assert client.get_run(retries[0].user_attrs["mlflow_run_id"]).info.status == "FINISHED"
     metrics = json.loads((tmp_path / "run2" / "metrics.json").read_text())
     assert metrics["search/trainings_this_worker"] == 3 - n_complete_before
