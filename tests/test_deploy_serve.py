@@ -111,7 +111,9 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
     uri = (
         f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"  # the README's $PWD/mlruns/mlflow.db, PWD = tmp_path
     )
-    simulation.run(_compose("simulation", TINY + [f"tracking.uri={uri}"]), tmp_path / "sim")
+    simulation.run(
+        _compose("simulation", TINY + ["experiment=paper_sim", f"tracking.uri={uri}"]), tmp_path / "sim"
+    )
     result = export.run(
         _compose("export", ["source.stage=simulation", f"tracking.uri={uri}"]), tmp_path / "export"
     )

@@ -55,7 +55,11 @@ def check_sweep(uri: str, sweep: Path, stderr: str) -> None:
     assert {
         r.data.tags["mlflow.parentRunId"] for r in nested if r.data.tags.get("pine.role") == "training"
     } == ids
-    assert len(runs) == 1 + 4 + len(nested)  # nothing else, nothing lost
+    below, frontier = set(), ids  # every run under the jobs (the compared studies nest a level deeper)
+    while frontier:
+        frontier = {r.info.run_id for r in runs if r.data.tags.get("mlflow.parentRunId") in frontier}
+        below |= frontier
+    assert len(runs) == 1 + 4 + len(below)  # nothing else, nothing lost
     assert all(r.info.status == "FINISHED" for r in runs)
     assert all("pine_lp/test/X/nrmse" in r.data.metrics for r in jobs)
     db = uri[len("sqlite:///") :]
