@@ -145,6 +145,57 @@ def training_tensors(train: TableTargets, val: TableTargets, norm: Normalization
     return batch, val_data
 
 
+@dataclass
+class FitSetup:
+    """What a training prepares before its network: the configs read through their schemas, the ship, the
+    feature spec, the (train, val) targets and the normalization fitted on the training split."""
+
+    mc: ModelConfig
+    lc: LossConfig
+    tc: TrainerConfig
+    pc: PhysicsConfig
+    sd: dict
+    spec: FeatureSpec
+    tr: TableTargets
+    va: TableTargets
+    norm: Normalization
+
+
+def fit_setup(
+    train, val, ship, model_cfg, loss_cfg, trainer_cfg, physics_cfg=None, ekf_cfg=None, sensor_sigmas=None
+) -> FitSetup:
+    """The data preparation of :func:`fit_pine` (and of every network of a pack, ``pine.model.fit_pack``): the
+    model's input representation (:func:`model_spec`; a window model's in-model EKF from ``ekf_cfg`` and the
+    training run's ``sensor_sigmas``), the targets of both splits and the normalization."""
+    mc, lc, tc = typed(ModelConfig, model_cfg), typed(LossConfig, loss_cfg), trainer_config(trainer_cfg)
+    pc = typed(PhysicsConfig, physics_cfg)
+    sd = ship_dict(ship)
+    spec = model_spec(mc, ship, train, ekf_cfg, sensor_sigmas)
+    outputs, U_floor = mc.outputs, mc.U_floor
+    require_labels(train, val, lc.lambda_d)
+    f_tr, f_va = split_features(spec, train, val)
+    tr = table_targets(train, "train", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d, f_tr)
+    va = table_targets(val, "val", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d, f_va)
+    # output statistics of the physics targets (always present)
+    norm = Normalization.fit(tr.features, tr.phys, outputs, U_floor)
+    return FitSetup(mc, lc, tc, pc, sd, spec, tr, va, norm)
+
+
+def seeded_network(mc: ModelConfig, spec, seed: int) -> tuple[dict, torch.nn.Module]:
+    """(net_cfg, network) of ``model`` for the input representation ``spec`` (:func:`network_for`: an MLP,
+    or a window network), initialized after seeding torch and numpy."""
+    torch.manual_seed(int(seed))
+    np.random.seed(int(seed) % 2**32)
+    net_cfg = {
+        "hidden_layers": mc.hidden_layers,
+        "width": mc.width,
+        "activation": mc.activation,
+        "skip": mc.skip,
+        **({"arch": mc.window_net} if is_window(spec) else {}),
+    }
+    return net_cfg, network_for(spec, net_cfg)
+
+
 def fit_pine(
     train: pd.DataFrame,
     val: pd.DataFrame,
@@ -168,30 +219,10 @@ def fit_pine(
     mappings; a key they lack takes its schema's default (pine.config.model). A window model (``model.lag_s``
     set, pine.model.window) keeps its own causal EKF: ``ekf_cfg`` and the training run's ``sensor_sigmas``.
     """
-    mc, lc, tc = typed(ModelConfig, model_cfg), typed(LossConfig, loss_cfg), trainer_config(trainer_cfg)
-    pc = typed(PhysicsConfig, physics_cfg)
-    sd = ship_dict(ship)
-    spec = model_spec(mc, ship, train, ekf_cfg, sensor_sigmas)
-    outputs, U_floor = mc.outputs, mc.U_floor
-    require_labels(train, val, lc.lambda_d)
-    f_tr, f_va = split_features(spec, train, val)
-    tr = table_targets(train, "train", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d, f_tr)
-    va = table_targets(val, "val", spec, sd, ship, pc, outputs, U_floor, lc.lambda_d, f_va)
-    norm = Normalization.fit(
-        tr.features, tr.phys, outputs, U_floor
-    )  # output statistics of the physics targets (always present)
-
-    torch.manual_seed(int(seed))
-    np.random.seed(int(seed) % 2**32)
-    net_cfg = {
-        "hidden_layers": mc.hidden_layers,
-        "width": mc.width,
-        "activation": mc.activation,
-        "skip": mc.skip,
-        **({"arch": mc.window_net} if is_window(spec) else {}),
-    }
-    net = network_for(spec, net_cfg)
-    info = {**run_info(tc, lc, seed, train, val), "physics": plain(pc)}
+    st = fit_setup(train, val, ship, model_cfg, loss_cfg, trainer_cfg, physics_cfg, ekf_cfg, sensor_sigmas)
+    mc, lc, tc, spec, norm, sd, tr, va = st.mc, st.lc, st.tc, st.spec, st.norm, st.sd, st.tr, st.va
+    net_cfg, net = seeded_network(mc, spec, seed)
+    info = {**run_info(tc, lc, seed, train, val), "physics": plain(st.pc)}
     result = train_network(net, net_cfg, spec, norm, sd, (tr, va), tc, lc, callbacks, log_to_mlflow, info)
     if mc.uncertainty == "variance":
         result.model.fit_uncertainty(va, label_std(val, lc.lambda_d), lc.lambda_d)
@@ -296,12 +327,17 @@ def train_network(
     module, wall = train_full_batch(
         net, tc, lc.lambda_d, lc.lambda_p, tc.epochs, tc.val_every, val_data, callbacks, batch
     )
-    metrics = {**module.last_val, "train/loss": module.history["train/loss"][-1][1], "train/wall_s": wall}
-    model = PineModel(spec, norm, net_cfg, sd, net=net, info=info)
-    result = FitResult(model, module.history, metrics, wall, info)
+    result = fit_result(net, net_cfg, spec, norm, sd, module, wall, info)
     if log_to_mlflow:
         log_history(result)
     return result
+
+
+def fit_result(net, net_cfg, spec, norm, sd, module, wall: float, info: dict) -> FitResult:
+    """The FitResult of a trained ``net``: ``module`` is its training's PineLightning or packed MemberRun."""
+    metrics = {**module.last_val, "train/loss": module.history["train/loss"][-1][1], "train/wall_s": wall}
+    model = PineModel(spec, norm, net_cfg, sd, net=net, info=info)
+    return FitResult(model, module.history, metrics, wall, info)
 
 
 def train_model(cfg, data, name: str = "pine", callbacks=(), log_to_mlflow: bool = True) -> FitResult:
@@ -346,56 +382,82 @@ def train_full_batch(
     val_data: dict,
     callbacks: Sequence[Callable[[int, dict], None]],
     batch: tuple,
-) -> tuple[PineLightning, float]:
+) -> tuple[Any, float]:
     """Run the Lightning loop: one full-batch Adam step per epoch on whole tensors ``batch`` =
     (x, F_phys, F_ekf or None), validation inside the module every ``val_every`` epochs, no checkpoints.
     Returns (module with its history and last validation, wall time [s]); the network is left in eval mode.
-    ``trainer_cfg``: the ``trainer`` node or a mapping (pine.config.model.TrainerConfig)."""
+    ``trainer_cfg``: the ``trainer`` node or a mapping (pine.config.model.TrainerConfig).
+
+    A plain MLP with Adam trains as a pack of one (:mod:`pine.model.packed`: feature-major products, manual
+    backpropagation, one Lightning step per validation interval); other networks or optimizers, and
+    ``trainer.engine=autograd``, through :class:`PineLightning` (autograd, one Lightning step per epoch)."""
+    from pine.model import packed
+
+    tc = typed(TrainerConfig, trainer_cfg)
+    factory = _optimizer_factory(tc)
+    adam = packed.adam_settings(factory)
+    if tc.engine == "auto" and adam is not None and packed.mlp_structure(net) is not None:
+        member = packed.Member.from_net(net, lambda_d, lambda_p, adam[0], batch[2] is not None)
+        runs, wall = packed.train_packed(
+            [net],
+            [member],
+            batch,
+            val_data,
+            epochs,
+            val_every,
+            tc.history_every,
+            [list(callbacks)],
+            isolate=False,
+            adam=adam[1],
+            progress_bar=_progress_bar(tc),
+        )
+        return runs[0], wall
+    if tc.engine not in ("auto", "autograd"):
+        raise ConfigError(f"trainer.engine must be auto or autograd, got {tc.engine!r}")
+    module = PineLightning(
+        net, factory, lambda_d, lambda_p, epochs, val_every, val_data, callbacks, tc.history_every
+    )
+    wall = fit_lightning(module, epochs, _progress_bar(tc), batch)
+    net.eval()
+    return module, wall
+
+
+def _progress_bar(tc: TrainerConfig) -> bool:
+    return sys.stderr.isatty() if tc.progress_bar == "auto" else bool(tc.progress_bar)
+
+
+def fit_lightning(module, steps: int, progress_bar: bool, batch: tuple = ()) -> float:
+    """``Trainer.fit`` of ``module`` for ``steps`` steps, each on the whole ``batch`` (no checkpoints, no
+    logger, no Lightning validation loop: the module validates itself). Returns the wall time [s]."""
     import lightning as L
     from lightning.pytorch.callbacks import TQDMProgressBar
 
-    tc = typed(TrainerConfig, trainer_cfg)
-    module = PineLightning(
-        net,
-        _optimizer_factory(tc),
-        lambda_d,
-        lambda_p,
-        epochs,
-        val_every,
-        val_data,
-        callbacks,
-        tc.history_every,
-    )
     loader = torch.utils.data.DataLoader(RepeatBatch(batch), batch_size=None, collate_fn=lambda b: b)
-    bar = tc.progress_bar
-    bar = sys.stderr.isatty() if bar == "auto" else bool(bar)
     _quiet_lightning()  # before the Trainer: it announces accelerators and tips when it is built
     trainer = L.Trainer(
         accelerator="cpu",
         devices=1,
         max_epochs=1,
-        max_steps=epochs,
+        max_steps=steps,
         logger=False,
         enable_checkpointing=False,
-        enable_progress_bar=bar,
-        callbacks=[TQDMProgressBar(refresh_rate=max(1, epochs // 100))] if bar else None,
+        enable_progress_bar=progress_bar,
+        callbacks=[TQDMProgressBar(refresh_rate=max(1, steps // 100))] if progress_bar else None,
         enable_model_summary=False,
         num_sanity_val_steps=0,
         limit_val_batches=0,
         inference_mode=False,
         deterministic=False,
-        log_every_n_steps=max(epochs, 1),
+        log_every_n_steps=max(steps, 1),
     )
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.filterwarnings(
             "ignore",
-            message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger).*",
+            message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger|configure_optimizers).*",
         )
         trainer.fit(module, train_dataloaders=loader)
-    wall = time.perf_counter() - t0
-    net.eval()
-    return module, wall
+    return time.perf_counter() - t0
 
 
 def _quiet_lightning():
@@ -408,14 +470,17 @@ def _quiet_lightning():
         logging.getLogger(name).setLevel(logging.WARNING)
 
 
-def log_history(result: FitResult) -> None:
-    """Per-epoch history and final metrics to the active MLflow run (batched: one request per 1000 points)."""
+def log_history(result: FitResult, run_id: str | None = None) -> None:
+    """Per-epoch history and final metrics to the MLflow run ``run_id`` (default: the active run; none: nothing
+    logged), batched: one request per 1000 points."""
     import mlflow
     from mlflow.entities import Metric
 
-    run = mlflow.active_run()
-    if run is None:
-        return
+    if run_id is None:
+        active = mlflow.active_run()
+        if active is None:
+            return
+        run_id = active.info.run_id
     now = int(time.time() * 1000)
     points = [
         Metric(k, float(v), now, int(e))
@@ -425,5 +490,8 @@ def log_history(result: FitResult) -> None:
     ]
     client = mlflow.MlflowClient()
     for i in range(0, len(points), 1000):
-        client.log_batch(run.info.run_id, metrics=points[i : i + 1000], synchronous=True)
-    mlflow.log_metrics({f"final/{k}": float(v) for k, v in result.metrics.items() if math.isfinite(float(v))})
+        client.log_batch(run_id, metrics=points[i : i + 1000], synchronous=True)
+    final = [
+        Metric(f"final/{k}", float(v), now, 0) for k, v in result.metrics.items() if math.isfinite(float(v))
+    ]
+    client.log_batch(run_id, metrics=final, synchronous=True)

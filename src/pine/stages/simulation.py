@@ -305,8 +305,17 @@ def run(cfg: DictConfig, out: Path) -> dict:
     ) as parent:
         parent_id = parent.info.run_id
         pool, futures = None, {}
-        if cases and cfg.workers > 0:
-            import multiprocessing
+        import multiprocessing
+
+        # a job of a parallel launcher (hydra/launcher=joblib: a loky worker) already runs beside the others, and
+        # its start method ('loky') does not carry over to spawned children: its cases run in this process
+        in_launcher = multiprocessing.get_start_method(allow_none=True) not in (
+            None,
+            "fork",
+            "spawn",
+            "forkserver",
+        )
+        if cases and cfg.workers > 0 and not in_launcher:
             from concurrent.futures import ProcessPoolExecutor
 
             pool = ProcessPoolExecutor(min(cfg.workers, len(cases)), multiprocessing.get_context("spawn"))
