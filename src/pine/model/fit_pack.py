@@ -88,7 +88,9 @@ def _train_pack(cfgs: Sequence, data, callbacks: Sequence[Sequence[Callable]], t
         range(len(cfgs)), key=lambda i: losses[i].lambda_d
     )  # the labels are needed if anyone uses L_d
     cfg0 = cfgs[widest]
-    if typed(ModelConfig, cfg0.model).lag_s is not None:  # a window model (own EKF, window net): trained alone
+    if (
+        typed(ModelConfig, cfg0.model).lag_s is not None
+    ):  # a window model (own EKF, window net): trained alone
         return [_ALONE] * len(cfgs)
     st = fit.fit_setup(data.train, data.val, data.ship, cfg0.model, cfg0.loss, cfg0.trainer, cfg0.physics)
     batch, val_data = fit.training_tensors(st.tr, st.va, st.norm)
