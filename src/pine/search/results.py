@@ -170,7 +170,7 @@ def best_config_yaml(
 
 
 def write_best_config(out: str | Path, text: str, name: str = "search_best") -> Path:
-    """``<out>/experiment/<name>.yaml``: use with ``pine simulation --config-dir <out> +experiment=<name>``."""
+    """``<out>/experiment/<name>.yaml``: use with ``pine simulation-study --config-dir <out> +experiment=<name>``."""
     path = Path(out) / "experiment" / f"{name}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
