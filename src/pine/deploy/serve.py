@@ -15,6 +15,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import urllib.error
@@ -37,7 +38,8 @@ def wait_for_ping(url: str, proc: subprocess.Popen, startup_s: float) -> None:
     deadline = time.monotonic() + startup_s
     while True:
         if proc.poll() is not None:
-            out = proc.stdout.read().decode(errors="replace")[-3000:] if proc.stdout else ""
+            log = getattr(proc, "log_path", None)
+            out = Path(log).read_text(errors="replace")[-3000:] if log else ""
             raise RuntimeError(f"mlflow models serve exited ({proc.returncode}): {out}")
         try:
             with urllib.request.urlopen(f"{url}/ping", timeout=2) as r:
@@ -91,9 +93,13 @@ class ServedModel:
         }
         cmd = [str(bindir / "mlflow"), "models", "serve", "-m", self.model_uri, "--env-manager", "local"]
         cmd += ["-h", HOST, "-p", str(self.port), "-w", str(self.workers)]
+        # the server logs every request: to a file, since a pipe nobody reads fills after ~64 KB (some 800
+        # requests) and then blocks the server in its logging call
+        self.log = tempfile.NamedTemporaryFile(prefix="pine-serve-", suffix=".log", delete=False)
         self.proc = subprocess.Popen(
-            cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
+            cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True
         )
+        self.proc.log_path = self.log.name
         try:
             wait_for_ping(self.url, self.proc, self.startup_s)
         except BaseException:
@@ -104,6 +110,8 @@ class ServedModel:
     def __exit__(self, *exc) -> None:
         if self.proc is not None:
             stop(self.proc)
+            self.log.close()
+            Path(self.log.name).unlink(missing_ok=True)
 
 
 def invocation(frame, params: dict | None = None) -> bytes:
