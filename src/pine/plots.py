@@ -17,6 +17,16 @@ FORCE_LABELS = {"X": "X [kN]", "Y": "Y [kN]", "N": "N [MN m]"}
 FORCE_SCALE = {"X": 1e-3, "Y": 1e-3, "N": 1e-6}
 
 
+def save_figure(fig: plt.Figure, path) -> None:
+    """Write the PNG ``path`` (the run dir) and log that same file as an artifact of the active MLflow run."""
+    import mlflow
+
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    if mlflow.active_run() is not None:
+        mlflow.log_artifact(str(path))
+
+
 def states_figure(tables: Mapping[str, object], title: str = "") -> plt.Figure:
     """Fig. 3/7 style: u, v, r, psi (and delta, X, Y, N when present) against time, one line per table."""
     panels = [

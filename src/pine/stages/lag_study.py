@@ -39,16 +39,6 @@ def with_lag(cfg: DictConfig, lag_s: float) -> DictConfig:
     return out
 
 
-def _save_figure(fig, path: Path) -> None:
-    import matplotlib.pyplot as plt
-    import mlflow
-
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    if mlflow.active_run() is not None:
-        mlflow.log_artifact(str(path))
-
-
 def run(cfg: DictConfig, out: Path) -> dict:
     import mlflow
 
@@ -131,7 +121,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
         for name in ("tradeoff.md", "tradeoff.csv", "predictions_test.parquet"):
             mlflow.log_artifact(str(out / name))
         if cfg.figures:
-            _save_figure(
+            plots.save_figure(
                 plots.tradeoff_figure(metrics, lags, f"lag-accuracy trade-off, {prepared.name}"),
                 out / "tradeoff.png",
             )
@@ -151,7 +141,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
                     },
                     f"estimates with their nominal 95 % bands, lag {lag:g} s ({prepared.name})",
                 )
-                _save_figure(fig, out / f"bands_lag_{float(lag):g}.png")
+                plots.save_figure(fig, out / f"bands_lag_{float(lag):g}.png")
         metrics["time/total_s"] = time.perf_counter() - t_start
         tracking.write_metrics_json(metrics, out)
         mlflow.set_tag("pine.run_dir", str(out.resolve()))

@@ -54,17 +54,6 @@ def with_lambda_d(cfg: DictConfig, lambda_d: float) -> DictConfig:
     return out
 
 
-def _save_figure(fig, path: Path) -> None:
-    """Write the PNG into the run dir and log that same file as an artifact of the active run."""
-    import matplotlib.pyplot as plt
-    import mlflow
-
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    if mlflow.active_run() is not None:
-        mlflow.log_artifact(str(path))
-
-
 def _log_inputs(data: SimulationData) -> None:
     import mlflow
 
@@ -172,7 +161,7 @@ def study(
                     {"EKF": forces_of(tab, EKF)},
                     f"Fig. 4: EKF force estimates, training run ({data.meta['train'].get('source', '')})",
                 )
-                _save_figure(fig, out / "fig4_ekf_train.png")
+                plots.save_figure(fig, out / "fig4_ekf_train.png")
             ekf_run = mlflow.active_run().info.run_id
         metrics = dict(data.metrics)
         fits: dict[str, FitResult] = {}
@@ -236,7 +225,7 @@ def study(
             mlflow.log_artifact(str(pred_path))
             if figures:
                 hist = {METHODS[n]: fits[n].history for n in fits}
-                _save_figure(
+                plots.save_figure(
                     plots.loss_figure(hist, f"Fig. 5: training loss ({name})"), out / "fig5_loss.png"
                 )
         return StudyResult(
@@ -347,7 +336,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
         tables = story_tables(cfg, cases, results)
         if cfg.figures:
             fig = plots.loss_figure(main.histories, "Fig. 5: training loss", keys=("train/loss", "val/loss"))
-            _save_figure(fig, out / "fig5_loss.png")
+            plots.save_figure(fig, out / "fig5_loss.png")
             for table, columns in tables.items():
                 est = {label: results[case].preds[m] for label, (case, m) in columns.items()}
                 first = results[next(iter(columns.values()))[0]]
@@ -358,10 +347,10 @@ def run(cfg: DictConfig, out: Path) -> dict:
                     est,
                     f"Fig. 6: force estimates, test run ({first.source}, sensors {first.sensors})",
                 )
-                _save_figure(fig, out / fname)
+                plots.save_figure(fig, out / fname)
                 if first.truth is not None:
                     pname = "parity_test.png" if table == "main" else f"parity_{table}.png"
-                    _save_figure(
+                    plots.save_figure(
                         plots.parity_figure(first.truth, est, f"Parity, test run (sensors {first.sensors})"),
                         out / pname,
                     )
