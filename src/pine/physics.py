@@ -28,6 +28,13 @@ def forces_from_motion(m, I_zz, x_G, u, v, r, du, dv, dr):
     return X, Y, N
 
 
+def body_accelerations(u, v, r, du, dv, x_G: float = 0.0):
+    """The surge and sway accelerations of G in the body frame, the brackets of eq. (1) and (2):
+    (du - v r - x_G r^2, dv + u r), arrays of the shape of ``u`` [m/s^2]. The x_G dr of eq. (2) is left out:
+    a model that sees the r rate beside them forms it linearly, while x_G r^2 it could not."""
+    return du - v * r - x_G * r * r, dv + u * r
+
+
 def motion_from_forces(m, I_zz, x_G, u, v, r, X, Y, N):
     """Accelerations (du, dv, dr) that eq. 1-3 give for forces (X, Y, N).
 

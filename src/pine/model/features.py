@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from pine import physics
 from pine.errors import ConfigError
 from pine.schema import RUDDER, STATE_COLUMNS, TIME, VELOCITIES
 
@@ -159,8 +160,9 @@ class FeatureSpec:
                     q = raw[c]
                     past = np.concatenate([np.full(min(lag, len(q)), q[0]), q[: max(len(q) - lag, 0)]])
                     rate = (q - past) / (lag * dt)
-                    if self.history_frame == "body" and c in ("u", "v"):
-                        rate = rate - v * r - self.x_G * r * r if c == "u" else rate + u * r
+                    if self.history_frame == "body" and c in ("u", "v"):  # eq. 1-2 brackets, pine.physics
+                        a_u, a_v = physics.body_accelerations(u, v, r, rate, rate, self.x_G)
+                        rate = a_u if c == "u" else a_v
                     cols.append(rate * rate_scale[c])
         return np.column_stack(cols)
 
