@@ -66,7 +66,8 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
         "[{name:layers,key:model.hidden_layers,grid:[1,2,3]},{name:neurons,key:model.width,grid:[3]},"
         "{name:activation,key:model.activation,grid:[tanh]}]"
     )
-    common = dict(epochs=200, val_every=100, report=(100, 200), space=space)
+    # 1000 epochs: a trial stays long enough between its first report and its end for the 0.1 s poll to see it
+    common = dict(epochs=1000, val_every=500, report=(500, 1000), space=space)
     uri = fresh_mlflow(mlflow_template, tmp_path)
     ov = [
         *search_overrides(tmp_path / "a", mlflow_uri=uri, **common),
@@ -95,7 +96,7 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
             except Exception:  # not created yet
                 continue
             trials = study.get_trials(deepcopy=False)
-            # a trial half-way through its training (it reported epoch 100 of 200)
+            # a trial half-way through its training (it reported epoch 500 of 1000)
             running = [t for t in trials if t.state == TrialState.RUNNING and t.intermediate_values]
             if sum(t.state == TrialState.COMPLETE for t in trials) >= 1 and running:
                 os.killpg(proc.pid, signal.SIGKILL)  # mid-training: no chance to clean up
@@ -139,8 +140,8 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
         tracking_uri=uri
     )  # the dead attempt's MLflow run is closed as KILLED, the retry's FINISHED
     status = client.get_run(study.trials[killed_trial].user_attrs["mlflow_run_id"]).info.status
-    # killed after its last report (200), the attempt may have closed its run before Optuna heard of it
-    assert status == "KILLED" or (killed_at == 200 and status == "FINISHED"), (status, killed_at)
+    # killed after its last report (the last epoch), the attempt may have closed its run before Optuna heard of it
+    assert status == "KILLED" or (killed_at == common["epochs"] and status == "FINISHED"), (status, killed_at)
     assert client.get_run(retries[0].user_attrs["mlflow_run_id"]).info.status == "FINISHED"
     metrics = json.loads((tmp_path / "run2" / "metrics.json").read_text())
     assert metrics["search/trainings_this_worker"] == 3 - n_complete_before
