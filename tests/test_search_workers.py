@@ -197,6 +197,7 @@ def test_two_workers_share_one_postgres_study(tmp_path, postgres_url, mlflow_tem
         f"search.storage={postgres_url}",
         "search.heartbeat_interval=1",
         "search.grace_period=5",
+        "search.pack_size=2",  # three packs for two workers (auto would put the six cells in one)
     ]
     procs = [
         subprocess.Popen(
@@ -229,3 +230,46 @@ def test_two_workers_share_one_postgres_study(tmp_path, postgres_url, mlflow_tem
         len(tables[0]) == 12 and not tables[0].index.duplicated().any()
     )  # a worker waits for the others' cells
     pd.testing.assert_series_equal(tables[0], tables[1])
+
+
+def test_two_trials_of_one_cell_train_once_whichever_worker_checks_first(tmp_path):
+    """The race the two-worker test once lost: worker A has created trial 0 but not yet suggested its values
+    (its pack is still opening MLflow runs for earlier trials) when worker B's trial 1, of the same cell, checks.
+    B must wait for A's values and give the cell to the lower number; A, checking later, must not count B's
+    higher-numbered trial against itself."""
+    import threading
+
+    from omegaconf import OmegaConf
+
+    from pine.search.objective import Objective
+    from pine.search.space import Param
+
+    params = [
+        Param("layers", "model.hidden_layers", choices=(1, 2)),
+        Param("act", "model.activation", ("tanh",)),
+    ]
+    cfg = OmegaConf.create(
+        {"search": {"sampler": "grid", "pruner": "none", "objective": "val/loss", "grace_period": 5}}
+    )
+    objective = Objective(cfg, params, [10], None, None, "parent")
+    study = optuna.create_study(  # both asked trials land on the cell (2, tanh)
+        storage=f"sqlite:///{tmp_path / 's.db'}",
+        study_name="race",
+        sampler=optuna.samplers.GridSampler({"layers": [2], "act": ["tanh"]}),
+    )
+
+    def suggest(trial):
+        return {p.name: p.suggest(trial) for p in params}
+
+    a, b = study.ask(), study.ask()  # both RUNNING; A has no values in the storage yet
+    values = suggest(b)
+    assert values == {"layers": 2, "act": "tanh"}
+    threading.Thread(target=lambda: (time.sleep(0.5), suggest(a))).start()
+    t0 = time.monotonic()
+    assert objective.duplicate_of(b, values) == a.number  # B waited for A's values
+    assert time.monotonic() - t0 >= 0.4
+    assert objective.duplicate_of(a, values) is None  # A trains the cell
+    study.enqueue_trial({"layers": 1, "act": "tanh"})
+    other = study.ask()  # its queued values count before it suggests them
+    assert objective.duplicate_of(b, values) == a.number
+    assert objective.duplicate_of(other, suggest(other)) is None  # another cell is free

@@ -26,7 +26,7 @@ from pine.errors import ConfigError
 from pine.runtime import log
 from pine.search import results as R
 from pine.search.space import Param, overrides_for
-from pine.search.study import cell, safe_url, sqlite_lock
+from pine.search.study import cell, known_cell, safe_url, sqlite_lock
 
 STUDY_TAG = "pine.optuna_study"
 
@@ -166,16 +166,29 @@ class Objective:
         self.trainings = 0
 
     def duplicate_of(self, trial: optuna.Trial, values: Mapping) -> int | None:
-        """The number of another trial of the same cell that is COMPLETE, or RUNNING and older than ours."""
+        """The number of another trial that takes the same cell first: a COMPLETE one, or a live (WAITING or
+        RUNNING) one with a lower number; None when ``trial`` is the one to train its cell.
+
+        Race-free between workers: trial numbers follow creation, and every worker suggests a trial's values right
+        after creating it. A lower-numbered RUNNING trial whose values are not yet in the storage is waited for
+        (up to ``search.grace_period``, after which its worker counts as dead), so of two trials of one cell
+        exactly the lower-numbered one trains, whichever worker checks first."""
         mine = cell(values, self.params)
-        for t in trial.study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.COMPLETE)):
-            if t.number == trial.number or t.user_attrs.get(R.DUPLICATE_ATTR) is not None:
-                continue
-            if cell(t.params, self.params) == mine and (
-                t.state == TrialState.COMPLETE or t.number < trial.number
-            ):
-                return t.number
-        return None
+        live = (TrialState.WAITING, TrialState.RUNNING, TrialState.COMPLETE)
+        deadline = time.monotonic() + max(1.0, float(self.scfg.grace_period))
+        while True:
+            pending = False
+            for t in trial.study.get_trials(deepcopy=False, states=live):
+                if t.number == trial.number or t.user_attrs.get(R.DUPLICATE_ATTR) is not None:
+                    continue
+                theirs = known_cell(t, self.params)
+                if theirs is None:
+                    pending = pending or (t.state == TrialState.RUNNING and t.number < trial.number)
+                elif theirs == mine and (t.state == TrialState.COMPLETE or t.number < trial.number):
+                    return t.number
+            if not pending or time.monotonic() > deadline:
+                return None
+            time.sleep(0.05)
 
     def trial_config(self, values: Mapping) -> DictConfig:
         overrides = [*self.scfg.base_overrides, *overrides_for(self.params, values)]

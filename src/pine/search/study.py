@@ -155,6 +155,16 @@ def cell(values: Mapping[str, Any], params: Sequence[Param]) -> tuple:
     return tuple(values.get(p.name) for p in params)
 
 
+def known_cell(trial: optuna.trial.FrozenTrial, params: Sequence[Param]) -> tuple | None:
+    """The cell of ``trial`` as far as the storage knows it now: its suggested values, else the values it was
+    queued with (``enqueue_trial``, the heartbeat retry); None while a RUNNING trial has not suggested them yet."""
+    names = [p.name for p in params]
+    for values in (trial.params, trial.system_attrs.get("fixed_params") or {}):
+        if all(n in values for n in names):
+            return cell(values, params)
+    return None
+
+
 def grid_todo(study: optuna.Study, params: Sequence[Param], max_retry: int) -> tuple[set, set, int]:
     """(cells without a result, of those the ones RUNNING somewhere, number of WAITING trials). A cell has a
     result when a trial of it is COMPLETE or PRUNED (not as a duplicate), failed with an error, or failed
@@ -186,6 +196,6 @@ def queue_missing_cells(study: optuna.Study, params: Sequence[Param], free: set)
     explicitly so that the next trials run them."""
     if not study.sampler.is_exhausted(study):
         return
-    queued = {cell(t.params, params) for t in study.get_trials(deepcopy=False, states=(TrialState.WAITING,))}
+    queued = {known_cell(t, params) for t in study.get_trials(deepcopy=False, states=(TrialState.WAITING,))}
     for c in sorted(free - queued, key=str):
         study.enqueue_trial(dict(zip([p.name for p in params], c)), skip_if_exists=False)
