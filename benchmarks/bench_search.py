@@ -4,7 +4,8 @@
     .venv/bin/python benchmarks/bench_search.py --quick         # 8 cells (layers {1,3,5,..} x 15 x tanh/relu): per-training figures
     .venv/bin/python benchmarks/bench_search.py --workers 1 --epochs 1000
     .venv/bin/python benchmarks/bench_search.py --workers 1                                    # packs (search.pack_size=auto)
-    .venv/bin/python benchmarks/bench_search.py --workers 1 --engine autograd search.pack_size=1  # the path before packing
+    .venv/bin/python benchmarks/bench_search.py --workers 1 --threads 2                        # ... on 2 threads (trainer.pack_threads)
+    .venv/bin/python benchmarks/bench_search.py --workers 1 --engine autograd --history-every 1 search.pack_size=1  # before packing
     .venv/bin/python benchmarks/bench_search.py --workers 1 search=tpe search.n_trials=60       # TPE + median pruner
     .venv/bin/python benchmarks/bench_search.py --compare A/worker0 B/worker0                  # two runs' tables equal?
 
@@ -44,6 +45,13 @@ def main() -> int:
     ap.add_argument(
         "--engine", default="auto", help="trainer.engine of every trial (autograd: the loop before packing)"
     )
+    ap.add_argument("--threads", type=int, default=1, help="trainer.pack_threads of every trial")
+    ap.add_argument(
+        "--history-every",
+        type=int,
+        default=10,
+        help="trainer.history_every (the search's default 10; 1: every epoch logged, as before)",
+    )
     ap.add_argument(
         "--compare",
         nargs=2,
@@ -61,7 +69,19 @@ def main() -> int:
     ov = [
         f"search.storage=sqlite:///{d / 'optuna.db'}",
         f"tracking.uri=sqlite:///{d / 'mlruns' / 'mlflow.db'}",
-        f'search.base_overrides=["trainer.epochs={args.epochs}","trainer.val_every={step}","trainer.engine={args.engine}"]',
+        "search.base_overrides=["
+        + ",".join(
+            f'"{o}"'
+            for o in (
+                "experiment=paper_sim",  # the schema's base overrides, with these epochs
+                f"trainer.epochs={args.epochs}",
+                f"trainer.val_every={step}",
+                f"trainer.history_every={args.history_every}",
+                f"trainer.engine={args.engine}",
+                f"trainer.pack_threads={args.threads}",
+            )
+        )
+        + "]",
         f"search.report_epochs=[{','.join(map(str, report))}]",
         "search.study_name=bench",
         *args.extra,

@@ -7,7 +7,7 @@ defaults:
 name: voyage_grid
 title: "Table 4: PINE architecture optimization for voyage data"
 base_config: voyage
-base_overrides: [trainer.epochs=3000, trainer.val_every=500]   # the schema's, without experiment=paper_sim
+base_overrides: [trainer.epochs=3000, trainer.val_every=500, trainer.history_every=10]   # the schema's, without experiment=paper_sim
 stage_name: voyage
 prepare: pine.voyage.prepare.prepare_voyage
 objective: val/loss_d + val/loss_p  # L_d + L_p (unweighted) on the validation split

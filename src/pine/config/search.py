@@ -32,10 +32,15 @@ class SearchConfig:
     stage_name: str | None = (
         "simulation-study"  # the stage that trains (for the printed `pine <stage>` usage)
     )
-    base_overrides: list[str] = (
-        field(  # fixed for every trial; the paper's configuration, not the default story
-            default_factory=lambda: ["experiment=paper_sim", "trainer.epochs=3000", "trainer.val_every=500"]
-        )
+    # fixed for every trial: the paper's configuration, not the default story; train/* curves every 10 epochs
+    # (every epoch: 9,000 MLflow points per trial, ~1 s of inserts each, a third of the packed grid's time)
+    base_overrides: list[str] = field(
+        default_factory=lambda: [
+            "experiment=paper_sim",
+            "trainer.epochs=3000",
+            "trainer.val_every=500",
+            "trainer.history_every=10",
+        ]
     )
     # cfg -> data, once per process (pine.voyage.prepare.prepare_voyage for a voyage base config)
     prepare: str = "pine.data.simulated.prepare_simulation"
