@@ -140,6 +140,14 @@ def test_trial_config_is_the_simulation_config_with_the_trial_overrides(compose,
     )
     assert tc.trainer.epochs == 20 and tc.train_maneuver.duration == 100
     assert tc.ship == reference.ship and tc.ekf == reference.ekf and tc.model.inputs == reference.model.inputs
+    # value overrides update one composition of the base config; equal to a Hydra compose of the trial
+    from pine.search.objective import compose_trial
+    from pine.search.space import overrides_for
+
+    trial_overrides = overrides_for(obj.params, values)
+    composed = compose_trial("simulation", [*cfg.search.base_overrides, *trial_overrides], CONF_DIR)
+    assert OmegaConf.to_yaml(obj._override_base(trial_overrides)) == OmegaConf.to_yaml(composed)
+    assert obj._override_base(["sensors=ideal"]) is None and obj._override_base(["+model.new=1"]) is None
 
 
 def test_value_at_epoch_e_of_a_long_run_equals_an_e_epoch_run(compose):

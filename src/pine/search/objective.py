@@ -156,6 +156,7 @@ class Objective:
         conf_dir: str | Path | None = None,
     ):
         self.cfg, self.scfg, self.params = cfg, cfg.search, list(params)
+        self._base_cfg = None  # the composed base config of :meth:`_override_base`
         self.report_epochs = [int(e) for e in report_epochs]
         self.data, self.train, self.parent, self.conf_dir = data, train, parent_run_id, conf_dir
         self.objective_key = str(self.scfg.objective)
@@ -191,11 +192,39 @@ class Objective:
             time.sleep(0.05)
 
     def trial_config(self, values: Mapping) -> DictConfig:
-        overrides = [*self.scfg.base_overrides, *overrides_for(self.params, values)]
-        trial_cfg = compose_trial(str(self.scfg.base_config), overrides, self.conf_dir)
+        """The base config with the base overrides and the trial's overrides, as Hydra composes it."""
+        trial_overrides = overrides_for(self.params, values)
+        trial_cfg = self._override_base(trial_overrides)
+        if trial_cfg is None:
+            overrides = [*self.scfg.base_overrides, *trial_overrides]
+            trial_cfg = compose_trial(str(self.scfg.base_config), overrides, self.conf_dir)
         OmegaConf.set_struct(trial_cfg, False)
         trial_cfg.tracking = OmegaConf.to_container(self.cfg.tracking, resolve=True)
         return trial_cfg
+
+    def _override_base(self, overrides: Sequence[str]) -> DictConfig | None:
+        """The trial config without a new composition, when every trial override only sets an existing value
+        (``a.b=v``: dotted, so never a config group; no ``+``/``~`` prefix): a copy of the base composition (made
+        once) updated as Hydra applies value overrides (its parser's value, ``OmegaConf.update(merge=True)``).
+        A Hydra compose costs ~0.1-0.3 s, a tenth of a packed grid. None: compose the trial instead."""
+        import copy
+        import re
+
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        if not all(re.fullmatch(r"[A-Za-z_]\w*(\.\w+)+=.*", o, re.S) for o in overrides):
+            return None
+        if self._base_cfg is None:
+            base = compose_trial(str(self.scfg.base_config), list(self.scfg.base_overrides), self.conf_dir)
+            self._base_cfg, self._parser = base, OverridesParser.create()
+        parsed = self._parser.parse_overrides(list(overrides))
+        missing = object()
+        if any(OmegaConf.select(self._base_cfg, o.key_or_group, default=missing) is missing for o in parsed):
+            return None  # Hydra's own error (a key that is not in the config)
+        cfg = copy.deepcopy(self._base_cfg)
+        for o in parsed:
+            OmegaConf.update(cfg, o.key_or_group, o.value(), merge=True)
+        return cfg
 
     def start(self, trial: optuna.Trial, fluent: bool = True) -> TrialRun:
         """Begin ``trial``: suggest its values, skip a duplicate cell (raises TrialPruned), close the MLflow run of
