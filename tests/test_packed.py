@@ -84,17 +84,21 @@ def members(networks):
 def test_a_pack_trains_each_network_as_alone(data, tile_rows):
     """Mixed widths, depths and activations, per-network lr and loss weights, with and without shared tiles: after
     60 epochs every network's weights agree with its own autograd training to 1e-5 (relative), and so do the
-    losses the pack reports."""
+    losses the pack reports (asked for every third epoch: the other epochs skip them)."""
     epochs = 60
     networks = nets()
     pack = PackedMLP(members(networks), N_IN, tile_rows=tile_rows)
     assert tile_rows == 1 or any(len(t.members) > 1 for t in pack.tiles)  # some networks share a tile
     pack.bind(*data)
-    losses = torch.stack([pack.epoch() for _ in range(epochs)])  # (epochs, K, 3)
+    steps = [pack.epoch(losses=e % 3 == 0) for e in range(epochs)]
+    assert all((s is None) == (e % 3 != 0) for e, s in enumerate(steps))
+    losses = torch.stack(steps[::3])  # (epochs / 3, K, 3)
     for i, (net, spec) in enumerate(zip(networks, NETS)):
         ref, ref_losses = alone(net, spec, data, epochs)
         assert relative(packed_weights(pack, i), weights(ref)) < 1e-5, spec
-        np.testing.assert_allclose(losses[:, i].numpy(), ref_losses, rtol=1e-5, atol=1e-7, err_msg=str(spec))
+        np.testing.assert_allclose(
+            losses[:, i].numpy(), ref_losses[::3], rtol=1e-5, atol=1e-7, err_msg=str(spec)
+        )
         x = data[0]
         np.testing.assert_allclose(pack.predict(x)[i].numpy(), ref(x).detach().numpy(), rtol=1e-4, atol=1e-5)
 

@@ -416,6 +416,7 @@ class PackedMLP:
                     (
                         self.W[ti][layer],
                         h,
+                        h.t(),
                         z,
                         [(_FORWARD[a], z[r0:r1]) for a, r0, r1 in t.runs],
                         d,
@@ -435,6 +436,7 @@ class PackedMLP:
                     dH[t.depth - 1][: t.rows] if t.depth else None,
                     self.GW[ti][t.depth],
                     h,
+                    h.t(),
                     out[: 3 * m],
                     out[: 3 * m].view(m, 3, n),
                     c_p,
@@ -449,49 +451,72 @@ class PackedMLP:
             )
         return plan
 
-    def epoch(self) -> torch.Tensor:
+    def epoch(self, losses: bool = True) -> torch.Tensor | None:
         """One full-batch Adam step of every member on the data of :meth:`bind`. Returns the (K, 3) losses
-        [L, L_d, L_p] before the step (pack positions).
+        [L, L_d, L_p] before the step (pack positions); ``losses=False``: None, and the loss values are not
+        computed (the gradients need only the residuals: an epoch whose losses nobody records skips the norms).
 
         Tile after tile: forward, loss, backward, on scratch that stays in cache (a member's gradient needs only
         its own loss); the lanes of :meth:`bind` in parallel; then one Adam step for the whole pack."""
         if self._pool is None:
-            self._run_lane(self._lanes[0])
+            self._run_lane(self._lanes[0], losses)
         else:
-            futures = [self._pool.submit(self._run_lane, lane) for lane in self._lanes[1:]]
-            self._run_lane(self._lanes[0])
+            futures = [self._pool.submit(self._run_lane, lane, losses) for lane in self._lanes[1:]]
+            self._run_lane(self._lanes[0], losses)
             for f in futures:
                 f.result()
-        L_d = self._sums[0].square() * self.labels / self._bound_n
-        L_p = self._sums[1].square() / self._bound_n
         if self.masked:
             self.G.mul_(self.mask)
         self._adam()
+        if not losses:
+            return None
+        L_d = self._sums[0].square() * self.labels / self._bound_n
+        L_p = self._sums[1].square() / self._bound_n
         return torch.stack([self.lambda_d * L_d + self.lambda_p * L_p, L_d, L_p], 1)[self._position_order]
 
-    def _run_lane(self, plan: list[tuple]) -> None:
+    def _run_lane(self, plan: list[tuple], losses: bool = True) -> None:
         mm, norm, F_phys, F_ekf = torch.mm, torch.linalg.vector_norm, self._F_phys, self._F_ekf
-        for layers, W_out, W_out_T, dH_top, GW_out, h, out, F, c_p, c_d, g, g3, E, E_flat, S_d, S_p in plan:
-            for W, h_in, z, runs, *_ in layers:
+        for (
+            layers,
+            W_out,
+            W_out_T,
+            dH_top,
+            GW_out,
+            h,
+            h_T,
+            out,
+            F,
+            c_p,
+            c_d,
+            g,
+            g3,
+            E,
+            E_flat,
+            S_d,
+            S_p,
+        ) in plan:
+            for W, h_in, _h_in_T, z, runs, *_ in layers:
                 mm(W, h_in, out=z)
                 for act, zr in runs:
                     act(zr)
             mm(W_out, h, out=out)
             # L_p, L_d (eq. 14-15) as norms per member (squared in epoch) and the output gradient g
             torch.sub(F, F_phys, out=E)
-            norm(E_flat, dim=1, out=S_p)
+            if losses:
+                norm(E_flat, dim=1, out=S_p)
             torch.mul(E, c_p, out=g3)
             if F_ekf is not None:
                 torch.sub(F, F_ekf, out=E)
-                norm(E_flat, dim=1, out=S_d)
+                if losses:
+                    norm(E_flat, dim=1, out=S_d)
                 g3.addcmul_(E, c_d)
-            mm(g, h.t(), out=GW_out)
+            mm(g, h_T, out=GW_out)
             if W_out_T is not None:
                 mm(W_out_T, g, out=dH_top)
-            for _W, h_in, _z, _runs, d, d_runs, GW, W_T, below in reversed(layers):
+            for _W, _h_in, h_in_T, _z, _runs, d, d_runs, GW, W_T, below in reversed(layers):
                 for act_backward, dr, zr in d_runs:
                     act_backward(dr, zr)
-                mm(d, h_in.t(), out=GW)
+                mm(d, h_in_T, out=GW)
                 if W_T is not None:
                     mm(W_T, d, out=below)
 
@@ -596,16 +621,18 @@ class PackedLightning(L.LightningModule):
     def training_step(self, batch, batch_idx):
         start = self.done
         stop = min(self.epochs, (start // self.val_every + 1) * self.val_every)
-        losses = torch.stack([self.pack.epoch() for _ in range(start, stop)]).tolist()  # (epochs, K, 3)
+        recorded = [e for e in range(start + 1, stop + 1) if e % self.history_every == 0 or e == self.epochs]
+        record = set(recorded)
+        steps = [self.pack.epoch(losses=e in record) for e in range(start + 1, stop + 1)]
+        losses = (
+            torch.stack([s for s in steps if s is not None]).tolist() if recorded else []
+        )  # (recorded, K, 3)
         self.done = stop
         for pos, i in enumerate(self.active):
             hist = self.runs[i].history
-            for e in range(start + 1, stop + 1):
-                if e % self.history_every == 0 or e == self.epochs:
-                    for key, val in zip(
-                        ("train/loss", "train/loss_d", "train/loss_p"), losses[e - start - 1][pos]
-                    ):
-                        hist.setdefault(key, []).append((e, val))
+            for e, values in zip(recorded, losses):
+                for key, val in zip(("train/loss", "train/loss_d", "train/loss_p"), values[pos]):
+                    hist.setdefault(key, []).append((e, val))
         self._validate(stop)
         if stop >= self.epochs or not self.active:  # manual optimization: global_step does not count
             self.trainer.should_stop = True
