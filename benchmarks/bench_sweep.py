@@ -60,15 +60,16 @@ def workload_flops(cells, n_in: int, n: int, n_val: int, epochs: int, val_every:
     return total
 
 
-def cell_cfg(base, cell, engine: str, epochs: int, val_every: int, threads: int = 1):
+def cell_cfg(base, cell, engine: str, epochs: int, val_every: int, threads: int = 1, history_every: int = 1):
     from omegaconf import OmegaConf
 
     depth, width, act = cell
+    trainer = {"epochs": epochs, "val_every": val_every, "engine": engine, "pack_threads": threads}
     return OmegaConf.merge(
         base,
         {
             "model": {"hidden_layers": depth, "width": width, "activation": act},
-            "trainer": {"epochs": epochs, "val_every": val_every, "engine": engine, "pack_threads": threads},
+            "trainer": {**trainer, "history_every": history_every},
         },
     )
 
@@ -254,25 +255,25 @@ def main() -> int:
         f"{walls['autograd'] / walls['auto']:.2f}x faster",
     )
 
-    VG = 500  # the paper grid's validation / report epochs
+    VG, HG = 500, 10  # the paper grid's validation / report epochs; train/* recorded as `pine search` does
     print(f"paper grid: {len(GRID)} trainings x {E} epochs, validation every {VG}")
     f_grid = workload_flops(GRID, n_in, n, n_val, E, VG)
     t = time.perf_counter()
     for start in range(0, len(GRID), 25):  # packs of 25 cells, as search.pack_size=auto
-        cfgs = [cell_cfg(base, c, "auto", E, VG, args.threads) for c in GRID[start : start + 25]]
+        cfgs = [cell_cfg(base, c, "auto", E, VG, args.threads, HG) for c in GRID[start : start + 25]]
         results = train_models(cfgs, data)
         assert not any(isinstance(r, BaseException) for r in results), results
     packed_wall = time.perf_counter() - t
     if args.full:
         t = time.perf_counter()
         for c in GRID:
-            train_model(cell_cfg(base, c, "autograd", E, VG), data, log_to_mlflow=False)
+            train_model(cell_cfg(base, c, "autograd", E, VG, 1, HG), data, log_to_mlflow=False)
         unpacked_wall, note = time.perf_counter() - t, "trained in full"
     else:  # every cell for --sample epochs, scaled to E (the loop's cost per epoch is constant)
         S = min(args.sample, E)
         t = time.perf_counter()
         for c in GRID:
-            train_model(cell_cfg(base, c, "autograd", S, min(VG, S)), data, log_to_mlflow=False)
+            train_model(cell_cfg(base, c, "autograd", S, min(VG, S), 1, HG), data, log_to_mlflow=False)
         unpacked_wall, note = (time.perf_counter() - t) * E / S, f"extrapolated from {S} epochs per cell"
     report("unpacked, one by one (autograd)", unpacked_wall, f_grid, rate1, note)
     report(
