@@ -17,3 +17,4 @@ model:
   window_net: mlp
   hidden_layers: 0
   outputs: standard
+  calibration_folds: 4                  # the variance head calibrated on cross-fitted residuals of the whole training run

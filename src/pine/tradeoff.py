@@ -21,9 +21,9 @@ import numpy as np
 import pandas as pd
 
 from pine.metrics import nrmse, r2_score
-from pine.model.uncertainty import coverage
+from pine.model.uncertainty import VarianceHead, coverage
 from pine.model.window import lag_samples, measured
-from pine.schema import FORCES, STD, TIMED_STATE_COLUMNS
+from pine.schema import FORCES, STATE_COLUMNS, STD, TIMED_STATE_COLUMNS
 
 Estimate = dict  # force name -> (n,) array, and force name + "_std" -> (n,) array
 
@@ -56,9 +56,68 @@ def classical_estimates(
         "ekf": {**res.forces, **{f + STD: std[f] for f in FORCES}},
         "rts": {**res.smoothed_forces, **{f + STD: std_s[f] for f in FORCES}},
         "fixed_lag": {float(lag_s): fl[k] for lag_s, k in zip(lags_s, lags)},
+        "chain": res.x[:, len(STATE_COLUMNS) :].copy(),  # (T, m) the forward filter's force chain at t
     }
     res.filtered = None  # the (T, n, n) arrays are not needed any more
     return out
+
+
+def stack(e: Estimate, suffix: str = "") -> np.ndarray:
+    """(n, 3) the forces (or, with ``suffix`` = STD, their standard deviations) of an Estimate."""
+    return np.column_stack([np.asarray(e[f + suffix], dtype=float) for f in FORCES])
+
+
+def kalman_methods(classical: Mapping) -> dict[str, Estimate]:
+    """{"ekf": forward filter, "fixed_lag/lag_<l>": ...} of :func:`classical_estimates`: the Kalman estimates
+    that have a reference with more future (the batch RTS) to be calibrated against."""
+    return {
+        "ekf": classical["ekf"],
+        **{f"fixed_lag/{lag_key(k)}": e for k, e in classical["fixed_lag"].items()},
+    }
+
+
+@dataclass
+class KalmanCalibration:
+    """The calibrated standard deviation of each Kalman estimate (forward EKF, fixed-lag smoother of each lag):
+    a variance head (:class:`pine.model.uncertainty.VarianceHead`) on the filter's own variance, fitted on a
+    training run's residuals against that run's batch RTS smoother (training may use the future), over the
+    forward filter's force chain (X, Y, N and their rates at t), so the band widens where the forces are large
+    and change fast (the rudder reversals), which a stationary Q does not see. The RTS has
+    no reference beyond itself and keeps its covariance."""
+
+    heads: dict
+
+    @classmethod
+    def fit(cls, classical: Mapping) -> KalmanCalibration:
+        """Fit on the :func:`classical_estimates` of a training run."""
+        rts = classical["rts"]
+        ref, label = stack(rts), np.sqrt(np.nanmean(stack(rts, STD) ** 2, axis=0))
+        return cls(
+            {
+                name: VarianceHead.fit(classical["chain"], stack(e) - ref, label, base_var=stack(e, STD) ** 2)
+                for name, e in kalman_methods(classical).items()
+            }
+        )
+
+    def apply(self, classical: Mapping) -> dict:
+        """:func:`classical_estimates` of another run with the calibrated standard deviations."""
+        out = {**classical, "fixed_lag": dict(classical["fixed_lag"])}
+        for name, e in kalman_methods(classical).items():
+            S = self.heads[name].std(classical["chain"], base_var=stack(e, STD) ** 2)
+            cal = {**e, **{f + STD: S[:, i] for i, f in enumerate(FORCES)}}
+            if name == "ekf":
+                out["ekf"] = cal
+            else:
+                lag = next(k for k in out["fixed_lag"] if f"fixed_lag/{lag_key(k)}" == name)
+                out["fixed_lag"][lag] = cal
+        return out
+
+    def metrics(self) -> dict[str, float]:
+        """``<method>/calibration/<force>/band_scale`` ... of every head."""
+        out = {}
+        for name, head in self.heads.items():
+            out.update(head.metrics(f"{name}/calibration"))
+        return out
 
 
 def concat(estimates: Sequence[Estimate]) -> Estimate:
@@ -120,6 +179,8 @@ class Prepared:
     sensor_sigmas: Mapping | None
     dt: float
     name: str
+    train_piece: Any = None  # the whole contiguous training run (the Kalman calibration's data)
+    train_sigmas: Mapping | None = None  # its sensor sigmas (None: R from the config or the data)
 
 
 def prepare(cfg) -> Prepared:
@@ -133,7 +194,12 @@ def prepare(cfg) -> Prepared:
 
         data = prepare_voyage(cfg)
         prepared = Prepared(
-            data, list(data.test_pieces), None, float(data.dt), f"{cfg.data.name}, {data.ship.name}"
+            data,
+            list(data.test_pieces),
+            None,
+            float(data.dt),
+            f"{cfg.data.name}, {data.ship.name}",
+            data.train_lab,
         )
     else:
         from pine.data.simulated import prepare_simulation
@@ -143,7 +209,13 @@ def prepare(cfg) -> Prepared:
         meta = data.meta["test"]
         name = f"{meta.get('source', 'test run')}, {meta.get('sensors', '')} sensors, {data.ship.name}"
         prepared = Prepared(
-            data, [data.test], meta.get("sensor_sigmas"), sample_time(data.test, "test run"), name
+            data,
+            [data.test],
+            meta.get("sensor_sigmas"),
+            sample_time(data.test, "test run"),
+            name,
+            data.train_full,
+            data.meta["train"].get("sensor_sigmas"),
         )
     if not all(all(f in p.columns for f in FORCES) for p in prepared.pieces):
         raise ConfigError(

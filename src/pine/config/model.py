@@ -33,9 +33,12 @@ class ModelConfig:
     # window channels: ekf (the force chain of a causal EKF run inside the model) and measured u, v, r, delta, n
     window_inputs: list[str] = field(default_factory=lambda: ["ekf"])
     window_net: str = "mlp"  # mlp (hidden_layers=0: linear FIR) | conv (1-D convolution) | gru
-    # uncertainty of each estimate (pine.model.uncertainty): variance (a variance head fitted on the validation
-    # split's residuals, plus the labels' own variance) | none
+    # uncertainty of each estimate (pine.model.uncertainty): variance (a variance head fitted on held-out
+    # residuals and scaled to their 95 % band, plus the labels' own variance) | none
     uncertainty: str = "variance"
+    # the head's calibration data: 0 or 1 = the validation split's residuals of the model; k >= 2 = residuals
+    # cross-fitted over the whole training run in k contiguous folds (k more trainings: the real-time experiments)
+    calibration_folds: int = 0
 
 
 @dataclass

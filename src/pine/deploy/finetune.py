@@ -84,7 +84,7 @@ def finetune_pine(
     net.train()
     info = {
         **base.info,
-        **fitmod.run_info(tc, lc, seed, train, val),
+        **fitmod.run_info(tc, lc, seed, train, val, spec),
         "finetuned_from": {"ship": base.ship.get("name"), "info": base.info},
         "inputs": "refit" if refit else "base",
         "inputs_far": far,

@@ -25,7 +25,7 @@ from pine.model.uncertainty import KINDS as UNCERTAINTY
 from pine.model.uncertainty import label_std
 from pine.model.window import EKF_CHANNEL, EKF_RATES, ekf_settings, filter_ship, is_window, window_spec
 from pine.runtime import plain
-from pine.schema import EKF_COLUMNS, FORCES
+from pine.schema import EKF_COLUMNS, FORCES, RAW, VELOCITIES
 
 log = logging.getLogger("pine.model")
 
@@ -222,10 +222,16 @@ def fit_pine(
     st = fit_setup(train, val, ship, model_cfg, loss_cfg, trainer_cfg, physics_cfg, ekf_cfg, sensor_sigmas)
     mc, lc, tc, spec, norm, sd, tr, va = st.mc, st.lc, st.tc, st.spec, st.norm, st.sd, st.tr, st.va
     net_cfg, net = seeded_network(mc, spec, seed)
-    info = {**run_info(tc, lc, seed, train, val), "physics": plain(st.pc)}
+    info = {**run_info(tc, lc, seed, train, val, spec), "physics": plain(st.pc)}
     result = train_network(net, net_cfg, spec, norm, sd, (tr, va), tc, lc, callbacks, log_to_mlflow, info)
     if mc.uncertainty == "variance":
-        result.model.fit_uncertainty(va, label_std(val, lc.lambda_d), lc.lambda_d)
+        if mc.calibration_folds >= 2:
+            feats, resid = cross_fitted_residuals(st, net_cfg, seed, mc.calibration_folds)
+        else:
+            feats, resid = va.features, reference(va, lc.lambda_d) - result.model.forces(va.features)
+        std_label = label_std(pd.concat([train, val]) if mc.calibration_folds >= 2 else val, lc.lambda_d)
+        result.model.fit_uncertainty(feats, resid, std_label)
+        result.metrics.update(result.model.uncertainty.metrics("calibration"))
     log.info(
         "trained PINE (lambda_d=%g) %d epochs in %.1f s: %s",
         lc.lambda_d,
@@ -238,6 +244,54 @@ def fit_pine(
         },
     )
     return result
+
+
+def reference(tt: TableTargets, lambda_d: float) -> np.ndarray:
+    """(n, 3) SI the pseudo-labels a residual is taken against: the L_d labels, or the eq. 1-3 targets."""
+    return (tt.ekf if lambda_d > 0 and tt.ekf is not None else tt.phys) * tt.scale
+
+
+def subset(tt: TableTargets, rows: np.ndarray) -> TableTargets:
+    pick = lambda a: None if a is None else a[rows]  # noqa: E731
+    return TableTargets(tt.features[rows], tt.scale[rows], tt.phys[rows], pick(tt.ekf), pick(tt.truth))
+
+
+def guard_samples(spec) -> int:
+    """Samples on either side of a held-out fold kept out of its training: one input window (and the lag)."""
+    if is_window(spec):
+        return spec.history_samples + spec.k_lag
+    return int(getattr(spec, "history", 0)) * int(getattr(spec, "history_stride", 1))
+
+
+def cross_fitted_residuals(
+    st: FitSetup, net_cfg: Mapping, seed: int, folds: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """(features (n, k), residuals (n, 3) SI) over the whole training run (train + val rows in time order):
+    each of ``folds`` contiguous folds estimated by a network trained, as the model was (same seed, epochs,
+    normalization), on the other rows less a guard of :func:`guard_samples` around the fold. The calibration
+    data of the variance head (pine.model.uncertainty): held out, and representative of the whole run."""
+    whole = TableTargets(
+        np.concatenate([st.tr.features, st.va.features]),
+        np.concatenate([st.tr.scale, st.va.scale]),
+        np.concatenate([st.tr.phys, st.va.phys]),
+        None if st.tr.ekf is None else np.concatenate([st.tr.ekf, st.va.ekf]),
+        None,
+    )
+    n, guard = len(whole.features), guard_samples(st.spec)
+    edges = np.linspace(0, n, int(folds) + 1).astype(int)
+    resid = np.full((n, 3), np.nan)
+    idx = np.arange(n)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        held = subset(whole, idx[lo:hi])
+        fit_rows = idx[(idx < lo - guard) | (idx >= hi + guard)]
+        _, net = seeded_network(st.mc, st.spec, seed)
+        batch, val_data = training_tensors(subset(whole, fit_rows), held, st.norm)
+        train_full_batch(
+            net, st.tc, st.lc.lambda_d, st.lc.lambda_p, st.tc.epochs, st.tc.val_every, val_data, (), batch
+        )
+        model = PineModel(st.spec, st.norm, net_cfg, st.sd, net=net)
+        resid[lo:hi] = reference(held, st.lc.lambda_d) - model.forces(held.features)
+    return whole.features, resid
 
 
 def model_spec(mc: ModelConfig, ship, train: pd.DataFrame, ekf_cfg=None, sensor_sigmas=None):
@@ -294,9 +348,22 @@ def trainer_config(trainer_cfg) -> TrainerConfig:
     return tc
 
 
-def run_info(tc: TrainerConfig, lc: LossConfig, seed: int, train: pd.DataFrame, val: pd.DataFrame) -> dict:
-    """What every training records about itself in its model's ``info`` (model.json)."""
+def input_states(spec, table: pd.DataFrame) -> str:
+    """What the velocities u, v, r a model reads were: ``smoothed`` for a pointwise model trained on a table
+    whose u, v, r were replaced by zero-phase smoothed states (``pine.ekf.smoothing`` keeps the measured
+    values beside them in ``u_raw`` ...: each input then uses the future, an offline estimator), else
+    ``measured`` (a window model reads the measured values). ``pine estimate`` refuses a smoothed one."""
+    smoothed = any(c + RAW in table.columns for c in VELOCITIES)
+    return "smoothed" if smoothed and not is_window(spec) else "measured"
+
+
+def run_info(
+    tc: TrainerConfig, lc: LossConfig, seed: int, train: pd.DataFrame, val: pd.DataFrame, spec=None
+) -> dict:
+    """What every training records about itself in its model's ``info`` (model.json); ``spec``: the model's
+    input representation (:func:`input_states`)."""
     return {
+        "input_states": input_states(spec, train),
         "epochs": tc.epochs,
         "lambda_d": lc.lambda_d,
         "lambda_p": lc.lambda_p,

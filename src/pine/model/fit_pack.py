@@ -107,7 +107,9 @@ def _train_pack(cfgs: Sequence, data, callbacks: Sequence[Sequence[Callable]], t
         members.append(packed.Member.from_net(net, lc.lambda_d, lc.lambda_p, adam[0], batch[2] is not None))
         nets.append(net)
         net_cfgs.append(net_cfg)
-        infos.append({**fit.run_info(tc, lc, cfg.seed, data.train, data.val), "physics": plain(st.pc)})
+        infos.append(
+            {**fit.run_info(tc, lc, cfg.seed, data.train, data.val, st.spec), "physics": plain(st.pc)}
+        )
         where.append(i)
     if not members:
         return out

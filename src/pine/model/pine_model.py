@@ -104,8 +104,7 @@ class PineModel:
         """(n, 3) standard deviation [N, N, N m] of the estimates of raw features (n, k); None without a head."""
         if self.uncertainty is None:
             return None
-        z = (np.asarray(feats, dtype=float) - self.norm.in_mean) / self.norm.in_std
-        return self.uncertainty.std(z)
+        return self.uncertainty.std(self.head_state(feats))
 
     def predict(self, table: pd.DataFrame, source: str = "<table>") -> dict[str, np.ndarray]:
         feats = self.features(table, source)
@@ -116,12 +115,16 @@ class PineModel:
             out.update({f + STD: S[:, i] for i, f in enumerate(FORCES)})
         return out
 
-    def fit_uncertainty(self, val, label_std: np.ndarray, lambda_d: float) -> None:
-        """Fit the variance head (pine.model.uncertainty) on the validation split's TableTargets ``val``: residuals
-        of the estimates against the pseudo-labels (eq. 1-3 targets when ``lambda_d`` = 0), in SI."""
-        ref = (val.ekf if lambda_d > 0 and val.ekf is not None else val.phys) * val.scale
-        z = (val.features - self.norm.in_mean) / self.norm.in_std
-        self.uncertainty = VarianceHead.fit(z, ref - self.forces(val.features), label_std)
+    def head_state(self, feats: np.ndarray) -> np.ndarray:
+        """(n, c) what the variance head reads of raw features (n, k): a window model's newest sample of each
+        channel (its in-model filter's state at t), a pointwise model's features."""
+        feats = np.asarray(feats, dtype=float)
+        return feats[:, :: self.spec.n_points] if is_window(self.spec) else feats
+
+    def fit_uncertainty(self, features: np.ndarray, residual: np.ndarray, label_std: np.ndarray) -> None:
+        """Fit the variance head (pine.model.uncertainty) on held-out raw ``features`` (n, k) and the residuals
+        (n, 3) SI of estimates made without them against the pseudo-labels (``pine.model.fit``)."""
+        self.uncertainty = VarianceHead.fit(self.head_state(features), residual, label_std)
 
     def to_dict(self) -> dict:
         return {

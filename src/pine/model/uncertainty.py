@@ -1,22 +1,40 @@
 """The uncertainty of PINE's estimates: a standard deviation per force beside each estimate (``model.uncertainty``).
 
-``variance`` (default): a variance head fitted after training on the validation split, where the network has
-not been fitted. For force f its variance is
+``variance`` (default): a variance head fitted after training on held-out residuals (see Calibration). For
+force f its variance is
 
-    sigma_f^2(x) = exp(a_f) (1 + w_f . |z|)^2 + s_label,f^2,          w_f = softplus(b_f) >= 0,
+    sigma_f^2 = c_f^2 exp(a_f) v_f (1 + w_f . |z|)^2 + s_label,f^2,          w_f = softplus(b_f) >= 0,
 
-with z the standardized input features (the model's own normalization): the error grows with how far the
-inputs are from their mean (large rates and forces: the transients where a causal estimate errs most, and
-inputs beyond the training range), never below exp(a_f). (a_f, b_f) minimise the Gaussian negative
-log-likelihood of the residuals of the validation split against its pseudo-labels (the L_d labels, or the
-eq. 1-3 targets when lambda_d = 0). The labels are estimates too: ``s_label,f`` is their own standard deviation
-(the EKF or RTS covariance column ``X_ekf_std`` ... of the labelled table, its RMS over the validation split),
-added because the residual against a label misses the label's error against the truth. No ground truth is
-used, so the same fit runs on a voyage log.
+with z the current state the estimate comes from, standardized by its mean and spread on the calibration
+data (kept in the head): for PINE the newest sample of each input channel (a window model's in-model filter
+state X, Y, N and their rates at t; a pointwise model's features), for a Kalman estimate its forward filter's
+force chain at t. The error grows with the size and the rate of the forces (the transients at a rudder
+reversal, where a causal estimate errs most, and a larger maneuver than the training one), never below
+c_f^2 exp(a_f) v_f; v_f = 1 for PINE, the filter's variance (the diagonal of P) for a Kalman estimate. (a_f,
+b_f) minimise the Gaussian negative log-likelihood of the residuals against the pseudo-labels (the L_d labels,
+or the eq. 1-3 targets when lambda_d = 0). The labels are estimates too: ``s_label,f`` is their own standard
+deviation (the EKF or RTS covariance column ``X_ekf_std`` ... of the labelled table, its RMS over the
+calibration data), added because the residual against a label misses the label's error against the truth (for
+a label that is the optimal smoother of all the data, the residual is orthogonal to the label's error, so the
+variances add). No ground truth is used, so the same fit runs on a voyage log.
 
-Chosen by measurement against an ensemble: members of a full-batch linear or small network trained from other
-seeds agree to within a few per cent of their error (they fit the same labels), so their spread says little
-about the error; the variance head is one small fit and adds no cost to a stream (README "Real-time PINE").
+Chosen by measurement (README "Real-time PINE"): against an ensemble (members of a full-batch linear or small
+network trained from other seeds agree to within a few per cent of their error: they fit the same labels), and
+against a head on every input feature of the window (90 for a 5 s lag: too wide on the 20/20 zigzag), on the
+estimates X, Y, N alone (no rates: too narrow for the EKF's X) and a constant variance (too narrow on X and N
+at the rudder reversals). It adds no cost to a stream.
+
+Calibration (:func:`band_scale`): the NLL fit matches the mean square of the residuals, not the 95 % band of
+heavy-tailed ones, so each force's head part is then multiplied by the scale c_f that makes the nominal band
+cover 95 % of the calibration residuals (split-conformal: c_f = q_0.95(|r| / sigma_head) / 1.96). The
+calibration residuals are held out from the network that made them: cross-fitted over the whole training run
+(``model.calibration_folds`` = k >= 2: each contiguous fold estimated by a network trained on the rest, a
+guard of one window kept out; the real-time experiments), so they represent the whole run rather than its
+last quarter, or the validation split's (``model.calibration_folds=0``, the default of the pointwise recipes:
+no extra trainings). The same head, with the filter's own variance as its base (``base_var``), calibrates the
+forward EKF and the fixed-lag smoother on the training run's residuals against its RTS smoother
+(:class:`pine.tradeoff.KalmanCalibration`). The numbers live in the head (``to_dict``), so the model file, the
+stream, the served model and the metrics (:meth:`VarianceHead.metrics`) read one set.
 """
 
 from __future__ import annotations
@@ -35,23 +53,56 @@ def _softplus(b: np.ndarray) -> np.ndarray:
 
 
 class VarianceHead:
-    """sigma_f(x) per force from the standardized features; plain data (``to_dict`` / ``from_dict``)."""
+    """sigma_f per force from the state x (n, k) an estimate comes from; plain data (``to_dict``, ``from_dict``)."""
 
-    def __init__(self, a: np.ndarray, b: np.ndarray, label_std: np.ndarray):
+    def __init__(
+        self,
+        a: np.ndarray,
+        b: np.ndarray,
+        label_std: np.ndarray,
+        scale: np.ndarray | None = None,
+        mean: np.ndarray | None = None,
+        spread: np.ndarray | None = None,
+    ):
         self.a = np.asarray(a, dtype=float)  # (3,)
         self.b = np.asarray(b, dtype=float)  # (3, k)
         self.label_std = np.asarray(label_std, dtype=float)  # (3,) [N, N, N m]
+        self.scale = np.ones(3) if scale is None else np.asarray(scale, dtype=float)  # (3,) c_f
+        k = self.b.shape[1]
+        self.mean = np.zeros(k) if mean is None else np.asarray(mean, dtype=float)  # (k,) of the state
+        self.spread = np.ones(k) if spread is None else np.asarray(spread, dtype=float)  # (k,) its std
+
+    def _g(self, state: np.ndarray) -> np.ndarray:
+        return np.abs((np.asarray(state, dtype=float) - self.mean) / self.spread)
 
     @classmethod
-    def fit(cls, z: np.ndarray, residual: np.ndarray, label_std: np.ndarray) -> VarianceHead:
-        """Fit on standardized features ``z`` (n, k) and residuals (n, 3) [SI] of the validation split."""
+    def fit(
+        cls,
+        state: np.ndarray,
+        residual: np.ndarray,
+        label_std: np.ndarray,
+        base_var: np.ndarray | None = None,
+    ) -> VarianceHead:
+        """Fit on the ``state`` (n, k) of held-out estimates and their ``residual`` (n, 3) against the labels
+        [SI] (``base_var`` (n, 3): the variance v_f the head multiplies, default 1), then the band scale c_f."""
         from scipy.optimize import minimize
         from scipy.special import expit
 
-        g = np.abs(np.asarray(z, dtype=float))
-        a_all, b_all = [], []
+        state = np.asarray(state, dtype=float)
+        spread = state.std(axis=0)
+        k = state.shape[1]
+        head = cls(
+            np.zeros(3),
+            np.zeros((3, k)),
+            label_std,
+            None,
+            state.mean(axis=0),
+            np.where(spread > 0, spread, 1.0),
+        )
+        g = head._g(state)
+        v = np.ones_like(residual, dtype=float) if base_var is None else np.asarray(base_var, dtype=float)
         for i in range(3):
-            r2 = np.asarray(residual[:, i], dtype=float) ** 2
+            r2 = np.asarray(residual[:, i], dtype=float) ** 2 / v[:, i]
             scale = float(np.mean(r2)) or 1.0
             r2n = r2 / scale  # in units of the mean square: the optimizer sees O(1) numbers
 
@@ -68,30 +119,63 @@ class VarianceHead:
 
             p0 = np.concatenate([[0.0], np.full(g.shape[1], -8.0)])
             p = minimize(nll, p0, jac=True, method="L-BFGS-B").x
-            a_all.append(p[0] + np.log(scale))
-            b_all.append(p[1:])
-        return cls(np.array(a_all), np.array(b_all), label_std)
+            head.a[i], head.b[i] = p[0] + np.log(scale), p[1:]
+        head.scale = band_scale(residual, np.sqrt(head.head_var(state, base_var)))
+        return head
 
-    def std(self, z: np.ndarray) -> np.ndarray:
-        """(n, 3) standard deviation [N, N, N m] for standardized features ``z`` (n, k); NaN rows stay NaN."""
-        g = np.abs(np.asarray(z, dtype=float))
-        lin = 1.0 + g @ _softplus(self.b).T  # (n, 3)
-        var = np.exp(self.a) * lin * lin + self.label_std**2
-        return np.sqrt(var)
+    def head_var(self, state: np.ndarray, base_var: np.ndarray | None = None) -> np.ndarray:
+        """(n, 3) the head part exp(a_f) v_f (1 + w_f . |z|)^2, before the band scale and the label term."""
+        lin = 1.0 + self._g(state) @ _softplus(self.b).T  # (n, 3)
+        var = np.exp(self.a) * lin * lin
+        return var if base_var is None else var * base_var
+
+    def std(self, state: np.ndarray, base_var: np.ndarray | None = None) -> np.ndarray:
+        """(n, 3) standard deviation [N, N, N m] of the estimates made from ``state`` (n, k); NaN rows stay NaN."""
+        return np.sqrt(self.scale**2 * self.head_var(state, base_var) + self.label_std**2)
 
     def to_dict(self) -> dict:
         return {
             "kind": "variance",
-            "a": self.a.tolist(),
-            "b": self.b.tolist(),
-            "label_std": self.label_std.tolist(),
+            "on": "state",
+            **{k: getattr(self, k).tolist() for k in ("a", "b", "label_std", "scale", "mean", "spread")},
         }
 
     @classmethod
     def from_dict(cls, d: Mapping | None) -> VarianceHead | None:
         if not d:
             return None
-        return cls(np.asarray(d["a"]), np.asarray(d["b"]), np.asarray(d["label_std"]))
+        if d.get("on") != "state":
+            from pine.errors import ConfigError
+
+            raise ConfigError(
+                "the model's variance head is of an earlier format (on the input features): retrain the model"
+            )
+        return cls(
+            *(np.asarray(d[k], dtype=float) for k in ("a", "b", "label_std", "scale", "mean", "spread"))
+        )
+
+    def metrics(self, prefix: str) -> dict[str, float]:
+        """``{prefix}/{force}/band_scale`` and ``/label_std``: the calibration's numbers, for metrics.json."""
+        out = {}
+        for i, f in enumerate(FORCES):
+            out[f"{prefix}/{f}/band_scale"] = float(self.scale[i])
+            out[f"{prefix}/{f}/label_std"] = float(self.label_std[i])
+        return out
+
+
+def band_scale(residual: np.ndarray, std: np.ndarray, level: float = 0.95) -> np.ndarray:
+    """(3,) c_f = q_level(|r_f| / std_f) / z_level: the factor on ``std`` (n, 3) whose nominal band covers
+    ``level`` of the held-out ``residual`` (n, 3) (split-conformal; finite rows only)."""
+    from scipy.stats import norm
+
+    z = float(norm.ppf(0.5 + level / 2.0))
+    out = np.ones(3)
+    for i in range(3):
+        u = np.abs(np.asarray(residual[:, i], dtype=float)) / np.asarray(std[:, i], dtype=float)
+        u = u[np.isfinite(u)]
+        if len(u):
+            out[i] = float(np.quantile(u, level)) / z
+    return out
 
 
 def label_std(table, lambda_d: float) -> np.ndarray:

@@ -54,8 +54,17 @@ def run(cfg: DictConfig, out: Path) -> dict:
     metrics: dict[str, float] = {"time/prepare_s": time.perf_counter() - t_start}
     with tracking.stage_run(cfg, "lag_study", run_name=f"lag-study-{prepared.name}") as parent:
         t0 = time.perf_counter()
+        # the Kalman bands calibrated on the training run against its RTS smoother (training may use the future)
+        calibration = tradeoff.KalmanCalibration.fit(
+            tradeoff.classical_estimates(
+                prepared.train_piece, data.ship, cfg.ekf, prepared.train_sigmas, lags, prepared.dt
+            )
+        )
+        metrics.update(calibration.metrics())
         classical = [
-            tradeoff.classical_estimates(p, data.ship, cfg.ekf, prepared.sensor_sigmas, lags, prepared.dt)
+            calibration.apply(
+                tradeoff.classical_estimates(p, data.ship, cfg.ekf, prepared.sensor_sigmas, lags, prepared.dt)
+            )
             for p in pieces
         ]
         metrics["time/classical_s"] = time.perf_counter() - t0
@@ -77,6 +86,9 @@ def run(cfg: DictConfig, out: Path) -> dict:
                 tags={"pine.stage": "lag_study", "pine.role": "training", "pine.lag_s": f"{lag:g}"},
             ):
                 fit = train_model(run_cfg, data, name)
+                metrics.update(
+                    {f"{name}/{k}": v for k, v in fit.metrics.items() if k.startswith("calibration/")}
+                )
                 fit.model.save(out / "models" / f"lag_{lag:g}")
                 mlflow.log_artifacts(str(out / "models" / f"lag_{lag:g}"), "pine_model")
                 est[name] = tradeoff.concat([fit.model.predict(p, "test piece") for p in pieces])
