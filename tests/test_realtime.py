@@ -58,6 +58,70 @@ def test_lag_study_scores_every_method_with_coverage(study):
     for col in ("X_pine_lag_2", "X_pine_lag_2" + STD, "N_fixed_lag_lag_2" + STD, "Y_ekf" + STD):
         assert col in pred.columns, col
     assert json.loads((out / "metrics.json").read_text())["eval/samples"] > 0
+    # the calibration lives in one place: the model's head; the metrics report the same numbers
+    for lag in LAGS:
+        head = study["models"][lag].uncertainty
+        for i, f in enumerate(FORCES):
+            assert m[f"pine/lag_{lag:g}/calibration/{f}/band_scale"] == pytest.approx(head.scale[i]), (lag, f)
+            assert 0.3 < head.scale[i] < 3.0
+            assert (
+                m[f"ekf/calibration/{f}/band_scale"] > 0
+                and m[f"fixed_lag/lag_2/calibration/{f}/band_scale"] > 0
+            )
+
+
+def test_band_scale_makes_the_nominal_band_cover_95_percent_of_the_calibration_residuals():
+    from pine.model.uncertainty import VarianceHead, band_scale
+
+    rng = np.random.default_rng(0)
+    state = rng.normal(size=(4000, 2))
+    true_std = 1.0 + 2.0 * np.abs(
+        state[:, :1]
+    )  # the error grows with |state|, heavy-tailed (Student t, 3 dof)
+    resid = true_std * rng.standard_t(3, size=(4000, 3))
+    c = band_scale(resid, np.ones_like(resid))
+    assert np.allclose(np.mean(np.abs(resid) <= 1.959964 * c, axis=0), 0.95, atol=0.002)
+    head = VarianceHead.fit(state, resid, np.zeros(3))
+    inside = np.abs(resid) <= 1.959964 * head.std(state)
+    assert np.allclose(inside.mean(axis=0), 0.95, atol=0.002)
+    big = np.abs(state[:, 0]) > 1.0  # heteroscedastic: the band holds where the error is large as well
+    assert np.all(inside[big].mean(axis=0) > 0.9)
+    back = VarianceHead.from_dict(json.loads(json.dumps(head.to_dict())))
+    assert np.allclose(back.std(state), head.std(state))
+
+
+def test_estimate_refuses_a_model_trained_on_smoothed_states(study, tmp_path, capsys):
+    """Streaming equals training: a pointwise model trained on zero-phase smoothed u, v, r (sim_realistic, an
+    offline estimator) is refused by pine estimate with one line and exit 2; a window model reads measured states."""
+    from conftest import CONF_DIR
+    from pine.config import compose
+    from pine.model.fit import input_states
+    from pine.runtime import run_stage, stage_named
+
+    model = study["models"][0.0]
+    assert model.info["input_states"] == "measured" and "u_raw" in study["test"].columns
+    assert input_states(None, study["test"]) == "smoothed"  # a pointwise spec on the smoothed table
+    model.info["input_states"] = "smoothed"
+    model.save(tmp_path / "offline")
+    model.info["input_states"] = "measured"
+    (tmp_path / "in.nmea").write_text("")
+    cfg = compose(
+        "estimate",
+        [
+            f"model_uri={tmp_path / 'offline'}",
+            "source.kind=file",
+            f"source.path={tmp_path / 'in.nmea'}",
+            "backend=torch",
+            "log_run=false",
+            f"tracking.uri=sqlite:///{tmp_path}/m.db",
+        ],
+        CONF_DIR,
+    )
+    with pytest.raises(SystemExit) as stop:
+        run_stage(stage_named("estimate"), cfg, tmp_path / "run")
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "zero-phase smoothed" in err[0] and "experiment=sim_realtime" in err[0], err
 
 
 def test_fixed_lag_smoother_is_filter_at_lag_0_rts_at_full_lag_and_causal(study):

@@ -5,7 +5,7 @@
 # estimate at t uses ~2 sigma of the future; the EKF still sees the measured states): the mean of a Gaussian of
 # the measured states and the EKF's RTS-smoothed states, with the linear body-frame model (model/linear_body.yaml),
 # for which eq. 1-3 are linear; L_d on the RTS-smoothed forces, as a weak prior.
-# Streaming (pine export / estimate) does not smooth: a model trained this way needs the same smoothing upstream.
+# Offline: `pine estimate` refuses a model trained this way (its inputs use the future); stream voyage_realtime.
 defaults:
   - /model/linear_body@model
   - _self_

@@ -350,6 +350,7 @@ class StreamingEstimator:
         on_estimate: Callable[[float, float, float, float], None] | None = None,
         check: ModelCheck | None = None,
     ):
+        require_causal(model)
         missing = [c for c in model.feature_columns if c not in TIMED_STATE_COLUMNS]
         if missing:
             raise ValueError(
@@ -503,6 +504,18 @@ class StreamingEstimator:
             self.on_estimate(*est)
         self.stats.latency.add(time.perf_counter() - self._received)
         return est
+
+
+def require_causal(model) -> None:
+    """A ConfigError for a model whose inputs a stream cannot give it: one trained on zero-phase smoothed states
+    (``info["input_states"]``, :func:`pine.model.fit.input_states`), whose every input used the future and an
+    RTS pass over the whole run; a stream of raw fixes would feed it other inputs than it was trained on."""
+    if (getattr(model, "info", None) or {}).get("input_states") == "smoothed":
+        raise ConfigError(
+            "the model was trained on zero-phase smoothed u, v, r (an offline estimator: its inputs use the "
+            "future), which a stream cannot give it; for streaming train a causal or fixed-lag window model: "
+            "experiment=sim_realtime (model.lag_s=<s>), or voyage_realtime on a voyage"
+        )
 
 
 def window_stream(spec, dt: float | None):
