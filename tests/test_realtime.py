@@ -90,6 +90,29 @@ def test_band_scale_makes_the_nominal_band_cover_95_percent_of_the_calibration_r
     assert np.allclose(back.std(state), head.std(state))
 
 
+def test_a_window_model_exports_with_its_window_and_lag(study, tmp_path):
+    from pine.deploy.registry import load_model
+    from pine.stages import export
+
+    spec = study["models"][2.0].spec
+    cfg = compose_config(
+        "export",
+        [
+            f"source.path={study['out'] / 'models' / 'lag_2'}",
+            f"tracking.uri={study['cfg'].tracking.uri}",
+            "name=pine-kass-lag2",
+            "onnx.enabled=false",
+            "verify=false",
+        ],
+    )
+    export.run(cfg, tmp_path / "exp")
+    info = json.loads((tmp_path / "exp" / "export.json").read_text())
+    model, deploy, _ = load_model(info["alias_uri"], cfg.tracking)
+    assert deploy["trained_on"]["history_window"] == spec.history_samples - 1 > spec.k_lag
+    # the calibration travels with the registered model
+    assert np.allclose(model.uncertainty.scale, study["models"][2.0].uncertainty.scale)
+
+
 def test_estimate_refuses_a_model_trained_on_smoothed_states(study, tmp_path, capsys):
     """Streaming equals training: a pointwise model trained on zero-phase smoothed u, v, r (sim_realistic, an
     offline estimator) is refused by pine estimate with one line and exit 2; a window model reads measured states."""

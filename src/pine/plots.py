@@ -237,6 +237,9 @@ def tradeoff_figure(metrics: Mapping[str, float], lags_s: Sequence[float], title
             if row == 1:
                 ax.set_xlabel("lag [s] (0 drawn at 0.3)")
     axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
 
 
 def prediction_figure(reference, predicted, title: str = "", reference_label: str = "truth") -> plt.Figure:

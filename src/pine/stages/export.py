@@ -103,6 +103,13 @@ def probe_trajectory(dt: float, n: int, rng):
     return pd.DataFrame(cols)
 
 
+def history_window(spec) -> int:
+    """Past samples an estimate reads: a pointwise model's history window, a window model's window and lag."""
+    from pine.model.window import is_window
+
+    return spec.history_samples - 1 if is_window(spec) else spec.history * spec.history_stride
+
+
 def run(cfg: DictConfig, out: Path) -> dict:
     import mlflow
 
@@ -134,7 +141,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
             "data": params.get("data.name")
             or params.get("data.path")
             or ("simulated" if "simulator.dt" in params else None),
-            "history_window": model.spec.history * model.spec.history_stride,
+            "history_window": history_window(model.spec),
         },
         "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
