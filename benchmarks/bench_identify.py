@@ -1,11 +1,14 @@
 """Issue 15 targets: `pine identify` trained on the 10/10 zigzag only (identify.prior=empirical), predicting the
-20/20 zigzag and the 35 deg turning circle, for KASS-proxy and KVLCC2, ideal and realistic sensors, RTS labels
-(and the exact forces as the ceiling). Each case is one real stage run (MLflow in outputs/bench_identify/mlruns).
+20/20 zigzag and the 35 deg turning circle, for KASS-proxy and KVLCC2, ideal and realistic sensors, and the
+estimator comparison: RTS, forward-EKF and PINE labels (PINE trained on the run inside the stage) and the exact
+forces as the ceiling. Each (ship, sensors) is one real stage run with ``compare_labels`` (the EKF runs once,
+PINE trains once; MLflow in outputs/bench_identify/mlruns).
 
-Prints one row per case: 1st/2nd overshoot error [deg], tactical diameter error [%], the relative error of
-Y_v, Y_r, N_v, N_r [%], the stage wall time [s] (1200 s at 10 Hz, 200 bootstrap refits, both validation
-maneuvers), and which targets it meets. Usage: python benchmarks/bench_identify.py [--quick] [--ships kass,kvlcc2]
-[--labels rts,truth] [--sensors ideal,realistic]; --quick shortens every run (a check that it works, no figures).
+Prints one row per label source: label R^2, 1st/2nd overshoot error [deg], tactical diameter error [%], the
+relative error of Y_v, Y_r, N_v, N_r [%], the identification + prediction wall time [s] of that source (1200 s
+at 10 Hz, 200 bootstrap refits, both validation maneuvers), and which targets it meets; then the stage's wall
+time. Usage: python benchmarks/bench_identify.py [--quick] [--ships kass,kvlcc2] [--labels rts,ekf,pine,truth]
+[--sensors ideal,realistic] [extra overrides...]; --quick shortens every run (a check that it works).
 """
 
 from __future__ import annotations
@@ -23,20 +26,26 @@ LINEAR = ("Y_v", "Y_r", "N_v", "N_r")
 TARGETS = {"ideal": (0.5, 5.0, 10.0), "realistic": (1.5, 10.0, None)}
 
 
-def run_case(ship: str, sensors: str, labels: str, quick: bool) -> dict:
-    out = ROOT / "outputs" / "bench_identify" / f"{ship}-{sensors}-{labels}"
+def run_case(ship: str, sensors: str, labels: list[str], quick: bool, extra: list[str]) -> dict:
+    out = ROOT / "outputs" / "bench_identify" / f"{ship}-{sensors}"
     overrides = [
         f"ship={ship}",
         f"sensors={sensors}",
-        f"identify.labels={labels}",
+        f"identify.labels={labels[0]}",
+        f"compare_labels=[{','.join(labels[1:])}]",
         f"tracking.uri=sqlite:///{ROOT / 'outputs' / 'bench_identify' / 'mlruns' / 'mlflow.db'}",
         "figures=false",
     ]
     if quick:
-        overrides += ["maneuver.duration=300", "simulator.dt=0.5", "identify.bootstrap=20"]
+        overrides += [
+            "maneuver.duration=300",
+            "simulator.dt=0.5",
+            "identify.bootstrap=20",
+            "trainer.epochs=300",
+        ]
         overrides += ["validation.zigzag_20_20.duration=300", "validation.turning_35.duration=400"]
     t0 = time.perf_counter()
-    metrics = run_stage(stage_named("identify"), compose("identify", overrides), out)
+    metrics = run_stage(stage_named("identify"), compose("identify", [*overrides, *extra]), out)
     return {**metrics, "wall_s": time.perf_counter() - t0}
 
 
@@ -62,11 +71,11 @@ def row(ship: str, sensors: str, labels: str, m: dict) -> str:
         f"{td:+6.1f}",
         f"{reached:.2f}",
         *(f"{v:+6.1f}" for v in lin),
+        f"{m.get('fit/lambda', float('nan')):.0e}",
     ]
+    seconds = m["time/identify_s"] + m["time/predict_s"]
     return (
-        f"| {ship} | {sensors} | {labels} | "
-        + " | ".join(cells)
-        + f" | {m['time/stage_s']:.1f} | {', '.join(met)} |"
+        f"| {ship} | {sensors} | {labels} | " + " | ".join(cells) + f" | {seconds:.1f} | {', '.join(met)} |"
     )
 
 
@@ -75,16 +84,25 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--ships", default="kass,kvlcc2")
     ap.add_argument("--sensors", default="ideal,realistic")
-    ap.add_argument("--labels", default="rts,truth")
+    ap.add_argument("--labels", default="rts,ekf,pine,truth")
+    ap.add_argument("overrides", nargs="*", help="more config overrides for every stage run")
     args = ap.parse_args()
     print("| ship | sensors | labels | label R^2 X/Y/N | OS1 err [deg] | OS2 err [deg] | TD err [%] | turn reached | Y_v [%] | Y_r [%] | N_v [%] "
-          "| N_r [%] | stage [s] | targets |")  # fmt: skip
-    print("|" + "---|" * 14)
+          "| N_r [%] | lambda | identify + predict [s] | targets |")  # fmt: skip
+    print("|" + "---|" * 15)
+    labels = args.labels.split(",")
     for ship in args.ships.split(","):
         for sensors in args.sensors.split(","):
-            for labels in args.labels.split(","):
-                m = run_case(ship, sensors, labels, args.quick)
-                print(row(ship, sensors, labels, m), flush=True)
+            m = run_case(ship, sensors, labels, args.quick, args.overrides)
+            for i, source in enumerate(labels):
+                prefix = "" if i == 0 else f"compare/{source}/"
+                own = {k[len(prefix) :]: v for k, v in m.items() if k.startswith(prefix)}
+                print(row(ship, sensors, source, own), flush=True)
+            print(
+                f"|   {ship} {sensors}: stage {m['time/stage_s']:.1f} s (EKF {m.get('time/ekf_s', 0):.1f} s, "
+                f"PINE training {m.get('time/pine_train_s', float('nan')):.1f} s) |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
 # pine identify: MMG coefficients from a labelled run (data.path, or the training maneuver simulated with the
 # sensors), regressed toward the empirical prior with bootstrap intervals; then the validation maneuvers (20/20
 # zigzag, 35 deg turning circle) simulated with the identified model and compared with the reference.
+# identify.labels=pine trains PINE on the run first (physics, model, loss, trainer: the linear body-frame
+# recipe of experiment=sim_recommended, on the RTS labels) and regresses on its force estimates.
 # Keys and defaults: pine.config.stages.IdentifyStage.
 defaults:
   - identify_schema
@@ -11,6 +13,10 @@ defaults:
   - maneuver@validation.turning_35: turning_35
   - sensors: ideal
   - ekf: default
+  - physics: central
+  - model: linear_body
+  - loss: pine
+  - trainer: default
   - identify: default
   - tracking: mlflow
   - hydra: default
@@ -18,3 +24,7 @@ defaults:
 
 ekf:
   smoother: rts
+loss:
+  lambda_d: 0.1   # as experiment=sim_recommended: the RTS labels a weak prior, eq. 1-3 the fit
+trainer:
+  epochs: 1500    # as experiment=sim_story for the linear body-frame model

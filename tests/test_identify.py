@@ -123,6 +123,8 @@ def test_the_stage_writes_coefficients_a_ship_config_and_predictions(tmp_path, m
         "validation.zigzag_20_20.duration=300",
         "validation.turning_35.duration=300",
         "identify.bootstrap=30",
+        "compare_labels=[pine,truth]",  # PINE trained on the run (a tiny training) beside the RTS labels
+        "trainer.epochs=300",
         f"tracking.uri={mlflow_uri}",
     ]
     out = tmp_path / "run"
@@ -137,6 +139,16 @@ def test_the_stage_writes_coefficients_a_ship_config_and_predictions(tmp_path, m
     assert math.isfinite(metrics["predict/turning_35/advance_m/error_pct"])
     assert metrics["predict/trial/heading_rmse_deg"] < 5.0  # against the measured run (no truth in it)
     assert (out / "predicted_zigzag_20_20.png").exists() and (out / "metrics.json").exists()
+    rows = pd.read_csv(out / "estimators.csv").set_index("labels")
+    assert list(rows.index) == ["rts", "pine", "truth"]
+    assert rows.loc["truth", "os1_error_deg"] == pytest.approx(
+        metrics["compare/truth/predict/zigzag_20_20/overshoot_1_deg/error"]
+    )
+    assert rows.loc["rts", "os1_error_deg"] == metrics["predict/zigzag_20_20/overshoot_1_deg/error"]
+    # the PINE row: labels of the PINE trained on the run (saved beside), regressed and predicted like the others
+    assert (out / "pine_model" / "model.json").exists() and "time/pine_train_s" in metrics
+    assert np.isfinite(rows.loc["pine", ["label_X_r2", "label_N_r2", "os1_error_deg"]].to_numpy(float)).all()
+    assert rows.loc["pine", "label_N_r2"] != rows.loc["rts", "label_N_r2"]  # its own estimates, not the RTS
     cfg = compose_config("simulate", ["ship=identified", f"hydra.searchpath=[file://{out}]"])
     ship = instantiate(cfg.ship)
     assert ship.name == "kass-identified" and ship.mmg.Y_v == pytest.approx(

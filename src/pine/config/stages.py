@@ -267,11 +267,19 @@ class LagStudyStage(_Study):
 
 
 @dataclass
-class IdentifyStage(_Filtered):
+class IdentifyStage(_Filtered, _Training):
     """pine identify: MMG coefficients from a labelled run (data.path, or the training maneuver simulated), with
-    bootstrap intervals, and the validation maneuvers predicted by the identified model."""
+    bootstrap intervals, and the validation maneuvers predicted by the identified model. ``physics``, ``model``,
+    ``loss``, ``trainer``, ``seed`` and ``smooth``: the PINE trained on the run for ``identify.labels=pine``
+    (pine.identify.labels.with_pine_labels; unused with the other label sources)."""
 
     identify: IdentifyConfig = MISSING
+    smooth: Any = smoothing("smoothing of PINE's u, v, r after the EKF (identify.labels=pine only)")
+    # chronological train / validation split of the run for the PINE training (identify.labels=pine)
+    pine_train_fraction: float = 0.75
+    # more label sources (rts, ekf, pine, truth) identified from the same run and compared by the models they
+    # yield: one row each in estimators.csv (metrics compare/<source>/...); the outputs are identify.labels'
+    compare_labels: list[str] = field(default_factory=list)
     # validation maneuvers (maneuver configs) simulated with the ship config's reference model and the sensors;
     # without a reference model (mmg: null) give measured runs in validation_data instead
     validation: dict[str, Any] = field(default_factory=dict)

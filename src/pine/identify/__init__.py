@@ -101,10 +101,14 @@ def check_controls(table: pd.DataFrame, source: str) -> None:
         )
 
 
-def labelled_run(table: pd.DataFrame, labels: str, source: str) -> tuple[np.ndarray, ...]:
-    """(t, u, v, r, delta, n, X, Y, N) of a run for the label source ``labels``: the forces ``X<suffix>``; the
-    states u, v, r with the same suffix where the table has them (u_rts of the RTS smoother, u_true of the
-    simulator for truth), else the measured ones. Raises InputError naming a missing column."""
+def labelled_run(
+    table: pd.DataFrame, labels: str, source: str, trim_s: float = 0.0
+) -> tuple[np.ndarray, ...]:
+    """(t, u, v, r, delta, n, X, Y, N) of a run for the label source ``labels``, ``trim_s`` seconds dropped at
+    both ends: the forces ``X<suffix>``; the states u, v, r with the same suffix where the table has them (u_rts
+    of the RTS smoother, u_true of the simulator for truth; PINE's labels go with the RTS states, the smoother's
+    estimate that its labels were trained on), else the measured ones. Raises InputError naming a missing
+    column or a non-finite value in the kept rows."""
     if labels not in LABELS:
         raise ConfigError(f"identify.labels={labels}: must be one of {', '.join(LABELS)}")
     suffix = LABELS[labels]
@@ -120,17 +124,19 @@ def labelled_run(table: pd.DataFrame, labels: str, source: str) -> tuple[np.ndar
             raise InputError(
                 source, f"identify.labels={labels} needs this force column ({how[labels]})", column=f + suffix
             )
-    state_suffix = TRUE if labels == "truth" else suffix
+    state_suffix = {"truth": TRUE, "pine": RTS}.get(labels, suffix)
     states = [table[c + state_suffix] if c + state_suffix in table.columns else table[c] for c in VELOCITIES]
     cols = [table[TIME], *states, table[DELTA], table[PROPELLER], *(table[f + suffix] for f in FORCES)]
     out = tuple(np.asarray(c, dtype=float) for c in cols)
+    t = out[0]
+    keep = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s)  # a PINE history model has no estimate at row 0
     for name, a in zip((TIME, *VELOCITIES, DELTA, PROPELLER, *FORCES), out):
-        bad = np.flatnonzero(~np.isfinite(a))
+        bad = np.flatnonzero(~np.isfinite(a) & keep)
         if bad.size:
             raise InputError(
                 source, f"{bad.size} non-finite values (first shown)", column=name, row=int(bad[0])
             )
-    return out
+    return tuple(a[keep] for a in out)
 
 
 def free_parameters(cfg: IdentifyConfig) -> tuple[set[str], list[str]]:
@@ -171,13 +177,9 @@ def identify(
     cfg = typed(IdentifyConfig, cfg)
     prior, sources, zero_linear = prior_coefficients(ship, cfg.prior)
     free, inflow = free_parameters(cfg)
-    t, u, v, r, delta, n, X, Y, N = labelled_run(table, cfg.labels, source)
-    keep = (t >= t[0] + cfg.trim_s) & (t <= t[-1] - cfg.trim_s)
-    if keep.sum() < 50:
-        raise InputError(
-            source, f"{int(keep.sum())} samples after trimming {cfg.trim_s:g} s at both ends: too short"
-        )
-    t, u, v, r, delta, n, X, Y, N = (a[keep] for a in (t, u, v, r, delta, n, X, Y, N))
+    t, u, v, r, delta, n, X, Y, N = labelled_run(table, cfg.labels, source, cfg.trim_s)
+    if len(t) < 50:
+        raise InputError(source, f"{len(t)} samples after trimming {cfg.trim_s:g} s at both ends: too short")
     if not np.all(n > 0):
         raise InputError(
             source,

@@ -8,6 +8,7 @@ metrics.json, one overlay figure per validation maneuver; all logged to MLflow.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from pine.identify import LABELS, Identified, check_controls, identify
 from pine.identify.predict import compare, initial_state, predict_history
 from pine.metrics import force_metrics
 from pine.runtime import log, plain
-from pine.schema import EKF, FORCES, PROPELLER, RUDDER, STATE_COLUMNS, TIME, TRUE, VELOCITIES
+from pine.schema import EKF, FORCES, PROPELLER, RTS, RUDDER, STATE_COLUMNS, TIME, TRUE, VELOCITIES
 from pine.ship import MMGCoefficients
 from pine.simulator.mmg import MMGModel
 
@@ -40,46 +41,118 @@ def run(cfg: DictConfig, out: Path) -> dict:
     source = data_path(cfg) or "<simulated training run>"
     table, meta, label = read_or_simulate(cfg, ship, data_path(cfg), cfg.maneuver)
     check_controls(table, source)  # before any work or MLflow run
+    sources = [icfg.labels, *(s for s in cfg.compare_labels if s != icfg.labels)]
+    for s in sources:
+        if s not in LABELS:
+            raise ConfigError(f"compare_labels: {s!r} is not a label source ({', '.join(LABELS)})")
     with tracking.stage_run(cfg, "identify", run_name=f"{ship.name}-{label}-{icfg.labels}-{icfg.prior}"):
         metrics: dict[str, float] = {}
-        table = _with_labels(cfg, icfg, ship, table, meta, source, metrics)
-        truth, suffix = truth_of(table), LABELS.get(icfg.labels)
-        if truth is not None and suffix and all(f + suffix in table.columns for f in FORCES):
-            metrics.update(force_metrics(truth, forces_of(table, suffix), "labels"))  # label quality
-        t1 = time.perf_counter()
-        result = identify(table, ship, icfg, source)
-        metrics["time/identify_s"] = time.perf_counter() - t1
-        metrics.update(result.metrics)
+        for s in sources:  # the EKF runs once, PINE trains once
+            table = _with_labels(
+                cfg, dataclasses.replace(icfg, labels=s), ship, table, meta, source, metrics, out
+            )
+        runs = _validation_runs(cfg, ship)
         out.mkdir(parents=True, exist_ok=True)
-        result.table.to_csv(out / "coefficients.csv", index=False)
-        ship_yaml = _write_ship(result, out / "ship" / "identified.yaml")
-        t2 = time.perf_counter()
-        metrics.update(_validate(cfg, ship, result, out))
-        metrics["time/predict_s"] = time.perf_counter() - t2
+        rows = []
+        for s in sources:
+            primary = s == icfg.labels
+            m = _identify_and_predict(
+                cfg, dataclasses.replace(icfg, labels=s), ship, table, source, runs, out, primary
+            )
+            metrics.update(m if primary else {f"compare/{s}/{k}": v for k, v in m.items()})
+            rows.append(estimator_row(s, m))
         metrics["time/stage_s"] = time.perf_counter() - t0
         tracking.write_metrics_json(metrics, out)
         import mlflow
 
         mlflow.log_artifact(str(out / "coefficients.csv"))
-        mlflow.log_artifact(str(ship_yaml), "ship")
+        mlflow.log_artifact(str(out / "ship" / "identified.yaml"), "ship")
+        if len(sources) > 1:
+            pd.DataFrame(rows).to_csv(out / "estimators.csv", index=False)
+            mlflow.log_artifact(str(out / "estimators.csv"))
         shown = {
             k: round(v, 3)
             for k, v in metrics.items()
-            if "/error" in k and "overshoot_" in k or "diameter" in k
+            if ("/error" in k and "overshoot_" in k or "diameter" in k) and not k.startswith("compare/")
         }
         log.info("wrote %s; %s", out / "coefficients.csv", shown)
     return metrics
 
 
+def _identify_and_predict(
+    cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, source: str, runs, out: Path, write: bool
+) -> dict[str, float]:
+    """One label source: its label quality, the identification and the validation maneuvers' figures; with
+    ``write`` also coefficients.csv, ship/identified.yaml, predicted_<maneuver>.csv and figures."""
+    metrics: dict[str, float] = {}
+    truth, suffix = truth_of(table), LABELS[icfg.labels]
+    if truth is not None and suffix and all(f + suffix in table.columns for f in FORCES):
+        metrics.update(force_metrics(truth, forces_of(table, suffix), "labels"))  # label quality
+    t1 = time.perf_counter()
+    result = identify(table, ship, icfg, source)
+    metrics["time/identify_s"] = time.perf_counter() - t1
+    metrics.update(result.metrics)
+    if write:
+        result.table.to_csv(out / "coefficients.csv", index=False)
+        _write_ship(result, out / "ship" / "identified.yaml")
+    t2 = time.perf_counter()
+    metrics.update(_validate(cfg, ship, result, runs, out if write else None))
+    metrics["time/predict_s"] = time.perf_counter() - t2
+    return metrics
+
+
+# the estimator comparison (estimators.csv): label source -> the model it yields, by its predictions
+_ROW = {
+    "os1_error_deg": "predict/zigzag_20_20/overshoot_1_deg/error",
+    "os2_error_deg": "predict/zigzag_20_20/overshoot_2_deg/error",
+    "td_error_pct": "predict/turning_35/tactical_diameter_m/error_pct",
+    "turn_reached": "predict/turning_35/predicted_fraction",
+    **{f"{c}_error_pct": f"coef/{c}/rel_error_pct" for c in ("Y_v", "Y_r", "N_v", "N_r")},
+    "lambda": "fit/lambda",
+    "max_vif": "fit/max_vif",
+    "identify_s": "time/identify_s",
+}
+
+
+def estimator_row(labels: str, metrics: dict) -> dict:
+    """One row of estimators.csv: the label source, its label R^2 against the truth (1 for the truth itself;
+    NaN without one), the validation figures of the model it yields (NaN where not reached), the linear
+    coefficients' errors."""
+    row: dict = {"labels": labels}
+    for f in FORCES:
+        row[f"label_{f}_r2"] = 1.0 if labels == "truth" else metrics.get(f"labels/{f}/r2", math.nan)
+    row.update({k: metrics.get(m, math.nan) for k, m in _ROW.items()})
+    return row
+
+
 def _with_labels(
-    cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, meta: dict, source: str, metrics
+    cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, meta: dict, source: str, metrics, out: Path
 ) -> pd.DataFrame:
-    """The run with the force labels of ``identify.labels``: the EKF (+ RTS) is run when the table lacks them."""
+    """The run with the force labels of ``identify.labels``: the EKF (+ RTS) is run when the table lacks them;
+    for ``pine``, PINE is trained on the run's RTS labels first (pine.identify.labels.with_pine_labels) and
+    saved to ``out/pine_model``."""
     suffix = LABELS.get(icfg.labels)
-    if icfg.labels not in ("ekf", "rts") or f"X{suffix}" in table.columns:
+    if icfg.labels not in ("ekf", "rts", "pine") or f"X{suffix}" in table.columns:
         return table
-    if icfg.labels == "rts" and cfg.ekf.smoother != "rts":
-        raise ConfigError("identify.labels=rts needs the RTS smoother: set ekf.smoother=rts")
+    if icfg.labels in ("rts", "pine") and cfg.ekf.smoother != "rts":
+        raise ConfigError(f"identify.labels={icfg.labels} needs the RTS smoother: set ekf.smoother=rts")
+    if f"X{RTS}" not in table.columns:
+        table = _ekf_labels(cfg, ship, table, meta, source, metrics)
+    if icfg.labels != "pine":
+        return table
+    from pine.identify.labels import with_pine_labels
+
+    table, fit, pine_metrics = with_pine_labels(cfg, ship, table, meta, source)
+    metrics.update(pine_metrics)
+    fit.model.save(out / "pine_model")
+    import mlflow
+
+    mlflow.log_artifacts(str(out / "pine_model"), "pine_model")
+    return table
+
+
+def _ekf_labels(cfg, ship, table: pd.DataFrame, meta: dict, source: str, metrics) -> pd.DataFrame:
+    """The run with the EKF's (and, with ekf.smoother=rts, the smoother's) forces and states."""
     from pine.ekf import run_ekf
     from pine.ekf.smoothing import with_rts_states
     from pine.ekf.tune import auto_tune
@@ -139,9 +212,9 @@ def _reference(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     return ref, "truth" if exact else "measured"
 
 
-def _validate(cfg, ship, result: Identified, out: Path) -> dict[str, float]:
-    """Each validation maneuver predicted open loop by the identified model from the measured initial state and
-    the measured rudder and revolutions; figures against the truth (or the measurement)."""
+def _validation_runs(cfg, ship) -> dict[str, tuple[pd.DataFrame, float | None]]:
+    """name -> (run, check angle [deg] or None): each validation maneuver simulated with the reference ship (and
+    the sensors), and each measured run of validation_data."""
     runs: dict[str, tuple[pd.DataFrame, float | None]] = {}
     if cfg.validation and ship.mmg is None:
         log.warning(
@@ -155,6 +228,13 @@ def _validate(cfg, ship, result: Identified, out: Path) -> dict[str, float]:
     for path in cfg.validation_data or []:
         path = Path(str(path)).expanduser()
         runs[path.stem] = (read_dataset(path)[0], None)
+    return runs
+
+
+def _validate(cfg, ship, result: Identified, runs, out: Path | None) -> dict[str, float]:
+    """Each validation run predicted open loop by the identified model from the measured initial state and the
+    measured rudder and revolutions; with ``out``, the predictions and figures against the truth (or the
+    measurement) written there."""
     params = MMGModel(result.identified_ship()).params
     metrics: dict[str, float] = {}
     for name, (table, psi_check) in runs.items():
@@ -165,6 +245,8 @@ def _validate(cfg, ship, result: Identified, out: Path) -> dict[str, float]:
         metrics.update({f"predict/{name}/{k}": v for k, v in figures.items()})
         if pred.diverged_at is not None:
             metrics[f"predict/{name}/diverged_at_s"] = pred.diverged_at
+        if out is None:
+            continue
         pred.table.to_csv(out / f"predicted_{name}.csv", index=False)
         if cfg.figures and cfg.predict.figures:
             fig = plots.prediction_figure(ref, pred.table, f"{ship.label or ship.name}: {name}", kind)
