@@ -17,6 +17,8 @@ import argparse
 import time
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
 from pine.config import compose
 from pine.runtime import run_stage, stage_named
 
@@ -44,9 +46,19 @@ def run_case(ship: str, sensors: str, labels: list[str], quick: bool, extra: lis
             "trainer.epochs=300",
         ]
         overrides += ["validation.zigzag_20_20.duration=300", "validation.turning_35.duration=400"]
+    if sensors == "realistic":  # PINE on smoothed states, as the simulation study's realistic recipe
+        smooth = OmegaConf.to_container(OmegaConf.load(ROOT / "conf/experiment/sim_realistic.yaml").smooth)
+        overrides.append(f"smooth={_hydra(smooth)}")
     t0 = time.perf_counter()
     metrics = run_stage(stage_named("identify"), compose("identify", [*overrides, *extra]), out)
     return {**metrics, "wall_s": time.perf_counter() - t0}
+
+
+def _hydra(node) -> str:
+    """A mapping as a Hydra override value ({a:{b:1.0}})."""
+    if isinstance(node, dict):
+        return "{" + ",".join(f"{k}:{_hydra(v)}" for k, v in node.items()) + "}"
+    return str(node)
 
 
 def row(ship: str, sensors: str, labels: str, m: dict) -> str:

@@ -26,6 +26,7 @@ from pine.config import typed
 from pine.config.identify import IdentifyConfig
 from pine.errors import ConfigError, InputError
 from pine.identify.empirical import empirical_coefficients
+from pine.identify.predict import predict_history
 from pine.identify.regression import INFLOW_BOUNDS, NotIdentifiable, Problem, Solution, segments_of
 from pine.identify.regressors import (
     ADDED_MASSES,
@@ -42,11 +43,13 @@ from pine.identify.regressors import (
 from pine.schema import EKF, FORCES, PINE, PROPELLER, RTS, TIME, TRUE, VELOCITIES
 from pine.schema import RUDDER as DELTA
 from pine.ship import MMGCoefficients, Ship
+from pine.simulator.mmg import MMGModel
 
 log = logging.getLogger("pine.identify")
 
 LABELS = {"rts": RTS, "ekf": EKF, "pine": PINE, "truth": ""}  # label source -> force column suffix
 PRIORS = ("empirical", "zero", "config")
+SELECT = ("force", "prediction")  # how the regularisation strength is chosen (identify.select)
 NUMERIC = tuple(f.name for f in dataclasses.fields(MMGCoefficients) if f.name != "wake_model")
 
 
@@ -201,7 +204,16 @@ def identify(
             f"than {cfg.min_excitation:g} of their RMS): hold them (identify.hold=[{','.join(names)}]) or use a "
             "maneuver that moves them",
         )
-    sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride)
+    if cfg.select not in SELECT:
+        raise ConfigError(f"identify.select={cfg.select}: must be one of {', '.join(SELECT)}")
+    score = None
+    if cfg.select == "prediction":
+        psi = _heading(table, cfg.labels, cfg.trim_s)
+        score = _open_loop_error(P, ship, (t, u, v, r, psi, delta, n))
+    sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride, score)
+    if not math.isfinite(errors[sol.lam]):  # every strength's prediction diverged: the force error decides
+        log.warning("identify.select=prediction: every held-out prediction diverged; choosing by force error")
+        sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride)
     try:
         vif = P.excitation(sol, math.inf if cfg.max_vif is None else cfg.max_vif)
     except NotIdentifiable as exc:
@@ -240,6 +252,7 @@ def identify(
     metrics = {
         "fit/lambda": sol.lam,
         "fit/val_error": errors[sol.lam],
+        **{f"fit/val_error/{lam:g}": e for lam, e in errors.items()},  # the selection curve
         "fit/samples": float(len(t)),
         "fit/identified": float(len(identified)),
         "fit/max_vif": max(vif.values()) if vif else 0.0,
@@ -249,6 +262,35 @@ def identify(
         if row.status == "identified" and math.isfinite(row.rel_error_pct):
             metrics[f"coef/{row.name}/rel_error_pct"] = row.rel_error_pct
     return Identified(coefficients, out, metrics, vif, errors, ship)
+
+
+def _heading(table: pd.DataFrame, labels: str, trim_s: float) -> np.ndarray:
+    """The heading [rad] of the rows :func:`labelled_run` keeps: exact for truth labels, else the measured one
+    (it needs no filter), unwrapped."""
+    t = table[TIME].to_numpy(float)
+    keep = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s)
+    col = "psi" + TRUE if labels == "truth" and "psi" + TRUE in table.columns else "psi"
+    return np.unwrap(table[col].to_numpy(float)[keep])
+
+
+def _open_loop_error(P: Problem, ship: Ship, run, max_step: float = 0.2):
+    """score(solution, rows) for :meth:`Problem.choose`: the model of a solution simulated open loop over
+    ``rows`` of ``run`` (t, u, v, r, psi, delta, n) from its first state with the recorded rudder and
+    revolutions; heading RMSE / std(heading) + yaw-rate RMSE / std(yaw rate), ``inf`` when it diverges."""
+    t, u, v, r, psi, delta, n = run
+
+    def score(sol: Solution, rows) -> float:
+        params = MMGModel(with_coefficients(ship, P.coefficients(sol))).params
+        table = pd.DataFrame({TIME: t[rows], DELTA: delta[rows], PROPELLER: n[rows]})
+        i = rows[0]
+        pred = predict_history(params, table, np.array([u[i], v[i], r[i], 0.0, 0.0, psi[i]]), max_step)
+        if pred.diverged_at is not None:
+            return math.inf
+        e_psi = np.sqrt(np.mean((pred.table["psi"].to_numpy() - psi[rows]) ** 2)) / np.std(psi[rows])
+        e_r = np.sqrt(np.mean((pred.table["r"].to_numpy() - r[rows]) ** 2)) / np.std(r[rows])
+        return float(e_psi + e_r)
+
+    return score
 
 
 def _unexcited(P: Problem, tol: float) -> list[str]:

@@ -153,16 +153,19 @@ class Problem:
         y, A = self._system(self.R.rows(rows), sol.eta)
         return math.sqrt(float(np.mean(np.sum((y - A @ sol.theta) ** 2, axis=0))))
 
-    def choose(self, lambdas, val_fraction: float, stride: int) -> tuple[Solution, dict[float, float]]:
+    def choose(
+        self, lambdas, val_fraction: float, stride: int, score=None
+    ) -> tuple[Solution, dict[float, float]]:
         """lam with the smallest error on the last ``val_fraction`` of the run when fitted on the rest; then the fit
-        with that lam on the whole run. Returns (solution, {lam: validation error})."""
+        with that lam on the whole run. The error is :meth:`error` (the force error), or ``score(solution,
+        val_rows)`` when given (``inf``: unusable). Returns (solution, {lam: validation error})."""
         T = self.R.y.shape[1]
         cut = int(round(T * (1.0 - val_fraction)))
         train, val = np.arange(cut), np.arange(cut, T)
         errors, eta = {}, None
         for lam in sorted(lambdas):
             sol = self.fit(lam, train, stride, eta)
-            errors[float(lam)] = self.error(sol, val)
+            errors[float(lam)] = self.error(sol, val) if score is None else float(score(sol, val))
             eta = sol.eta
         best = min(errors, key=errors.get)
         return self.fit(best, None, stride, None), errors
