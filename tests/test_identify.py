@@ -71,6 +71,19 @@ def test_the_interval_holds_the_identified_value(short_run):
     assert res.table[res.table.status == "held"].ci_low.isna().all()
 
 
+def test_prediction_selection_scores_each_strength_by_its_open_loop_heading(short_run):
+    """identify.select=prediction: the held-out part predicted open loop; the model pulled toward the empirical
+    prior (lam 1) predicts it worse than the fitted one (lam 1e-4), which is chosen."""
+    _, ship, table = short_run
+    lambdas = [1e-4, 1.0]
+    res = identify(table, ship, _quick(select="prediction", bootstrap=0, lambdas=lambdas))
+    errs = res.lambda_errors
+    assert errs[1.0] > 2 * errs[1e-4] and res.metrics["fit/lambda"] == 1e-4
+    assert res.metrics["fit/val_error/0.0001"] == errs[1e-4]
+    force = identify(table, ship, _quick(bootstrap=0, lambdas=lambdas)).lambda_errors
+    assert force[1e-4] != pytest.approx(errs[1e-4], rel=1e-3)  # another criterion
+
+
 @pytest.mark.parametrize("column", ["delta", "n"])
 def test_a_run_without_rudder_or_revolutions_names_what_is_missing(short_run, column):
     _, ship, table = short_run
