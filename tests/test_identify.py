@@ -80,7 +80,7 @@ def test_prediction_selection_scores_each_strength_by_its_open_loop_heading(shor
     errs = res.lambda_errors
     assert errs[1.0] > 2 * errs[1e-4] and res.metrics["fit/lambda"] == 1e-4
     assert res.metrics["fit/val_error/0.0001"] == errs[1e-4]
-    force = identify(table, ship, _quick(bootstrap=0, lambdas=lambdas)).lambda_errors
+    force = identify(table, ship, _quick(select="force", bootstrap=0, lambdas=lambdas)).lambda_errors
     assert force[1e-4] != pytest.approx(errs[1e-4], rel=1e-3)  # another criterion
 
 

@@ -37,14 +37,14 @@ class IdentifyConfig:
     hold: list[str] = field(
         default_factory=list
     )  # coefficients held at the prior although their group is free
-    # regularisation strengths tried; the one with the smallest force error on the last val_fraction of the run
-    # (fitted on the rest) is used on the whole run
+    # regularisation strengths tried; the one with the smallest validation error (select) on the last
+    # val_fraction of the run (fitted on the rest) is used on the whole run
     lambdas: list[float] = field(default_factory=lambda: [1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1])
     val_fraction: float = 0.25
-    # the validation error: force (the weighted RMS force error of the held-out part) | prediction (the model
-    # fitted on the rest simulated open loop over the held-out part from its first state with the recorded
-    # rudder and revolutions: heading RMSE / std + yaw-rate RMSE / std; a diverging prediction is unusable)
-    select: str = "force"
+    # the validation error: prediction (the model fitted on the rest simulated open loop over the held-out part
+    # from its first state with the recorded rudder and revolutions: heading RMSE / std + yaw-rate RMSE / std;
+    # a diverging prediction is unusable) | force (the weighted RMS force error of the held-out part)
+    select: str = "prediction"
     stride: int = 5  # the inflow search sees every stride-th sample (the linear solve sees them all)
     bootstrap: int = 200  # refits over resampled maneuver segments (0: no intervals)
     min_segments: int = 6  # fewer rudder reversals than this: segments are blocks of block_s seconds
