@@ -36,12 +36,16 @@ format: $(STAMP)
 	$(VENV)/bin/ruff check --fix .
 	$(VENV)/bin/ruff format .
 
+# the suite on both cores: one pytest-xdist worker per core, each test file kept on one worker (its module
+# fixtures built once); the slowest tests are listed so that a CI log shows where the time goes
+PYTEST := $(PY) -m pytest -q -n 2 --dist loadfile --durations=15
+
 ## test: lint, then the whole suite (slow tests included; < 10 min on 2 cores)
 test: lint $(RAY)
-	$(PY) -m pytest -q
+	$(PYTEST)
 
 test-fast: $(STAMP)
-	$(PY) -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
 
 ## bench: every benchmark in benchmarks/ (figures printed; no test asserts wall time)
 bench: $(STAMP)

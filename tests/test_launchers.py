@@ -18,13 +18,14 @@ from conftest import fresh_mlflow, tiny_study
 ROOT = Path(__file__).resolve().parents[1]
 TINY = tiny_study(60, 30, epochs=10, val_every=5, figures="false", log_models="false")
 SWEEP = ["loss.lambda_d=0,1", "sensors=ideal,realistic"]
+COMBOS = {(0.0, "ideal"), (0.0, "realistic"), (1.0, "ideal"), (1.0, "realistic")}
 
 
-def run_sweep(tmp_path, mlflow_template, launcher: list[str]) -> tuple[str, Path, str]:
+def run_sweep(tmp_path, mlflow_template, launcher: list[str], sweep_args=SWEEP) -> tuple[str, Path, str]:
     uri = fresh_mlflow(mlflow_template, tmp_path)
     sweep = tmp_path / "sweep"
     res = subprocess.run(
-        [sys.executable, "-m", "pine.cli", "simulation", "-m", *SWEEP, *TINY, *launcher]
+        [sys.executable, "-m", "pine.cli", "simulation", "-m", *sweep_args, *TINY, *launcher]
         + [f"hydra.sweep.dir={sweep}", f"tracking.uri={uri}"],
         capture_output=True,
         text=True,
@@ -35,19 +36,18 @@ def run_sweep(tmp_path, mlflow_template, launcher: list[str]) -> tuple[str, Path
     return uri, sweep, res.stderr
 
 
-def check_sweep(uri: str, sweep: Path, stderr: str) -> None:
+def check_sweep(uri: str, sweep: Path, stderr: str, combos=COMBOS) -> None:
     import mlflow
 
     assert "database is locked" not in stderr
-    assert all((sweep / str(i) / "metrics.json").exists() for i in range(4))
+    assert all((sweep / str(i) / "metrics.json").exists() for i in range(len(combos)))
     client = mlflow.MlflowClient(tracking_uri=uri)
     exp = client.get_experiment_by_name("pine-simulation")
     runs = client.search_runs([exp.experiment_id], max_results=1000)
     parents = [r for r in runs if r.data.tags.get("pine.role") == "sweep"]
     assert len(parents) == 1 and parents[0].data.tags["pine.sweep_dir"] == str(sweep.resolve())
     jobs = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parents[0].info.run_id]
-    combos = {(float(r.data.params["loss.lambda_d"]), r.data.params["sensors.name"]) for r in jobs}
-    assert combos == {(0.0, "ideal"), (0.0, "realistic"), (1.0, "ideal"), (1.0, "realistic")}
+    assert {(float(r.data.params["loss.lambda_d"]), r.data.params["sensors.name"]) for r in jobs} == combos
     ids = {r.info.run_id for r in jobs}
     nested = [r for r in runs if r.data.tags.get("mlflow.parentRunId") in ids]
     # every job: its EKF run and its trainings (one with lambda_d = 0: PINE(L_p) is then PINE(L_p+L_d))
@@ -59,7 +59,7 @@ def check_sweep(uri: str, sweep: Path, stderr: str) -> None:
     while frontier:
         frontier = {r.info.run_id for r in runs if r.data.tags.get("mlflow.parentRunId") in frontier}
         below |= frontier
-    assert len(runs) == 1 + 4 + len(below)  # nothing else, nothing lost
+    assert len(runs) == 1 + len(combos) + len(below)  # nothing else, nothing lost
     assert all(r.info.status == "FINISHED" for r in runs)
     assert all("pine_lp/test/X/nrmse" in r.data.metrics for r in jobs)
     db = uri[len("sqlite:///") :]
@@ -80,7 +80,8 @@ def test_joblib_launcher_two_workers_nest_under_one_parent(tmp_path, mlflow_temp
 )
 def test_ray_launcher_on_a_local_head_nests_under_one_parent(tmp_path, mlflow_template):
     """The launching process starts a local Ray head on 127.0.0.1 (address=local: a new cluster, owned and shut
-    down by that process, in its own temp dir, no dashboard) with two CPUs; the jobs run as Ray tasks."""
+    down by that process, in its own temp dir, no dashboard) with two CPUs; the jobs run as Ray tasks. Two jobs,
+    one per CPU (the joblib test runs the four-job ablation; Ray's start-up is the cost here)."""
     ray_tmp = Path("/tmp") / f"pine-ray-{tmp_path.name[-12:]}"  # Ray needs a short path for its sockets
     launcher = [
         "hydra/launcher=ray",
@@ -92,7 +93,10 @@ def test_ray_launcher_on_a_local_head_nests_under_one_parent(tmp_path, mlflow_te
         "+hydra.launcher.ray.remote.num_cpus=1",
     ]
     try:
-        check_sweep(*run_sweep(tmp_path, mlflow_template, launcher))
+        two = {(0.0, "realistic"), (1.0, "realistic")}
+        check_sweep(
+            *run_sweep(tmp_path, mlflow_template, launcher, ["loss.lambda_d=0,1", "sensors=realistic"]), two
+        )
     finally:
         import shutil
 
