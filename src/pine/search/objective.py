@@ -171,11 +171,16 @@ class Objective:
 
         Race-free between workers: trial numbers follow creation, and every worker suggests a trial's values right
         after creating it. A lower-numbered RUNNING trial whose values are not yet in the storage is waited for
-        (up to ``search.grace_period``, after which its worker counts as dead), so of two trials of one cell
-        exactly the lower-numbered one trains, whichever worker checks first."""
+        until it has them or its heartbeat goes stale (its worker died: the trial is then FAIL and re-queued), so of
+        two trials of one cell exactly the lower-numbered one trains, whichever worker checks first."""
+        from optuna.storages._heartbeat import is_heartbeat_enabled
+
         mine = cell(values, self.params)
         live = (TrialState.WAITING, TrialState.RUNNING, TrialState.COMPLETE)
-        deadline = time.monotonic() + max(1.0, float(self.scfg.grace_period))
+        heartbeat = is_heartbeat_enabled(trial.study._storage)
+        start = time.monotonic()
+        deadline = start + 2.0 * max(1.0, float(self.scfg.grace_period))  # a storage without heartbeats
+        checked = start
         while True:
             pending = False
             for t in trial.study.get_trials(deepcopy=False, states=live):
@@ -186,8 +191,14 @@ class Objective:
                     pending = pending or (t.state == TrialState.RUNNING and t.number < trial.number)
                 elif theirs == mine and (t.state == TrialState.COMPLETE or t.number < trial.number):
                     return t.number
-            if not pending or time.monotonic() > deadline:
+            now = time.monotonic()
+            if not pending or now > deadline:
                 return None
+            if heartbeat and now - checked > 1.0:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                    optuna.storages.fail_stale_trials(trial.study)
+                checked = now
             time.sleep(0.05)
 
     def trial_config(self, values: Mapping) -> DictConfig:
