@@ -42,7 +42,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
     table, meta, label = read_or_simulate(cfg, ship, data_path(cfg), cfg.maneuver)
     check_controls(table, source)  # before any work or MLflow run
     sources = [icfg.labels, *(s for s in cfg.compare_labels if s != icfg.labels)]
-    for s in sources:
+    for s in sources[1:]:
         if s not in LABELS:
             raise ConfigError(f"compare_labels: {s!r} is not a label source ({', '.join(LABELS)})")
     with tracking.stage_run(cfg, "identify", run_name=f"{ship.name}-{label}-{icfg.labels}-{icfg.prior}"):
@@ -85,7 +85,7 @@ def _identify_and_predict(
     """One label source: its label quality, the identification and the validation maneuvers' figures; with
     ``write`` also coefficients.csv, ship/identified.yaml, predicted_<maneuver>.csv and figures."""
     metrics: dict[str, float] = {}
-    truth, suffix = truth_of(table), LABELS[icfg.labels]
+    truth, suffix = truth_of(table), LABELS.get(icfg.labels)
     if truth is not None and suffix and all(f + suffix in table.columns for f in FORCES):
         metrics.update(force_metrics(truth, forces_of(table, suffix), "labels"))  # label quality
     t1 = time.perf_counter()
