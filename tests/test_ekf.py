@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import io
 import math
+import sys
 
 import numpy as np
 import pytest
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
+import pine.ekf.filter as ekf_filter_module
 from conftest import group_option
 from pine.data import DatasetError
 from pine.ekf import EKFConfigError, EKFDivergedError, model, run_ekf
+from pine.ekf.filter import PROGRESS_STEPS
 from pine.ekf.kernel import ekf_filter, filter_arrays, rk4_step, wrap_angle
 from pine.metrics import r2_score
 from pine.schema import STATE_COLUMNS
@@ -143,6 +147,65 @@ def test_engines_agree(zz_realistic, kass):
     assert a.metrics["ekf/skipped_updates"] == b.metrics["ekf/skipped_updates"] == 5
     for k in ("ekf/innovation/nll", "ekf/innovation/nis"):
         assert a.metrics[k] == pytest.approx(b.metrics[k], rel=1e-8)
+
+
+class _Tty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def _chunked_run(monkeypatch, tab, kass, meta, chunk: int, progress_above: int = PROGRESS_STEPS):
+    monkeypatch.setattr(ekf_filter_module, "CHUNK_STEPS", chunk)
+    monkeypatch.setattr(ekf_filter_module, "PROGRESS_STEPS", progress_above)
+    return run_ekf(
+        tab, kass, ekf_cfg(smoother="rts"), sensor_sigmas=meta["sensor_sigmas"], keep_filtered=True
+    )
+
+
+def test_chunked_passes_equal_one_call_to_the_bit(zz_realistic, kass, monkeypatch):
+    """The fast engine's passes called in chunks (x, P carried; the smoother backwards) give exactly the numbers
+    of one kernel call, a missing stretch across a chunk boundary included."""
+    table, meta = zz_realistic
+    tab = table.iloc[:600].reset_index(drop=True)
+    tab.loc[250:254, "u"] = np.nan  # 7 x 36 = 252: a chunk starts inside the stretch
+    one = _chunked_run(monkeypatch, tab, kass, meta, chunk=10**9)
+    chunked = _chunked_run(monkeypatch, tab, kass, meta, chunk=7)
+    for name, a in one.filtered._asdict().items():
+        assert np.array_equal(a, getattr(chunked.filtered, name), equal_nan=True), name
+    assert np.array_equal(one.x_smooth, chunked.x_smooth) and np.array_equal(
+        one.P_diag_smooth, chunked.P_diag_smooth
+    )
+    assert one.metrics == chunked.metrics and one.metrics["ekf/skipped_updates"] == 5
+    # and the one call is the kernel's own single-call filter
+    out = filter_arrays(len(tab), one.x.shape[1], store_full=True)
+    z = tab[list(STATE_COLUMNS)].to_numpy()
+    dts = np.concatenate([[0.0], np.diff(tab["t"].to_numpy())])
+    c = model.settings(ekf_cfg(smoother="rts"))
+    mass, scale = model.ship_numbers(kass, c["units"])
+    P0 = np.diag(model.p0_sigma(c, one.r_sigma, scale) ** 2)
+    status, _ = ekf_filter(z, dts, one.info["x0"], P0, one.q_density, one.r_sigma, mass, 3, True, True, out)
+    assert status == 0 and np.array_equal(out.xs, one.x) and np.array_equal(out.Ps, one.filtered.Ps)
+
+
+def test_long_pass_draws_a_progress_line_at_a_terminal_only(zz_realistic, kass, monkeypatch):
+    table, meta = zz_realistic
+    tab = table.iloc[:300].reset_index(drop=True)
+    tty = _Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    _chunked_run(monkeypatch, tab, kass, meta, chunk=100, progress_above=299)
+    lines = tty.getvalue().split("\n")
+    assert lines[0].startswith("\rEKF (300 samples): 100/300") and "\rEKF (300 samples): 300/300" in lines[0]
+    # the smoother starts from the filtered last sample: 1 + 100 done after its first call
+    assert lines[1].startswith("\rRTS smoother (300 samples): 101/300") and "300/300" in lines[1]
+    assert lines[2:] == [""]
+    tty.seek(0)
+    tty.truncate()
+    _chunked_run(monkeypatch, tab, kass, meta, chunk=100, progress_above=300)  # not over the threshold
+    assert tty.getvalue() == ""
+    log = io.StringIO()  # a log: silent however long the pass
+    monkeypatch.setattr(sys, "stderr", log)
+    _chunked_run(monkeypatch, tab, kass, meta, chunk=100, progress_above=0)
+    assert log.getvalue() == ""
 
 
 def test_ekf_tracks_truth_and_smoother_improves(zz_ideal, kass):

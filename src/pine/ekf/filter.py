@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,11 +19,15 @@ from pine.ekf.kernel import (
     STATUS_OK,
     STATUS_S_NOT_PD,
     FilterArrays,
-    ekf_filter,
+    ekf_chunked,
     filter_arrays,
-    rts_smoother,
+    rts_chunked,
 )
+from pine.progress import Progress
 from pine.schema import EKF, FORCES, RTS, STATE_COLUMNS, STD, TIME, TIMED_STATE_COLUMNS
+
+CHUNK_STEPS = 25_000  # steps per kernel call of the fast engine (x, P carried between calls: bit-identical)
+PROGRESS_STEPS = 100_000  # a pass over more steps draws a progress line (at a terminal only)
 
 
 class EKFDivergedError(RuntimeError):
@@ -110,6 +115,7 @@ def run_ekf(
     sensor_sigmas: Mapping | None = None,
     source: str = "<table>",
     keep_filtered: bool = False,
+    progress: Any = "auto",
 ) -> EKFResult:
     """Estimate X, Y, N along a contract table with the EKF of paper sec. 2.3 (+ RTS smoother if configured).
 
@@ -124,6 +130,8 @@ def run_ekf(
         sensor_sigmas: dataset metadata ``sensor_sigmas`` (per channel, SI) for ``R.source=auto|sensors``.
         keep_filtered: keep the whole forward pass (P_k|k, F_k, x_k|k-1: two (T, n, n) arrays) in the result's
             ``filtered`` for :func:`pine.ekf.fixed_lag.fixed_lag_smooth`.
+        progress: a progress line on stderr for each pass (fast engine) over more than ``PROGRESS_STEPS``
+            samples: "auto" (when stderr is a terminal, as :class:`pine.progress.Progress`), True or False.
     """
     c = model.settings(cfg)
     (m, I_zz, x_G), scale = model.ship_numbers(ship, c["units"])
@@ -144,11 +152,16 @@ def run_ekf(
     check_pd = bool(c["check_pd"])
 
     out = filter_arrays(T, n, store_full=smooth or keep_filtered)
+    show = progress if T > PROGRESS_STEPS else False
     if c["engine"] == "fast":
-        engine = ekf_filter
+        with _progress(f"EKF ({T} samples)", T, show) as report:
+            status, step = ekf_chunked(
+                z, dts, x0, P0, q, rs, (m, I_zz, x_G), order, check_pd, smooth, out, CHUNK_STEPS, report
+            )
     else:
-        from pine.ekf.reference import filterpy_filter as engine  # imports filterpy
-    status, step = engine(z, dts, x0, P0, q, rs, (m, I_zz, x_G), order, check_pd, smooth, out)
+        from pine.ekf.reference import filterpy_filter  # imports filterpy
+
+        status, step = filterpy_filter(z, dts, x0, P0, q, rs, (m, I_zz, x_G), order, check_pd, smooth, out)
     _raise_on(status, step, t, "EKF")
 
     x_sm = Pd_sm = None
@@ -156,7 +169,8 @@ def run_ekf(
     if smooth:
         x_sm = np.empty((T, n))
         Pd_sm = np.empty((T, n))
-        status, step = rts_smoother(out, dts, q, x_sm, Pd_sm)
+        with _progress(f"RTS smoother ({T} samples)", T, show) as report:
+            status, step = rts_chunked(out, dts, q, x_sm, Pd_sm, CHUNK_STEPS, report)
         _raise_on(status, step, t, "RTS smoother")
         smoothed = {f: x_sm[:, 6 + i].copy() for i, f in enumerate(FORCES)}
 
@@ -189,6 +203,17 @@ def run_ekf(
         filtered=out if keep_filtered else None,
         dts=dts,
     )
+
+
+@contextmanager
+def _progress(label: str, total: int, enabled: Any):
+    """``report(done)`` for a chunked pass, drawing a :class:`pine.progress.Progress` line; the line ends with
+    the pass (also when it fails)."""
+    line = Progress(label, total, enabled=enabled)
+    try:
+        yield line.update
+    finally:
+        line.close()
 
 
 def r_metrics(rs: np.ndarray, source: str, prefix: str = "ekf") -> dict[str, float]:

@@ -277,7 +277,7 @@ def _is_pd(P, Lc):
 
 @numba.njit(cache=True)
 def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_full, out):
-    """Run the EKF over all steps.
+    """Run the EKF over all steps in one call (:func:`ekf_steps` from step 0 to T).
 
     Args:
         z: measurements (T, 6) [u, v, r, x, y, psi]; a row with any NaN skips the update.
@@ -289,13 +289,53 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_
     Returns:
         (status, step): status 0 ok, 1 non-finite state, 2 P not positive definite, 3 S not positive definite.
     """
+    return ekf_steps(
+        z,
+        dts,
+        x0.copy(),
+        P0.copy(),
+        q_density,
+        r_sigma,
+        mass,
+        order,
+        check_pd,
+        store_full,
+        out,
+        0,
+        z.shape[0],
+    )
+
+
+def ekf_chunked(
+    z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_full, out, chunk, report=None
+):
+    """:func:`ekf_filter` as :func:`ekf_steps` calls of ``chunk`` steps each, x and P carried from call to call
+    (bit-identical to one call: the same arithmetic in the same order). ``report(done)`` after each call."""
+    x, P = x0.copy(), P0.copy()
+    T = z.shape[0]
+    for start in range(0, T, chunk):
+        stop = min(start + chunk, T)
+        status, step = ekf_steps(
+            z, dts, x, P, q_density, r_sigma, mass, order, check_pd, store_full, out, start, stop
+        )
+        if status != STATUS_OK:
+            return status, step
+        if report is not None:
+            report(stop)
+    return STATUS_OK, T
+
+
+@numba.njit(cache=True)
+def ekf_steps(z, dts, x, P, q_density, r_sigma, mass, order, check_pd, store_full, out, start, stop):
+    """Steps ``start`` to ``stop`` - 1 of the EKF (arguments as :func:`ekf_filter`).
+
+    ``x`` (n,), ``P`` (n, n): on entry the prior at step 0 (start = 0) or x_k|k, P_k|k of step start - 1; on
+    return those of step stop - 1 (updated in place, the carry to the next call). ``out`` holds all T steps.
+    """
     m, I_zz, x_G = mass
     xs, Pd, Ps, Fs, xps, innov, nis, nll, updated = out
-    T = z.shape[0]
-    n = x0.shape[0]
+    n = x.shape[0]
     nz = NZ
-    x = x0.copy()
-    P = P0.copy()
     x_pred = np.empty(n)
     F = np.eye(n)
     work = np.empty((8, n, n))
@@ -310,7 +350,7 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_
     LP = np.empty((n, n))
     LcP = np.empty((n, n))
     log2pi = math.log(2.0 * math.pi)
-    for step in range(T):
+    for step in range(start, stop):
         if step > 0:
             rk4_step(x, dts[step], m, I_zz, x_G, order, x_pred, F, work, vwork)
             x[:] = x_pred
@@ -379,7 +419,7 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_
             Pd[step, i] = P[i, i]
         if store_full:
             Ps[step] = P
-    return STATUS_OK, T
+    return STATUS_OK, stop
 
 
 @numba.njit(cache=True)
@@ -395,25 +435,61 @@ def _solve_spd(A, B, out):
 
 @numba.njit(cache=True)
 def rts_smoother(filtered, dts, q_density, xsm, Pdsm):
-    """Extended Rauch-Tung-Striebel smoother over a run filtered with ``store_full`` (:class:`FilterArrays`).
+    """Extended Rauch-Tung-Striebel smoother over a run filtered with ``store_full`` (:class:`FilterArrays`),
+    in one call (:func:`rts_steps` from step T - 2 down to 0).
 
     The predictions x_{k+1|k} (``xps``) are the forward pass's nonlinear RK4 steps of x_{k|k};
     P_{k+1|k} = F P F^T + Q is rebuilt from the stored Jacobians F (memory: two (T, n, n) arrays). Outputs xsm (T, n), Pdsm (T, n). Returns (status, step).
     """
-    xs, Ps, Fs, xps = filtered.xs, filtered.Ps, filtered.Fs, filtered.xps
-    T, n = xs.shape
-    x_s = xs[T - 1].copy()
-    P_s = Ps[T - 1].copy()
+    T = filtered.xs.shape[0]
+    x_s, P_s = rts_start(filtered, xsm, Pdsm)
+    status, step = rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, T - 1, 0)
+    return status, T if status == STATUS_OK else step
+
+
+def rts_chunked(filtered, dts, q_density, xsm, Pdsm, chunk, report=None):
+    """:func:`rts_smoother` as :func:`rts_steps` calls of ``chunk`` steps each, backwards, the smoothed x and P
+    carried from call to call (bit-identical to one call). ``report(done)`` after each call, done = T - start."""
+    T = filtered.xs.shape[0]
+    x_s, P_s = rts_start(filtered, xsm, Pdsm)
+    for stop in range(T - 1, 0, -chunk):
+        start = max(stop - chunk, 0)
+        status, step = rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, stop, start)
+        if status != STATUS_OK:
+            return status, step
+        if report is not None:
+            report(T - start)
+    return STATUS_OK, T
+
+
+@numba.njit(cache=True)
+def rts_start(filtered, xsm, Pdsm):
+    """The smoother's start at the last step: x_s, P_s = x_T-1|T-1, P_T-1|T-1 (copies), written to xsm, Pdsm."""
+    T, n = filtered.xs.shape
+    x_s = filtered.xs[T - 1].copy()
+    P_s = filtered.Ps[T - 1].copy()
     xsm[T - 1] = x_s
     for i in range(n):
         Pdsm[T - 1, i] = P_s[i, i]
+    return x_s, P_s
+
+
+@numba.njit(cache=True)
+def rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, stop, start):
+    """Smoother steps k = ``stop`` - 1 down to ``start`` (arguments as :func:`rts_smoother`).
+
+    ``x_s`` (n,), ``P_s`` (n, n): on entry the smoothed x, P of step ``stop``; on return those of step
+    ``start`` (updated in place, the carry to the next call). Returns (status, step).
+    """
+    xs, Ps, Fs, xps = filtered.xs, filtered.Ps, filtered.Fs, filtered.xps
+    n = xs.shape[1]
     work = np.empty((n, n))
     Pp = np.empty((n, n))
     PFt = np.empty((n, n))
     Cg = np.empty((n, n))
     D = np.empty((n, n))
     dx = np.empty(n)
-    for k in range(T - 2, -1, -1):
+    for k in range(stop - 1, start - 1, -1):
         F = Fs[k + 1]
         P = Ps[k]
         x_pred = xps[k + 1]
@@ -442,9 +518,9 @@ def rts_smoother(filtered, dts, q_density, xsm, Pdsm):
         for i in range(n):
             if not math.isfinite(x_new[i]):
                 return STATUS_NONFINITE_STATE, k
-        x_s = x_new
-        P_s = Pn
+        x_s[:] = x_new
+        P_s[:, :] = Pn
         xsm[k] = x_s
         for i in range(n):
             Pdsm[k, i] = P_s[i, i]
-    return STATUS_OK, T
+    return STATUS_OK, start

@@ -99,7 +99,8 @@ def innovation_nll(
     ``ship`` as :func:`pine.ekf.run_ekf` takes it."""
     c = {**model.settings(cfg), "smoother": "none"}
     try:
-        res = run_ekf(table, ship, c, dt=dt, sensor_sigmas=sensor_sigmas)
+        # no progress line per trial: a study runs many passes and Optuna logs each trial
+        res = run_ekf(table, ship, c, dt=dt, sensor_sigmas=sensor_sigmas, progress=False)
     except EKFDivergedError:
         return math.inf
     v = res.metrics["ekf/innovation/nll"]
