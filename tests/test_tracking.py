@@ -51,6 +51,21 @@ def test_a_search_for_one_param_value_finds_every_run_that_has_it(compose, mlflo
     assert "pine simulation-study" in exp.tags["mlflow.note.content"]  # the experiment has a description
 
 
+def test_the_headline_metric_is_the_first_a_job_run_holds(compose, mlflow_template, tmp_path):
+    """The store keeps a run's metrics in the order first logged; the UI's Compare > Parallel Coordinates Plot
+    takes its default metric axis from it (MLflow's ParallelCoordinatesPlotPanel: the first shared metric)."""
+    import mlflow
+
+    headline = ("pine_lp_ld/test/X/r2", "pine_lp_ld/test/Y/r2")  # the stage's own: tests/test_ui_browser.py
+    uri = fresh_mlflow(mlflow_template, tmp_path)
+    cfg = compose("simulation", ["experiment=sim_recommended", f"tracking.uri={uri}"])
+    metrics = {"time/load_train_s": 1.5, "ekf/test/X/r2": 0.9} | {k: 0.5 for k in reversed(headline)}
+    with tracking.stage_run(cfg, "simulation", run_name="order") as run:
+        tracking.write_metrics_json(metrics, tmp_path / "run", first=headline)
+    logged = list(mlflow.MlflowClient(uri).get_run(run.info.run_id).data.metrics)
+    assert logged[:2] == list(headline) and set(logged) == set(metrics)
+
+
 @pytest.mark.parametrize(
     ("argv", "task", "name"),
     [

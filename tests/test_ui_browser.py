@@ -85,6 +85,7 @@ def test_sweep_and_registry_as_stored(store):
     assert parent.data.params == {"sweep.loss.lambda_d": "0,1"}
     for job in jobs:
         assert {"pine_lp_ld/test/X/r2", "ekf/test/N/r2"} <= set(job.data.metrics)
+        assert next(iter(job.data.metrics)) == "pine_lp_ld/test/X/r2"  # logged first: the UI's default axis
         assert job.data.params["loss.lambda_d"] in ("0", "1")
     summary = client.download_artifacts(parent.info.run_id, "sweep_summary.csv", str(store["tmp"]))
     import pandas as pd
@@ -243,6 +244,14 @@ def test_mlflow_ui_in_a_real_browser(store, ui, page, tmp_path):
     params = text[text.find("Parameters") : text.find("Metrics", text.find("Show diff only"))]
     assert "loss.lambda_d" in params and "ekf.engine" not in params, params[:2000]
     assert "pine_lp_ld/test/X/r2" in text, text[:3000]
+    # its parallel-coordinates plot by default: the differing params (sorted, at most 3) and the first metric
+    # the runs share (MLflow's ParallelCoordinatesPlotPanel), the headline that the jobs log first
+    page.get_by_text("Parallel Coordinates Plot", exact=True).first.click()
+    titles = page.locator(".pcp-plot .parcoords .axis-title")
+    titles.first.wait_for(timeout=30000)
+    page.wait_for_timeout(1000)
+    _snap(page, dirs, "3b_parallel_coordinates")
+    assert titles.all_text_contents() == ["loss.lambda_d", "pine_lp_ld/test/X/r2"], titles.all_text_contents()
 
     job = next(iter(jobs.values()))
     _visit(

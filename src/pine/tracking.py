@@ -478,8 +478,14 @@ def log_metrics(metrics: Mapping[str, float], step: int | None = None, run_id: s
         mlflow.log_metrics(clean, step=step, run_id=run_id)
 
 
-def write_metrics_json(metrics: Mapping[str, Any], run_dir: str | Path, log_to_mlflow: bool = True) -> Path:
-    """Write ``metrics.json`` (flat dict, slash-separated names) into the run dir and log the same names."""
+def write_metrics_json(
+    metrics: Mapping[str, Any], run_dir: str | Path, log_to_mlflow: bool = True, first: tuple[str, ...] = ()
+) -> Path:
+    """Write ``metrics.json`` (flat dict, slash-separated names) into the run dir and log the same names.
+
+    ``first``: names logged before the others. The store keeps a run's metrics in the order they were first
+    logged, and the MLflow UI's Compare > Parallel Coordinates Plot takes its default metric axis from that
+    order (the first metric the compared runs share), so a stage's headline metric goes first."""
     path = Path(run_dir) / "metrics.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in metrics.items()}
@@ -488,8 +494,9 @@ def write_metrics_json(metrics: Mapping[str, Any], run_dir: str | Path, log_to_m
         import mlflow
 
         if mlflow.active_run() is not None:
+            ordered = {k: metrics[k] for k in first if k in metrics} | dict(metrics)
             log_metrics(
-                {k: v for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+                {k: v for k, v in ordered.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
             )
             mlflow.log_artifact(str(path))
     return path

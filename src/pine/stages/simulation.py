@@ -355,7 +355,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
                         out / pname,
                     )
         metrics["time/total_s"] = time.perf_counter() - t_start
-        tracking.write_metrics_json(metrics, out)
+        tracking.write_metrics_json(metrics, out, first=HEADLINE)  # the UI default axis (see write_metrics_json)
         text = story_text(cfg, cases, results, tables, metrics)
         (out / "tables.txt").write_text(text + "\n")
         mlflow.log_artifact(str(out / "tables.txt"))
