@@ -355,7 +355,8 @@ def run(cfg: DictConfig, out: Path) -> dict:
                         out / pname,
                     )
         metrics["time/total_s"] = time.perf_counter() - t_start
-        tracking.write_metrics_json(metrics, out, first=HEADLINE)  # the UI default axis (see write_metrics_json)
+        # the headline first: the MLflow UI's default parallel-coordinates axis (see write_metrics_json)
+        tracking.write_metrics_json(metrics, out, first=HEADLINE)
         text = story_text(cfg, cases, results, tables, metrics)
         (out / "tables.txt").write_text(text + "\n")
         mlflow.log_artifact(str(out / "tables.txt"))
