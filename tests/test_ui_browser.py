@@ -162,8 +162,8 @@ def ui(store):
         pytest.fail("mlflow ui did not answer within 120 s")
     yield url
     os.killpg(proc.pid, signal.SIGTERM)
-    try:
-        proc.wait(timeout=30)
+    try:  # the server's job workers take up to ~25 s to honour SIGTERM; the store is the test's own
+        proc.wait(timeout=3)
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
 
