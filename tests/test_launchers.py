@@ -80,8 +80,7 @@ def test_joblib_launcher_two_workers_nest_under_one_parent(tmp_path, mlflow_temp
 )
 def test_ray_launcher_on_a_local_head_nests_under_one_parent(tmp_path, mlflow_template):
     """The launching process starts a local Ray head on 127.0.0.1 (address=local: a new cluster, owned and shut
-    down by that process, in its own temp dir, no dashboard) with two CPUs; the jobs run as Ray tasks. Two jobs,
-    one per CPU (the joblib test runs the four-job ablation; Ray's start-up is the cost here)."""
+    down by that process, in its own temp dir, no dashboard) with two CPUs; the four jobs run as Ray tasks."""
     ray_tmp = Path("/tmp") / f"pine-ray-{tmp_path.name[-12:]}"  # Ray needs a short path for its sockets
     launcher = [
         "hydra/launcher=ray",
@@ -93,10 +92,7 @@ def test_ray_launcher_on_a_local_head_nests_under_one_parent(tmp_path, mlflow_te
         "+hydra.launcher.ray.remote.num_cpus=1",
     ]
     try:
-        two = {(0.0, "realistic"), (1.0, "realistic")}
-        check_sweep(
-            *run_sweep(tmp_path, mlflow_template, launcher, ["loss.lambda_d=0,1", "sensors=realistic"]), two
-        )
+        check_sweep(*run_sweep(tmp_path, mlflow_template, launcher))
     finally:
         import shutil
 
