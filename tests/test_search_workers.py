@@ -187,9 +187,9 @@ def test_two_workers_share_one_postgres_study(tmp_path, postgres_url, mlflow_tem
     ov = [
         *search_overrides(
             tmp_path,
-            epochs=300,
-            val_every=150,
-            report=(150, 300),
+            epochs=900,  # a pack trains for seconds: longer than the two workers' start-up skew on a busy machine
+            val_every=450,
+            report=(450, 900),
             space=space,
             study=study_name,
             mlflow_uri=fresh_mlflow(mlflow_template, tmp_path),
