@@ -141,9 +141,9 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
             if has_forces(labelled, RTS):
                 metrics.update(force_metrics(truth, forces_of(labelled, RTS), f"rts/{which}"))
         if cfg.smooth:  # the EKF saw the measured states; PINE's inputs and L_p targets are smoothed
-            from pine.ekf.smoothing import smooth_states, with_rts_states
+            from pine.ekf.smoothing import sample_interval, smooth_states, with_rts_states
 
-            dt = float(pd.Series(labelled["t"]).diff().median())
+            dt = sample_interval(labelled)
             labelled = smooth_states(with_rts_states(labelled, res), cfg.smooth, dt, key="smooth")
         if (
             truth is not None

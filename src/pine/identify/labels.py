@@ -35,10 +35,9 @@ def with_pine_labels(cfg, ship, table: pd.DataFrame, meta: dict, source: str = "
         raise InputError(source, "identify.labels=pine trains PINE on the RTS labels", column=missing[0])
     inputs = table
     if cfg.smooth:  # PINE's u, v, r and its eq. 1-3 targets smoothed; the regression keeps the RTS states
-        from pine.ekf.smoothing import smooth_states
+        from pine.ekf.smoothing import sample_interval, smooth_states
 
-        dt = float(pd.Series(table["t"]).diff().median())
-        inputs = smooth_states(table, cfg.smooth, dt, key="smooth")
+        inputs = smooth_states(table, cfg.smooth, sample_interval(table), key="smooth")
     fit_table = with_labels(inputs, "rts")
     train, val = chronological_split(fit_table, cfg.pine_train_fraction)
     data = SimulationData(ship, fit_table, train, val, inputs, meta={"train": meta})
