@@ -8,7 +8,8 @@ Prints one row per label source: label R^2, 1st/2nd overshoot error [deg], tacti
 relative error of Y_v, Y_r, N_v, N_r [%], the identification + prediction wall time [s] of that source (1200 s
 at 10 Hz, 200 bootstrap refits, both validation maneuvers), and which targets it meets; then the stage's wall
 time. Usage: python benchmarks/bench_identify.py [--quick] [--ships kass,kvlcc2] [--labels rts,ekf,pine,truth]
-[--sensors ideal,realistic] [extra overrides...]; --quick shortens every run (a check that it works).
+[--sensors ideal,realistic] [--neural] [extra overrides...]; --quick shortens every run (a check that it
+works); --neural adds the neural variant (F = -M_A a + f(u, v, r, delta, n)) trained on the first label source.
 """
 
 from __future__ import annotations
@@ -85,7 +86,7 @@ def row(ship: str, sensors: str, labels: str, m: dict) -> str:
         *(f"{v:+6.1f}" for v in lin),
         f"{m.get('fit/lambda', float('nan')):.0e}",
     ]
-    seconds = m["time/identify_s"] + m["time/predict_s"]
+    seconds = m.get("time/identify_s", m.get("time/train_s", 0.0)) + m["time/predict_s"]  # neural: training
     return (
         f"| {ship} | {sensors} | {labels} | " + " | ".join(cells) + f" | {seconds:.1f} | {', '.join(met)} |"
     )
@@ -97,8 +98,15 @@ def main() -> None:
     ap.add_argument("--ships", default="kass,kvlcc2")
     ap.add_argument("--sensors", default="ideal,realistic")
     ap.add_argument("--labels", default="rts,ekf,pine,truth")
+    ap.add_argument(
+        "--neural",
+        action="store_true",
+        help="also the neural variant (identify.neural.enabled=true) on the first label source: row 'neural-<labels>'",
+    )
     ap.add_argument("overrides", nargs="*", help="more config overrides for every stage run")
     args = ap.parse_args()
+    if args.neural:
+        args.overrides.append("identify.neural.enabled=true")
     print("| ship | sensors | labels | label R^2 X/Y/N | OS1 err [deg] | OS2 err [deg] | TD err [%] | turn reached | Y_v [%] | Y_r [%] | N_v [%] "
           "| N_r [%] | lambda | identify + predict [s] | targets |")  # fmt: skip
     print("|" + "---|" * 15)
@@ -110,6 +118,10 @@ def main() -> None:
                 prefix = "" if i == 0 else f"compare/{source}/"
                 own = {k[len(prefix) :]: v for k, v in m.items() if k.startswith(prefix)}
                 print(row(ship, sensors, source, own), flush=True)
+            if args.neural:
+                own = {k[len("neural/") :]: v for k, v in m.items() if k.startswith("neural/")}
+                own.update({k: v for k, v in m.items() if k.startswith("labels/")})  # its labels' quality
+                print(row(ship, sensors, f"neural-{labels[0]}", own), flush=True)
             print(
                 f"|   {ship} {sensors}: stage {m['time/stage_s']:.1f} s (EKF {m.get('time/ekf_s', 0):.1f} s, "
                 f"PINE training {m.get('time/pine_train_s', float('nan')):.1f} s) |",

@@ -100,6 +100,13 @@ def test_an_input_error_is_one_line_and_exit_2(compose, tmp_path, capsys):
             "above the ship's design speed 15.5 kn: give speed_kn or a longer duration_h",
         ),
         (
+            "simulate",
+            ["simulator.hydrodynamics=/nonexistent/model"],
+            "pine simulate-maneuver: /nonexistent/model: not a neural hydrodynamic model (no "
+            "neural_hydrodynamics.json and neural_hydrodynamics.pt; `pine identify identify.neural.enabled=true` "
+            "writes one into <run dir>/neural_model)",
+        ),
+        (
             "simulation",
             ["model.activation=softmax", "train_maneuver.duration=20", "test_maneuver.duration=20"],
             "pine simulation-study: model.activation='softmax': choose one of ['linear', 'tanh', 'relu', 'sigmoid']",

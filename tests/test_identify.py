@@ -138,6 +138,8 @@ def test_the_stage_writes_coefficients_a_ship_config_and_predictions(tmp_path, m
         "identify.bootstrap=30",
         "compare_labels=[pine,truth]",  # PINE trained on the run (a tiny training) beside the RTS labels
         "trainer.epochs=300",
+        "identify.neural.enabled=true",  # the neural variant beside the polynomial (a tiny training)
+        "identify.neural.epochs=300",
         f"tracking.uri={mlflow_uri}",
     ]
     out = tmp_path / "run"
@@ -162,6 +164,19 @@ def test_the_stage_writes_coefficients_a_ship_config_and_predictions(tmp_path, m
     assert (out / "pine_model" / "model.json").exists() and "time/pine_train_s" in metrics
     assert np.isfinite(rows.loc["pine", ["label_X_r2", "label_N_r2", "os1_error_deg"]].to_numpy(float)).all()
     assert rows.loc["pine", "label_N_r2"] != rows.loc["rts", "label_N_r2"]  # its own estimates, not the RTS
+    # the neural variant: its own predictions beside the polynomial's, one row each in models.csv, and its model
+    # a simulator model of `pine simulate simulator.hydrodynamics=<dir>`
+    models = pd.read_csv(out / "models.csv").set_index("model")
+    assert list(models.index) == ["polynomial", "neural"]
+    assert models.loc["polynomial", "os1_error_deg"] == metrics["predict/zigzag_20_20/overshoot_1_deg/error"]
+    expected = metrics.get("neural/predict/zigzag_20_20/overshoot_1_deg/error", math.nan)
+    assert models.loc["neural", "os1_error_deg"] == pytest.approx(expected, nan_ok=True)
+    assert (out / "predicted_zigzag_20_20_neural.csv").exists() and "neural/fit/train/Y/r2" in metrics
+    neural = compose_config("simulate", [f"simulator.hydrodynamics={out / 'neural_model'}"])
+    sim, meta, _ = read_or_simulate(neural, ship, None, {**neural.maneuver, "duration": 30.0})
+    assert np.isfinite(sim[["u", "v", "r"]].to_numpy()).all() and meta["hydrodynamics"].endswith(
+        "neural_model"
+    )
     cfg = compose_config("simulate", ["ship=identified", f"hydra.searchpath=[file://{out}]"])
     ship = instantiate(cfg.ship)
     assert ship.name == "kass-identified" and ship.mmg.Y_v == pytest.approx(

@@ -6,6 +6,25 @@ from dataclasses import dataclass, field
 
 
 @dataclass
+class NeuralIdentifyConfig:
+    """The neural variant (:mod:`pine.identify.neural`): F = -M_A a + f(u, v, r, delta, n), f an MLP with a
+    linear path in the prime system, trained with the stage's loss weights on the same labels."""
+
+    enabled: bool = False  # train it after the polynomial and predict the validation maneuvers with it too
+    hidden_layers: int = 2
+    width: int = 32
+    activation: str = "tanh"  # tanh | relu | sigmoid
+    epochs: int = 6000  # full-batch Adam steps (why 6000: README "The neural variant")
+    lr: float = 0.003
+    # weight of sum(log(M_A / M_A,prior)^2) in the loss: one maneuver does not separate M_A from f
+    added_mass_prior: float = 1.0
+    # prior: f = the MMG forces of identify.prior's coefficients (main particulars only, for prior=empirical)
+    # plus the network's correction | none: the network alone
+    baseline: str = "prior"
+    seed: int = 0
+
+
+@dataclass
 class IdentifyConfig:
     """Least squares of the MMG coefficients on force labels, toward a prior (:func:`pine.identify.identify`)."""
 
@@ -58,6 +77,7 @@ class IdentifyConfig:
     # hull's linear terms act on the same v, r) are resolved by the prior, and their intervals say so
     max_vif: float | None = None
     trim_s: float = 10.0  # [s] dropped at both ends of the run (filter start-up, smoother end effects)
+    neural: NeuralIdentifyConfig = field(default_factory=NeuralIdentifyConfig)
 
 
 @dataclass

@@ -17,6 +17,9 @@ class SimulatorConfig:
     U0_kn: float | None = None  # [kn] approach speed; None = the ship's U0_kn
     n_rps: float | None = None  # [rps] propeller revolutions; None = the self-propulsion point at U0
     psi0_deg: float = 0.0  # [deg] initial heading
+    # None: the ship's MMG equations; a directory: the neural hydrodynamic model saved there
+    # (pine.simulator.neural; `pine identify identify.neural.enabled=true` writes <run dir>/neural_model)
+    hydrodynamics: str | None = None
 
 
 # One schema per maneuver kind: their keys differ, and each refuses the others' keys.

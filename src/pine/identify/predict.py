@@ -5,7 +5,9 @@ rudder and propeller history, and the figures that compare it with the truth (or
 with numba) with RK4 on the data's own time grid, sub-stepped to at most ``max_step`` seconds, the rudder angle
 and revolutions linear between samples: open loop, so the rudder does what it did in the data. A prediction
 that leaves the physical range (speed below 5 % or above 300 % of the initial one, or non-finite) stops there
-and is flagged ``diverged``.
+and is flagged ``diverged``. :func:`predict_with` does the same in Python for any model with the simulator's
+``state_derivative`` (the neural hydrodynamic model of :mod:`pine.simulator.neural`); ``_rk4`` is its compiled
+form for the MMG parameters (a test holds the two equal).
 """
 
 from __future__ import annotations
@@ -75,6 +77,31 @@ def _rk4(p, t, delta, n, s0, max_step, out):
     return T
 
 
+def _rk4_python(derivative, t, delta, n, s0, max_step, out):
+    """:func:`_rk4` for a Python ``derivative(u, v, r, psi, delta, n)`` (the same steps and divergence rule)."""
+    s = np.array(s0, dtype=float)
+    out[0, :] = s
+    U0 = math.hypot(s0[0], s0[1])
+    for i in range(len(t) - 1):
+        span = t[i + 1] - t[i]
+        m = max(1, int(math.ceil(span / max_step - 1e-9)))
+        h = span / m
+        for j in range(m):
+            k = []
+            for c in (0.0, 0.5, 0.5, 1.0):
+                frac = (j + c) / m
+                tmp = s + c * h * k[-1] if k else s
+                d = delta[i] + frac * (delta[i + 1] - delta[i])
+                nn = n[i] + frac * (n[i + 1] - n[i])
+                k.append(np.array(derivative(tmp[0], tmp[1], tmp[2], tmp[5], d, nn), dtype=float))
+            s = s + h / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
+        U = math.hypot(s[0], s[1])
+        if not (np.isfinite(s).all() and 0.05 * U0 < U < 3.0 * U0):
+            return i + 1
+        out[i + 1, :] = s
+    return len(t)
+
+
 def _as_prediction(table: pd.DataFrame, states: np.ndarray, reached: int) -> Prediction:
     t = table[TIME].to_numpy(float)
     states[reached:] = np.nan
@@ -91,6 +118,23 @@ def predict_history(params, table: pd.DataFrame, s0: np.ndarray, max_step: float
     states = np.full((len(t), 6), np.nan)
     reached = _rk4(
         params,
+        t,
+        table[RUDDER].to_numpy(float),
+        table[PROPELLER].to_numpy(float),
+        np.asarray(s0, dtype=float),
+        float(max_step),
+        states,
+    )
+    return _as_prediction(table, states, reached)
+
+
+def predict_with(model, table: pd.DataFrame, s0: np.ndarray, max_step: float = 0.2) -> Prediction:
+    """Any hydrodynamic model with ``state_derivative(u, v, r, psi, delta, n)`` driven by the table's delta
+    [rad] and n [rps] from state ``s0``, as :func:`predict_history` drives the MMG equations."""
+    t = table[TIME].to_numpy(float)
+    states = np.full((len(t), 6), np.nan)
+    reached = _rk4_python(
+        model.state_derivative,
         t,
         table[RUDDER].to_numpy(float),
         table[PROPELLER].to_numpy(float),

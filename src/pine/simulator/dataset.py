@@ -26,6 +26,13 @@ def simulate_dataset(
     u, v, r, x, y, psi; delta, n; exact X, Y, N; the exact states as ``<col>_true``).
     """
     sc = typed(SimulatorConfig, simulator)
+    model = None
+    if sc.hydrodynamics is not None:
+        from pine.simulator.neural import load_hydrodynamics
+
+        model = load_hydrodynamics(sc.hydrodynamics, ship)
+        if sc.n_rps is not None:
+            model.check_revolutions(sc.n_rps)
     result = simulate(
         ship,
         maneuver,
@@ -35,6 +42,7 @@ def simulate_dataset(
         U0=None if sc.U0_kn is None else sc.U0_kn * KNOT,
         n=sc.n_rps,
         psi0=sc.psi0_deg * DEG,
+        model=model,
     )
     table = sensors.apply(result.table.drop(columns=["du", "dv", "dr"]))
     metrics: dict[str, float] = {"simulate/n_rps": result.n, "simulate/samples": float(len(table))}
@@ -57,5 +65,6 @@ def simulate_dataset(
         "seed": sensors.seed,
         "n_rps": result.n,
         "switch_times": result.switch_times,
+        "hydrodynamics": "mmg" if sc.hydrodynamics is None else str(sc.hydrodynamics),
     }
     return table, metadata, metrics, result

@@ -44,14 +44,17 @@ def simulate(
     U0: float | None = None,
     n: float | None = None,
     psi0: float = 0.0,
+    model=None,
 ) -> SimulationResult:
     """Simulate ``maneuver`` from a straight run at U0 with the propeller at the self-propulsion point.
 
     The rudder state delta is integrated with the states; it moves at the ship's rudder rate towards the
     command. Integration stops exactly at each switch (maneuver event) and at each instant the rudder
-    reaches its command, so the right-hand side is smooth inside every piece.
+    reaches its command, so the right-hand side is smooth inside every piece. ``model``: the hydrodynamic model
+    (default the ship's MMG equations, :class:`MMGModel`; or e.g. a
+    :class:`pine.simulator.neural.NeuralHydrodynamics`).
     """
-    model = MMGModel(ship)
+    model = MMGModel(ship) if model is None else model
     U0 = ship.U0 if U0 is None else U0
     n = model.self_propulsion_rps(U0) if n is None else n
     duration = float(getattr(maneuver, "duration", 0.0) if duration is None else duration)

@@ -2,7 +2,10 @@
 
 Writes coefficients.csv (name, status, prior, identified, 95 % interval, reference, relative error, source),
 ship/identified.yaml (a complete ship config: ``pine simulate-maneuver --config-dir <run dir> ship=identified``),
-metrics.json, one overlay figure per validation maneuver; all logged to MLflow.
+metrics.json, one overlay figure per validation maneuver; all logged to MLflow. With
+``identify.neural.enabled=true`` also the neural variant (pine.identify.neural): neural_model/ (a simulator
+model: ``pine simulate simulator.hydrodynamics=<run dir>/neural_model``), its predictions
+(predicted_<maneuver>_neural.*) and models.csv, the polynomial and the neural model side by side.
 """
 
 from __future__ import annotations
@@ -61,6 +64,15 @@ def run(cfg: DictConfig, out: Path) -> dict:
             )
             metrics.update(m if primary else {f"compare/{s}/{k}": v for k, v in m.items()})
             rows.append(estimator_row(s, m))
+        if icfg.neural.enabled:  # the polynomial against the neural model, both from the primary labels
+            neural = _neural(cfg, icfg, ship, table, source, runs, out)
+            metrics.update(neural)
+            plain_neural = {k.removeprefix("neural/"): v for k, v in neural.items()}
+            plain_neural.update({k: v for k, v in metrics.items() if k.startswith("labels/")})
+            models = [
+                {"model": "polynomial", **estimator_row(icfg.labels, metrics)},
+                {"model": "neural", **estimator_row(icfg.labels, plain_neural)},
+            ]
         metrics["time/stage_s"] = time.perf_counter() - t0
         tracking.write_metrics_json(metrics, out)
         import mlflow
@@ -70,6 +82,9 @@ def run(cfg: DictConfig, out: Path) -> dict:
         if len(sources) > 1:
             pd.DataFrame(rows).to_csv(out / "estimators.csv", index=False)
             mlflow.log_artifact(str(out / "estimators.csv"))
+        if icfg.neural.enabled:
+            pd.DataFrame(models).to_csv(out / "models.csv", index=False)
+            mlflow.log_artifact(str(out / "models.csv"))
         shown = {
             k: round(v, 3)
             for k, v in metrics.items()
@@ -96,7 +111,9 @@ def _identify_and_predict(
         result.table.to_csv(out / "coefficients.csv", index=False)
         _write_ship(result, out / "ship" / "identified.yaml")
     t2 = time.perf_counter()
-    metrics.update(_validate(cfg, ship, result, runs, out if write else None))
+    params = MMGModel(result.identified_ship()).params
+    predict = lambda run, s0: predict_history(params, run, s0, cfg.predict.max_step)  # noqa: E731
+    metrics.update(_validate(cfg, ship, predict, runs, out if write else None))
     metrics["time/predict_s"] = time.perf_counter() - t2
     return metrics
 
@@ -231,15 +248,14 @@ def _validation_runs(cfg, ship) -> dict[str, tuple[pd.DataFrame, float | None]]:
     return runs
 
 
-def _validate(cfg, ship, result: Identified, runs, out: Path | None) -> dict[str, float]:
-    """Each validation run predicted open loop by the identified model from the measured initial state and the
-    measured rudder and revolutions; with ``out``, the predictions and figures against the truth (or the
-    measurement) written there."""
-    params = MMGModel(result.identified_ship()).params
+def _validate(cfg, ship, predict, runs, out: Path | None, tag: str = "") -> dict[str, float]:
+    """Each validation run predicted open loop by ``predict(run, s0)`` (a Prediction) from the measured initial
+    state and the measured rudder and revolutions; with ``out``, the predictions and figures against the truth
+    (or the measurement) written there as ``predicted_<run><tag>``."""
     metrics: dict[str, float] = {}
     for name, (table, psi_check) in runs.items():
         s0 = initial_state(table, cfg.predict.initial_window_s)
-        pred = predict_history(params, table, s0, cfg.predict.max_step)
+        pred = predict(table, s0)
         ref, kind = _reference(table)
         figures = compare(pred.table, ref, psi_check)
         metrics.update({f"predict/{name}/{k}": v for k, v in figures.items()})
@@ -247,9 +263,29 @@ def _validate(cfg, ship, result: Identified, runs, out: Path | None) -> dict[str
             metrics[f"predict/{name}/diverged_at_s"] = pred.diverged_at
         if out is None:
             continue
-        pred.table.to_csv(out / f"predicted_{name}.csv", index=False)
+        pred.table.to_csv(out / f"predicted_{name}{tag}.csv", index=False)
         if cfg.figures and cfg.predict.figures:
-            fig = plots.prediction_figure(ref, pred.table, f"{ship.label or ship.name}: {name}", kind)
-            fig.savefig(out / f"predicted_{name}.png", dpi=110)
-            tracking.log_figure(fig, f"predicted_{name}.png")
+            what = " (neural model)" if tag else ""
+            fig = plots.prediction_figure(ref, pred.table, f"{ship.label or ship.name}: {name}{what}", kind)
+            fig.savefig(out / f"predicted_{name}{tag}.png", dpi=110)
+            tracking.log_figure(fig, f"predicted_{name}{tag}.png")
     return metrics
+
+
+def _neural(cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, source: str, runs, out: Path) -> dict:
+    """The neural variant on the primary labels: trained (pine.identify.neural), saved to ``out/neural_model``
+    (usable as ``simulator.hydrodynamics``), the validation maneuvers predicted with it; metrics ``neural/*``."""
+    from pine.identify.neural import fit_neural
+    from pine.identify.predict import predict_with
+
+    fit = fit_neural(table, ship, icfg, cfg.loss.lambda_d, cfg.loss.lambda_p, source)
+    fit.net.save(out / "neural_model", fit.info)
+    import mlflow
+
+    mlflow.log_artifacts(str(out / "neural_model"), "neural_model")
+    t0 = time.perf_counter()
+    metrics = dict(fit.metrics)
+    predict = lambda run, s0: predict_with(fit.hydro, run, s0, cfg.predict.max_step)  # noqa: E731
+    metrics.update(_validate(cfg, ship, predict, runs, out, "_neural"))
+    metrics["time/predict_s"] = time.perf_counter() - t0
+    return {f"neural/{k}": v for k, v in metrics.items()}

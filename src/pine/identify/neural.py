@@ -1,0 +1,163 @@
+"""The neural variant of the identification (``identify.neural.enabled=true``): PINE with inputs
+[u, v, r, delta, n] and a learned added-mass term, F = -M_A a + f(state, controls)
+(:class:`pine.simulator.neural.StructuredForces`), trained on the same run, labels and losses as the polynomial.
+
+The loss is PINE's (eq. 13-15, :class:`pine.model.module.PineLightning`): L_d against the force labels of
+``identify.labels`` and L_p against eq. 1-3 of the same states by finite differences, in units of the training
+forces' standard deviations, plus ``added_mass_prior`` times the squared log ratio of M_A to its empirical
+prior. The states, the controls and the accelerations a are those the regression uses
+(:func:`pine.identify.labelled_run`); the run is split chronologically as the polynomial's regularisation is
+chosen (fit on the first ``1 - val_fraction``, validated on the rest). The trained model is the simulator's
+hydrodynamic model (:class:`pine.simulator.neural.NeuralHydrodynamics`) for the validation maneuvers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from pine import physics
+from pine.config.identify import IdentifyConfig, NeuralIdentifyConfig
+from pine.errors import ConfigError
+from pine.identify import labelled_run, prior_coefficients
+from pine.identify.regressors import with_coefficients
+from pine.metrics import r2_score
+from pine.model.module import PineLightning
+from pine.schema import FORCES
+from pine.ship import Ship
+from pine.simulator.mmg import MMGModel
+from pine.simulator.neural import FEATURES, NeuralHydrodynamics, StructuredForces, baseline_forces
+
+
+@dataclass
+class NeuralFit:
+    """A trained neural model: ``net``, the simulator's ``hydro`` over it, ``metrics`` (``fit/train/*``,
+    ``fit/val/*``: R^2 against the labels on the training part and the held-out end of the run, ``added_mass/*`` learned / prior, ``time/train_s``), ``info`` (what
+    :meth:`StructuredForces.save` stores beside the weights)."""
+
+    net: StructuredForces
+    hydro: NeuralHydrodynamics
+    metrics: dict
+    info: dict
+
+
+class _InLossUnits(nn.Module):
+    """The forces of ``net`` divided by ``scale`` (3,): the units PineLightning's loss compares in."""
+
+    def __init__(self, net: StructuredForces, scale: torch.Tensor):
+        super().__init__()
+        self.net = net
+        self.register_buffer("scale", scale)
+
+    def forward(self, x):
+        return self.net(x) / self.scale
+
+
+class _StructuredLightning(PineLightning):
+    """PineLightning's loss plus the added-mass prior."""
+
+    def __init__(self, *args, prior_weight: float, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.prior_weight = float(prior_weight)
+
+    def training_step(self, batch, batch_idx):
+        loss = super().training_step(batch, batch_idx)
+        return loss + self.prior_weight * self.net.net.prior_penalty()
+
+
+def prior_added_masses(ship: Ship, prior: str) -> np.ndarray:
+    """(m_x, m_y, J_z) [kg, kg, kg m^2] of the prior ``identify.prior`` (empirical: main particulars only)."""
+    model = MMGModel(with_coefficients(ship, prior_coefficients(ship, prior)[0]))
+    return np.array([model.m_x, model.m_y, model.J_z])
+
+
+def fit_neural(
+    table, ship: Ship, icfg: IdentifyConfig, lambda_d: float, lambda_p: float, source: str = "<run>"
+) -> NeuralFit:
+    """Train the structured model on one labelled run (the table :func:`pine.identify.identify` takes)."""
+    from pine.model.fit import fit_lightning
+
+    ncfg: NeuralIdentifyConfig = icfg.neural
+    if ncfg.baseline not in ("prior", "none"):
+        raise ConfigError(f"identify.neural.baseline={ncfg.baseline!r}: prior or none")
+    t, u, v, r, delta, n, X, Y, N = labelled_run(table, icfg.labels, source, icfg.trim_s)
+    dt = float(np.median(np.diff(t)))
+    du, dv, dr = physics.time_derivative(np.column_stack([u, v, r]), dt).T
+    F_phys = np.column_stack(physics.forces_from_motion(ship.m, ship.I_zz, ship.x_G, u, v, r, du, dv, dr))
+    F_label = np.column_stack([X, Y, N])
+    x = np.column_stack([u, v, r, delta, n, du, dv, dr])
+    prior_values = prior_coefficients(ship, icfg.prior)[0]
+    baseline = MMGModel(with_coefficients(ship, prior_values)) if ncfg.baseline == "prior" else None
+    if baseline is not None:  # the network learns the correction of the prior's MMG forces
+        x = np.column_stack([x, baseline_forces(baseline, u, v, r, delta, n)])
+    cut = int(round(len(t) * (1.0 - icfg.val_fraction)))
+    train, val = slice(0, cut), slice(cut, None)
+
+    torch.manual_seed(ncfg.seed)
+    M_A0 = prior_added_masses(ship, icfg.prior)
+    constants = {"rho": ship.rho, "L": ship.L, "d": ship.d, "U0": ship.U0, "n_ref": float(np.mean(n))}
+    constants["U_floor"] = 0.05 * ship.U0
+    k = len(FEATURES)
+    shape = {"hidden_layers": ncfg.hidden_layers, "width": ncfg.width, "activation": ncfg.activation}
+    raw = StructuredForces(constants, M_A0, np.zeros(k), np.ones(k), np.zeros(3), np.ones(3), **shape)
+    T = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
+    with torch.no_grad():  # statistics of the training part: features, and the prime forces f must give
+        z = raw.features(*(T(x[train, i]) for i in range(5))).numpy()
+        q = raw.f(*(T(x[train, i]) for i in range(5))).numpy()  # q (1, 1, L) at g = 1
+    target = (F_phys[train] + M_A0 * x[train, 5:8] - (x[train, 8:11] if baseline is not None else 0.0)) / q
+    std = z.std(0)
+    net = StructuredForces(
+        constants,
+        M_A0,
+        z.mean(0),
+        np.where(std > 1e-9, std, 1.0),  # a constant feature (n of a constant-rps run) stays 0
+        target.mean(0),
+        target.std(0),
+        **shape,
+    )
+    scale = T(F_phys[train].std(0))
+    batch = (T(x[train]), T(F_phys[train]) / scale, T(F_label[train]) / scale)
+    val_data = {"x": T(x[val]), "F_phys": T(F_phys[val]) / scale, "F_ekf": T(F_label[val]) / scale}
+    module = _StructuredLightning(
+        _InLossUnits(net, scale),
+        lambda params: torch.optim.Adam(params, lr=ncfg.lr),
+        lambda_d,
+        lambda_p,
+        ncfg.epochs,
+        ncfg.epochs,
+        val_data,
+        prior_weight=ncfg.added_mass_prior,
+    )
+    t0 = time.perf_counter()
+    fit_lightning(module, ncfg.epochs, False, batch)
+    net.eval()
+    metrics: dict[str, float] = {"time/train_s": time.perf_counter() - t0}
+    with torch.no_grad():
+        F_hat = net(T(x)).numpy()
+    for part, rows in (("train", train), ("val", val)):  # in-sample, and the held-out end of the run
+        for i, f in enumerate(FORCES):
+            metrics[f"fit/{part}/{f}/r2"] = r2_score(F_label[rows, i], F_hat[rows, i])
+    for name, learned, prior in zip(("m_x", "m_y", "J_z"), net.added_mass.detach().numpy(), M_A0):
+        metrics[f"added_mass/{name}_over_prior"] = float(learned / prior)
+    metrics.update({f"val/{k_}": float(v_) for k_, v_ in module.validate().items()})
+    info = {
+        "ship": ship.name,
+        "labels": icfg.labels,
+        "prior": icfg.prior,
+        "n_range_rps": [float(n.min()), float(n.max())],
+        "U_range_m_s": [float(np.hypot(u, v).min()), float(np.hypot(u, v).max())],
+        "delta_range_rad": [float(delta.min()), float(delta.max())],
+        "added_mass": net.added_mass.detach().tolist(),
+        "added_mass_prior": M_A0.tolist(),
+    }
+    if baseline is not None:
+        info["baseline_coefficients"] = {
+            k: (v if isinstance(v, str) else float(v)) for k, v in dataclasses.asdict(baseline.c).items()
+        }
+    hydro = NeuralHydrodynamics(net, ship, tuple(info["n_range_rps"]), baseline)
+    return NeuralFit(net, hydro, metrics, info)
