@@ -15,6 +15,7 @@ works); --neural adds the neural variant (F = -M_A a + f(u, v, r, delta, n)) tra
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from pathlib import Path
 
@@ -73,7 +74,7 @@ def row(ship: str, sensors: str, labels: str, m: dict) -> str:
         f"overshoots {'met' if max(abs(os1), abs(os2)) <= t_os else 'MISSED'}",
         f"TD {'met' if abs(td) <= t_td else 'MISSED'}",
     ]
-    if t_lin is not None:
+    if t_lin is not None and not all(math.isnan(v) for v in lin):  # the neural model has no coefficients
         met.append(f"linear {'met' if max(map(abs, lin)) <= t_lin else 'MISSED'}")
     r2 = "/".join(f"{m.get(f'labels/{f}/r2', 1.0):.2f}" for f in "XYN")  # truth: 1 by definition
     reached = m.get(f"{tc}predicted_fraction", float("nan"))  # < 1: the turn's prediction left 5-300 % of U0

@@ -14,8 +14,14 @@ class NeuralIdentifyConfig:
     hidden_layers: int = 2
     width: int = 32
     activation: str = "tanh"  # tanh | relu | sigmoid
-    epochs: int = 6000  # full-batch Adam steps (why 6000: README "The neural variant")
+    epochs: int = 6000  # full-batch Adam steps (at most: see select)
     lr: float = 0.003
+    weight_decay: float = 0.0  # Adam's L2 on the network's weights: shrinks the correction toward the prior
+    # prediction: trained on the run but its last identify.val_fraction, the checkpoint (every select_every
+    # epochs) whose open-loop prediction of that held-out part is best is kept, as the polynomial's
+    # regularisation is chosen (identify.select=prediction) | last: the last epoch's
+    select: str = "prediction"
+    select_every: int = 500
     # weight of sum(log(M_A / M_A,prior)^2) in the loss: one maneuver does not separate M_A from f
     added_mass_prior: float = 1.0
     # prior: f = the MMG forces of identify.prior's coefficients (main particulars only, for prior=empirical)

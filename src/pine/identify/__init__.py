@@ -208,7 +208,7 @@ def identify(
         raise ConfigError(f"identify.select={cfg.select}: must be one of {', '.join(SELECT)}")
     score = None
     if cfg.select == "prediction":
-        psi = _heading(table, cfg.labels, cfg.trim_s)
+        psi = heading_of(table, cfg.labels, cfg.trim_s)
         score = _open_loop_error(P, ship, (t, u, v, r, psi, delta, n))
     sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride, score)
     if not math.isfinite(errors[sol.lam]):  # every strength's prediction diverged: the force error decides
@@ -264,7 +264,7 @@ def identify(
     return Identified(coefficients, out, metrics, vif, errors, ship)
 
 
-def _heading(table: pd.DataFrame, labels: str, trim_s: float) -> np.ndarray:
+def heading_of(table: pd.DataFrame, labels: str, trim_s: float) -> np.ndarray:
     """The heading [rad] of the rows :func:`labelled_run` keeps: exact for truth labels, else the measured one
     (it needs no filter), unwrapped."""
     t = table[TIME].to_numpy(float)
@@ -273,22 +273,27 @@ def _heading(table: pd.DataFrame, labels: str, trim_s: float) -> np.ndarray:
     return np.unwrap(table[col].to_numpy(float)[keep])
 
 
-def _open_loop_error(P: Problem, ship: Ship, run, max_step: float = 0.2):
-    """score(solution, rows) for :meth:`Problem.choose`: the model of a solution simulated open loop over
-    ``rows`` of ``run`` (t, u, v, r, psi, delta, n) from its first state with the recorded rudder and
-    revolutions; heading RMSE / std(heading) + yaw-rate RMSE / std(yaw rate), ``inf`` when it diverges."""
+def open_loop_score(predict, run, rows) -> float:
+    """A model's open-loop error over ``rows`` of ``run`` (t, u, v, r, psi, delta, n): ``predict(table, s0)`` (a
+    Prediction) from the first row's state with the recorded rudder and revolutions; heading RMSE / std(heading)
+    + yaw-rate RMSE / std(yaw rate), ``inf`` when it diverges."""
     t, u, v, r, psi, delta, n = run
+    table = pd.DataFrame({TIME: t[rows], DELTA: delta[rows], PROPELLER: n[rows]})
+    i = rows[0]
+    pred = predict(table, np.array([u[i], v[i], r[i], 0.0, 0.0, psi[i]]))
+    if pred.diverged_at is not None:
+        return math.inf
+    e_psi = np.sqrt(np.mean((pred.table["psi"].to_numpy() - psi[rows]) ** 2)) / np.std(psi[rows])
+    e_r = np.sqrt(np.mean((pred.table["r"].to_numpy() - r[rows]) ** 2)) / np.std(r[rows])
+    return float(e_psi + e_r)
+
+
+def _open_loop_error(P: Problem, ship: Ship, run, max_step: float = 0.2):
+    """score(solution, rows) for :meth:`Problem.choose`: :func:`open_loop_score` of the solution's MMG model."""
 
     def score(sol: Solution, rows) -> float:
         params = MMGModel(with_coefficients(ship, P.coefficients(sol))).params
-        table = pd.DataFrame({TIME: t[rows], DELTA: delta[rows], PROPELLER: n[rows]})
-        i = rows[0]
-        pred = predict_history(params, table, np.array([u[i], v[i], r[i], 0.0, 0.0, psi[i]]), max_step)
-        if pred.diverged_at is not None:
-            return math.inf
-        e_psi = np.sqrt(np.mean((pred.table["psi"].to_numpy() - psi[rows]) ** 2)) / np.std(psi[rows])
-        e_r = np.sqrt(np.mean((pred.table["r"].to_numpy() - r[rows]) ** 2)) / np.std(r[rows])
-        return float(e_psi + e_r)
+        return open_loop_score(lambda table, s0: predict_history(params, table, s0, max_step), run, rows)
 
     return score
 

@@ -6,14 +6,17 @@ The loss is PINE's (eq. 13-15, :class:`pine.model.module.PineLightning`): L_d ag
 ``identify.labels`` and L_p against eq. 1-3 of the same states by finite differences, in units of the training
 forces' standard deviations, plus ``added_mass_prior`` times the squared log ratio of M_A to its empirical
 prior. The states, the controls and the accelerations a are those the regression uses
-(:func:`pine.identify.labelled_run`); the run is split chronologically as the polynomial's regularisation is
-chosen (fit on the first ``1 - val_fraction``, validated on the rest). The trained model is the simulator's
+(:func:`pine.identify.labelled_run`). The run is split chronologically as the polynomial's regularisation is
+chosen: trained on the first ``1 - val_fraction``, the checkpoint whose open-loop prediction of the rest is best
+(:func:`pine.identify.open_loop_score`, every ``select_every`` epochs) is kept (``select=prediction``). The trained model is the simulator's
 hydrodynamic model (:class:`pine.simulator.neural.NeuralHydrodynamics`) for the validation maneuvers.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 
@@ -24,7 +27,8 @@ from torch import nn
 from pine import physics
 from pine.config.identify import IdentifyConfig, NeuralIdentifyConfig
 from pine.errors import ConfigError
-from pine.identify import labelled_run, prior_coefficients
+from pine.identify import heading_of, labelled_run, open_loop_score, prior_coefficients
+from pine.identify.predict import predict_with
 from pine.identify.regressors import with_coefficients
 from pine.metrics import r2_score
 from pine.model.module import PineLightning
@@ -85,6 +89,8 @@ def fit_neural(
     ncfg: NeuralIdentifyConfig = icfg.neural
     if ncfg.baseline not in ("prior", "none"):
         raise ConfigError(f"identify.neural.baseline={ncfg.baseline!r}: prior or none")
+    if ncfg.select not in ("prediction", "last"):
+        raise ConfigError(f"identify.neural.select={ncfg.select!r}: prediction or last")
     t, u, v, r, delta, n, X, Y, N = labelled_run(table, icfg.labels, source, icfg.trim_s)
     dt = float(np.median(np.diff(t)))
     du, dv, dr = physics.time_derivative(np.column_stack([u, v, r]), dt).T
@@ -108,7 +114,7 @@ def fit_neural(
     T = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
     with torch.no_grad():  # statistics of the training part: features, and the prime forces f must give
         z = raw.features(*(T(x[train, i]) for i in range(5))).numpy()
-        q = raw.f(*(T(x[train, i]) for i in range(5))).numpy()  # q (1, 1, L) at g = 1
+        q = raw.prime_scale(T(x[train, 0]), T(x[train, 1])).numpy()
     target = (F_phys[train] + M_A0 * x[train, 5:8] - (x[train, 8:11] if baseline is not None else 0.0)) / q
     std = z.std(0)
     net = StructuredForces(
@@ -123,20 +129,39 @@ def fit_neural(
     scale = T(F_phys[train].std(0))
     batch = (T(x[train]), T(F_phys[train]) / scale, T(F_label[train]) / scale)
     val_data = {"x": T(x[val]), "F_phys": T(F_phys[val]) / scale, "F_ekf": T(F_label[val]) / scale}
+    n_range = (float(n.min()), float(n.max()))
+    metrics: dict[str, float] = {}
+    best = {"score": math.inf, "state": None, "epoch": ncfg.epochs}
+    run = (t, u, v, r, heading_of(table, icfg.labels, icfg.trim_s), delta, n)
+    held_out = np.arange(cut, len(t))
+
+    def select(epoch: int, _metrics) -> None:  # the held-out part predicted open loop by this checkpoint
+        hydro = NeuralHydrodynamics(net, ship, n_range, baseline)
+        score = open_loop_score(lambda tab, s0: predict_with(hydro, tab, s0), run, held_out)
+        metrics[f"select/score/{epoch}"] = score
+        if score < best["score"]:
+            best.update(score=score, state=copy.deepcopy(net.state_dict()), epoch=epoch)
+
+    prediction = ncfg.select == "prediction"
+    every = max(1, min(ncfg.select_every, ncfg.epochs)) if prediction else ncfg.epochs
     module = _StructuredLightning(
         _InLossUnits(net, scale),
-        lambda params: torch.optim.Adam(params, lr=ncfg.lr),
+        lambda params: torch.optim.Adam(params, lr=ncfg.lr, weight_decay=ncfg.weight_decay),
         lambda_d,
         lambda_p,
         ncfg.epochs,
-        ncfg.epochs,
+        every,
         val_data,
+        [select] if prediction else [],
         prior_weight=ncfg.added_mass_prior,
     )
     t0 = time.perf_counter()
     fit_lightning(module, ncfg.epochs, False, batch)
+    metrics["time/train_s"] = time.perf_counter() - t0
+    if best["state"] is not None:
+        net.load_state_dict(best["state"])
+        metrics["select/epoch"], metrics["select/score"] = float(best["epoch"]), best["score"]
     net.eval()
-    metrics: dict[str, float] = {"time/train_s": time.perf_counter() - t0}
     with torch.no_grad():
         F_hat = net(T(x)).numpy()
     for part, rows in (("train", train), ("val", val)):  # in-sample, and the held-out end of the run
@@ -144,12 +169,12 @@ def fit_neural(
             metrics[f"fit/{part}/{f}/r2"] = r2_score(F_label[rows, i], F_hat[rows, i])
     for name, learned, prior in zip(("m_x", "m_y", "J_z"), net.added_mass.detach().numpy(), M_A0):
         metrics[f"added_mass/{name}_over_prior"] = float(learned / prior)
-    metrics.update({f"val/{k_}": float(v_) for k_, v_ in module.validate().items()})
     info = {
         "ship": ship.name,
         "labels": icfg.labels,
         "prior": icfg.prior,
-        "n_range_rps": [float(n.min()), float(n.max())],
+        "n_range_rps": list(n_range),
+        "epochs": int(best["epoch"]),
         "U_range_m_s": [float(np.hypot(u, v).min()), float(np.hypot(u, v).max())],
         "delta_range_rad": [float(delta.min()), float(delta.max())],
         "added_mass": net.added_mass.detach().tolist(),
@@ -159,5 +184,5 @@ def fit_neural(
         info["baseline_coefficients"] = {
             k: (v if isinstance(v, str) else float(v)) for k, v in dataclasses.asdict(baseline.c).items()
         }
-    hydro = NeuralHydrodynamics(net, ship, tuple(info["n_range_rps"]), baseline)
+    hydro = NeuralHydrodynamics(net, ship, n_range, baseline)
     return NeuralFit(net, hydro, metrics, info)

@@ -96,14 +96,19 @@ class StructuredForces(nn.Module):
         raw = torch.stack([v / U, r * c["L"] / U, delta, U / c["U0"], n / c["n_ref"] - 1.0], -1)
         return (raw - self.feature_mean) / self.feature_std
 
-    def f(self, u, v, r, delta, n) -> torch.Tensor:
-        """f(u, v, r, delta, n): every force but the added-mass inertia, (..., 3) [N, N, N m]."""
+    def prime_scale(self, u, v) -> torch.Tensor:
+        """(q, q, q L) with q = 0.5 rho L d U^2: the prime system's force units, (..., 3)."""
         c = self.constants
-        z = self.features(u, v, r, delta, n)
-        g = (self.mlp(z) + self.linear(z)) * self.prime_std + self.prime_mean
         U = torch.clamp(torch.sqrt(u * u + v * v), min=c["U_floor"])
         q = 0.5 * c["rho"] * c["L"] * c["d"] * U * U
-        return torch.stack([q * g[..., 0], q * g[..., 1], q * c["L"] * g[..., 2]], -1)
+        return torch.stack([q, q, q * c["L"]], -1)
+
+    def f(self, u, v, r, delta, n) -> torch.Tensor:
+        """The learned part of f(u, v, r, delta, n) (the baseline's forces are added outside), (..., 3)
+        [N, N, N m]."""
+        z = self.features(u, v, r, delta, n)
+        g = (self.mlp(z) + self.linear(z)) * self.prime_std + self.prime_mean
+        return self.prime_scale(u, v) * g
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """x (n, 8): the forces; x (n, 11): plus a fixed baseline f_0 (the last 3 columns, :func:`baseline_forces`)."""
@@ -170,7 +175,7 @@ class NeuralHydrodynamics:
         n_range: tuple[float, float],
         baseline: MMGModel | None = None,
     ):
-        self.net, self.ship, self.baseline = net.eval(), ship, baseline
+        self.net, self.ship, self.baseline = net, ship, baseline  # the weights are copied below
         self.n_range = (float(n_range[0]), float(n_range[1]))
         # f in float64 numpy: one sample per call in the integrators, where torch's per-call cost would be
         # 5x the arithmetic (a test holds it equal to StructuredForces.f)
