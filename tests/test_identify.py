@@ -169,7 +169,8 @@ def test_the_stage_writes_coefficients_a_ship_config_and_predictions(tmp_path, m
     models = pd.read_csv(out / "models.csv").set_index("model")
     assert list(models.index) == ["polynomial", "neural"]
     assert models.loc["polynomial", "os1_error_deg"] == metrics["predict/zigzag_20_20/overshoot_1_deg/error"]
-    expected = metrics.get("neural/predict/zigzag_20_20/overshoot_1_deg/error", math.nan)
+    assert "neural/predict/zigzag_20_20/heading_rmse_deg" in metrics  # its prediction ran
+    expected = metrics.get("neural/predict/zigzag_20_20/overshoot_1_deg/error", math.nan)  # NaN: not reached
     assert models.loc["neural", "os1_error_deg"] == pytest.approx(expected, nan_ok=True)
     assert (out / "predicted_zigzag_20_20_neural.csv").exists() and "neural/fit/train/Y/r2" in metrics
     neural = compose_config("simulate", [f"simulator.hydrodynamics={out / 'neural_model'}"])

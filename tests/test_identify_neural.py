@@ -18,7 +18,7 @@ from pine.identify.neural import fit_neural
 from pine.identify.predict import _rk4_python, predict_history
 from pine.simulator import simulate_dataset
 from pine.simulator.mmg import MMGModel
-from pine.simulator.neural import NeuralHydrodynamics
+from pine.simulator.neural import NeuralHydrodynamics, StructuredForces
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +52,56 @@ def _baseline(model, u, v, r, delta, n):
     from pine.simulator.neural import baseline_forces
 
     return baseline_forces(model, u, v, r, delta, n)
+
+
+def _untrained(ship, activation, baseline, seed=0):
+    """(net, hydro): an untrained 2 x 8 structured model of ``ship`` with random weights and output statistics."""
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    c = {"rho": ship.rho, "L": ship.L, "d": ship.d, "U0": ship.U0, "n_ref": 2.0, "U_floor": 0.1}
+    net = StructuredForces(
+        c, [1e5, 1e6, 1e9], rng.normal(0, 0.1, 5), rng.uniform(0.5, 2, 5), rng.normal(0, 1e-3, 3),
+        rng.uniform(1e-3, 1e-2, 3), 2, 8, activation,
+    )  # fmt: skip
+    info = {"n_range_rps": [2.0, 2.0], "U_range_m_s": [0.5 * ship.U0, ship.U0]}
+    return net, NeuralHydrodynamics(net, ship, info, MMGModel(ship) if baseline else None)
+
+
+@pytest.mark.parametrize("activation", ["tanh", "relu", "sigmoid"])
+@pytest.mark.parametrize("baseline", [True, False])
+def test_the_numpy_form_equals_the_network_for_every_activation(run_and_fit, activation, baseline):
+    _, ship, _, _ = run_and_fit
+    net, hydro = _untrained(ship, activation, baseline)
+    rng = np.random.default_rng(1)
+    u, v, r = ship.U0 * rng.uniform(0.3, 1.1, 40), rng.normal(0, 0.5, 40), rng.normal(0, 0.02, 40)
+    delta, n = rng.uniform(-0.6, 0.6, 40), rng.uniform(1.5, 2.5, 40)
+    with torch.no_grad():
+        F = net.f(*(torch.as_tensor(a, dtype=torch.float32) for a in (u, v, r, delta, n))).double().numpy()
+    if baseline:
+        F = F + _baseline(MMGModel(ship), u, v, r, delta, n)
+    assert np.allclose(hydro.f(u, v, r, delta, n), F, rtol=1e-4, atol=1e-5 * np.abs(F).max(0))
+
+
+def test_with_no_correction_it_is_the_mmg_it_corrects(run_and_fit):
+    """A zero network over the ship's own MMG, with the MMG's added masses: the simulator's accelerations are the
+    MMG's (the mass-matrix solve of the module docstring against pine.simulator.mmg)."""
+    _, ship, _, _ = run_and_fit
+    mmg = MMGModel(ship)
+    net, _ = _untrained(ship, "tanh", True)
+    with torch.no_grad():
+        (
+            net.mlp[-1].weight.zero_(),
+            net.mlp[-1].bias.zero_(),
+            net.linear.weight.zero_(),
+            net.prime_mean.zero_(),
+        )
+        net.added_mass0.copy_(torch.tensor([mmg.m_x, mmg.m_y, mmg.J_z]))
+    hydro = NeuralHydrodynamics(net, ship, {"n_range_rps": [2.0, 2.0], "U_range_m_s": [1.0, 9.0]}, mmg)
+    rng = np.random.default_rng(2)
+    args = (ship.U0 * rng.uniform(0.5, 1.0, 30), rng.normal(0, 0.3, 30), rng.normal(0, 0.01, 30))
+    args += (rng.uniform(-0.6, 0.6, 30), np.full(30, mmg.self_propulsion_rps()))
+    for got, want in zip(hydro.accelerations(*args), mmg.accelerations(*args)):
+        assert np.allclose(got, want, rtol=1e-5, atol=1e-9)
 
 
 def test_the_python_integrator_is_the_compiled_one(run_and_fit):
@@ -92,3 +142,11 @@ def test_it_is_a_simulator_model(run_and_fit, tmp_path):
         simulate_dataset(ship, maneuver, instantiate(sim.sensors), {**sim.simulator, "n_rps": 4.0})
     with pytest.raises(ConfigError, match="not a neural hydrodynamic model"):
         NeuralHydrodynamics.load(tmp_path, ship)
+    other = instantiate(compose_config("simulate", ["ship=kvlcc2"]).ship)
+    with pytest.raises(
+        ConfigError, match=r"trained for ship 'kass'; ship 'kvlcc2' differs in L .*use ship=kass"
+    ):
+        NeuralHydrodynamics.load(path, other)
+    (path / "neural_hydrodynamics.json").write_text('{"constants": ')  # a truncated file
+    with pytest.raises(ConfigError, match=r"does not load \(JSONDecodeError"):
+        NeuralHydrodynamics.load(path, ship)

@@ -16,7 +16,7 @@ class NeuralIdentifyConfig:
     activation: str = "tanh"  # tanh | relu | sigmoid
     epochs: int = 6000  # full-batch Adam steps (at most: see select)
     lr: float = 0.003
-    weight_decay: float = 0.0  # Adam's L2 on the network's weights: shrinks the correction toward the prior
+    weight_decay: float = 0.0  # Adam's L2 on the network's weights (not M_A): shrinks the correction toward 0
     # prediction: trained on the run but its last identify.val_fraction, the checkpoint (every select_every
     # epochs) whose open-loop prediction of that held-out part is best is kept, as the polynomial's
     # regularisation is chosen (identify.select=prediction) | last: the last epoch's

@@ -5,8 +5,8 @@
 The loss is PINE's (eq. 13-15, :class:`pine.model.module.PineLightning`): L_d against the force labels of
 ``identify.labels`` and L_p against eq. 1-3 of the same states by finite differences, in units of the training
 forces' standard deviations, plus ``added_mass_prior`` times the squared log ratio of M_A to its empirical
-prior. The states, the controls and the accelerations a are those the regression uses
-(:func:`pine.identify.labelled_run`). The run is split chronologically as the polynomial's regularisation is
+prior. The states and controls are those the regression uses (:func:`pine.identify.labelled_run`); the
+accelerations a are central differences of those states (the derivatives of the eq. 1-3 targets). The run is split chronologically as the polynomial's regularisation is
 chosen: trained on the first ``1 - val_fraction``, the checkpoint whose open-loop prediction of the rest is best
 (:func:`pine.identify.open_loop_score`, every ``select_every`` epochs) is kept (``select=prediction``). The trained model is the simulator's
 hydrodynamic model (:class:`pine.simulator.neural.NeuralHydrodynamics`) for the validation maneuvers.
@@ -16,26 +16,38 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import logging
 import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 import torch
 from torch import nn
 
 from pine import physics
 from pine.config.identify import IdentifyConfig, NeuralIdentifyConfig
+from pine.ekf.smoothing import sample_interval
 from pine.errors import ConfigError
 from pine.identify import heading_of, labelled_run, open_loop_score, prior_coefficients
 from pine.identify.predict import predict_with
 from pine.identify.regressors import with_coefficients
 from pine.metrics import r2_score
 from pine.model.module import PineLightning
-from pine.schema import FORCES
+from pine.schema import FORCES, TIME
 from pine.ship import Ship
 from pine.simulator.mmg import MMGModel
-from pine.simulator.neural import FEATURES, NeuralHydrodynamics, StructuredForces, baseline_forces
+from pine.simulator.neural import (
+    ACTIVATIONS,
+    FEATURES,
+    SHIP_KEYS,
+    NeuralHydrodynamics,
+    StructuredForces,
+    baseline_forces,
+)
+
+log = logging.getLogger("pine.identify")
 
 
 @dataclass
@@ -63,11 +75,18 @@ class _InLossUnits(nn.Module):
 
 
 class _StructuredLightning(PineLightning):
-    """PineLightning's loss plus the added-mass prior."""
+    """PineLightning's loss plus the added-mass prior; Adam with weight decay on the network's weights only
+    (the added masses have their own prior)."""
 
-    def __init__(self, *args, prior_weight: float, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.prior_weight = float(prior_weight)
+    def __init__(self, net, *, prior_weight: float, lr: float, weight_decay: float, **kwargs):
+        super().__init__(net, None, **kwargs)  # no optimizer factory: configure_optimizers below
+        self.prior_weight, self.lr, self.weight_decay = float(prior_weight), float(lr), float(weight_decay)
+
+    def configure_optimizers(self):
+        net = self.net.net
+        weights = [*net.mlp.parameters(), *net.linear.parameters()]
+        groups = [{"params": weights, "weight_decay": self.weight_decay}, {"params": [net.log_added_mass]}]
+        return torch.optim.Adam(groups, lr=self.lr)
 
     def training_step(self, batch, batch_idx):
         loss = super().training_step(batch, batch_idx)
@@ -80,6 +99,24 @@ def prior_added_masses(ship: Ship, prior: str) -> np.ndarray:
     return np.array([model.m_x, model.m_y, model.J_z])
 
 
+def check_config(icfg: IdentifyConfig) -> None:
+    """ConfigError naming the ``identify.neural`` key (or identify.val_fraction) whose value cannot be used: the
+    stage calls it before any work."""
+    ncfg = icfg.neural
+    if ncfg.activation not in ACTIVATIONS:
+        raise ConfigError(f"identify.neural.activation={ncfg.activation!r}: one of {', '.join(ACTIVATIONS)}")
+    if ncfg.baseline not in ("prior", "none"):
+        raise ConfigError(f"identify.neural.baseline={ncfg.baseline!r}: prior or none")
+    if ncfg.select not in ("prediction", "last"):
+        raise ConfigError(f"identify.neural.select={ncfg.select!r}: prediction or last")
+    if ncfg.select == "prediction" and not 0.0 < icfg.val_fraction < 1.0:
+        raise ConfigError(
+            f"identify.val_fraction={icfg.val_fraction}: the neural checkpoint choice needs a held-out part in (0, 1)"
+        )
+    if ncfg.epochs < 1 or ncfg.hidden_layers < 0 or ncfg.width < 1:
+        raise ConfigError("identify.neural.epochs and width must be positive, hidden_layers >= 0")
+
+
 def fit_neural(
     table, ship: Ship, icfg: IdentifyConfig, lambda_d: float, lambda_p: float, source: str = "<run>"
 ) -> NeuralFit:
@@ -87,12 +124,9 @@ def fit_neural(
     from pine.model.fit import fit_lightning
 
     ncfg: NeuralIdentifyConfig = icfg.neural
-    if ncfg.baseline not in ("prior", "none"):
-        raise ConfigError(f"identify.neural.baseline={ncfg.baseline!r}: prior or none")
-    if ncfg.select not in ("prediction", "last"):
-        raise ConfigError(f"identify.neural.select={ncfg.select!r}: prediction or last")
+    check_config(icfg)
     t, u, v, r, delta, n, X, Y, N = labelled_run(table, icfg.labels, source, icfg.trim_s)
-    dt = float(np.median(np.diff(t)))
+    dt = sample_interval(pd.DataFrame({TIME: t}))
     du, dv, dr = physics.time_derivative(np.column_stack([u, v, r]), dt).T
     F_phys = np.column_stack(physics.forces_from_motion(ship.m, ship.I_zz, ship.x_G, u, v, r, du, dv, dr))
     F_label = np.column_stack([X, Y, N])
@@ -129,14 +163,25 @@ def fit_neural(
     scale = T(F_phys[train].std(0))
     batch = (T(x[train]), T(F_phys[train]) / scale, T(F_label[train]) / scale)
     val_data = {"x": T(x[val]), "F_phys": T(F_phys[val]) / scale, "F_ekf": T(F_label[val]) / scale}
-    n_range = (float(n.min()), float(n.max()))
+    info = {
+        "ship": ship.name,
+        "ship_particulars": {k: float(getattr(ship, k)) for k in SHIP_KEYS},
+        "labels": icfg.labels,
+        "prior": icfg.prior,
+        "n_range_rps": [float(n.min()), float(n.max())],
+        "U_range_m_s": [float(np.hypot(u, v).min()), float(np.hypot(u, v).max())],
+        "delta_range_rad": [float(delta.min()), float(delta.max())],
+        "baseline_coefficients": None
+        if baseline is None
+        else {k: (v if isinstance(v, str) else float(v)) for k, v in dataclasses.asdict(baseline.c).items()},
+    }
     metrics: dict[str, float] = {}
     best = {"score": math.inf, "state": None, "epoch": ncfg.epochs}
     run = (t, u, v, r, heading_of(table, icfg.labels, icfg.trim_s), delta, n)
     held_out = np.arange(cut, len(t))
 
     def select(epoch: int, _metrics) -> None:  # the held-out part predicted open loop by this checkpoint
-        hydro = NeuralHydrodynamics(net, ship, n_range, baseline)
+        hydro = NeuralHydrodynamics(net, ship, info, baseline)
         score = open_loop_score(lambda tab, s0: predict_with(hydro, tab, s0), run, held_out)
         metrics[f"select/score/{epoch}"] = score
         if score < best["score"]:
@@ -146,14 +191,15 @@ def fit_neural(
     every = max(1, min(ncfg.select_every, ncfg.epochs)) if prediction else ncfg.epochs
     module = _StructuredLightning(
         _InLossUnits(net, scale),
-        lambda params: torch.optim.Adam(params, lr=ncfg.lr, weight_decay=ncfg.weight_decay),
-        lambda_d,
-        lambda_p,
-        ncfg.epochs,
-        every,
-        val_data,
-        [select] if prediction else [],
+        lambda_d=lambda_d,
+        lambda_p=lambda_p,
+        epochs=ncfg.epochs,
+        val_every=every,
+        val_data=val_data,
+        callbacks=[select] if prediction else [],
         prior_weight=ncfg.added_mass_prior,
+        lr=ncfg.lr,
+        weight_decay=ncfg.weight_decay,
     )
     t0 = time.perf_counter()
     fit_lightning(module, ncfg.epochs, False, batch)
@@ -161,6 +207,11 @@ def fit_neural(
     if best["state"] is not None:
         net.load_state_dict(best["state"])
         metrics["select/epoch"], metrics["select/score"] = float(best["epoch"]), best["score"]
+    elif prediction:  # every checkpoint's held-out prediction diverged
+        log.warning(
+            "identify.neural.select=prediction: every checkpoint diverged on the held-out part; keeping the last"
+        )
+        metrics["select/epoch"], metrics["select/score"] = float(ncfg.epochs), math.inf
     net.eval()
     with torch.no_grad():
         F_hat = net(T(x)).numpy()
@@ -169,20 +220,7 @@ def fit_neural(
             metrics[f"fit/{part}/{f}/r2"] = r2_score(F_label[rows, i], F_hat[rows, i])
     for name, learned, prior in zip(("m_x", "m_y", "J_z"), net.added_mass.detach().numpy(), M_A0):
         metrics[f"added_mass/{name}_over_prior"] = float(learned / prior)
-    info = {
-        "ship": ship.name,
-        "labels": icfg.labels,
-        "prior": icfg.prior,
-        "n_range_rps": list(n_range),
-        "epochs": int(best["epoch"]),
-        "U_range_m_s": [float(np.hypot(u, v).min()), float(np.hypot(u, v).max())],
-        "delta_range_rad": [float(delta.min()), float(delta.max())],
-        "added_mass": net.added_mass.detach().tolist(),
-        "added_mass_prior": M_A0.tolist(),
-    }
-    if baseline is not None:
-        info["baseline_coefficients"] = {
-            k: (v if isinstance(v, str) else float(v)) for k, v in dataclasses.asdict(baseline.c).items()
-        }
-    hydro = NeuralHydrodynamics(net, ship, n_range, baseline)
+    info["epochs"] = int(best["epoch"])
+    info["added_mass"], info["added_mass_prior"] = net.added_mass.detach().tolist(), M_A0.tolist()
+    hydro = NeuralHydrodynamics(net, ship, info, baseline)
     return NeuralFit(net, hydro, metrics, info)

@@ -6,9 +6,10 @@ masses on their own and everything else learned:
 
     F = -M_A a + f(u, v, r, delta, n),        M_A = diag(m_x, m_y, J_z),  a = (du, dv, dr)
 
-``f`` holds the hull, rudder and propeller forces and the added-mass Coriolis terms (m_y v r, -m_x u r) as
-one network in the MMG prime system: f_X, f_Y = q g_X, q g_Y and f_N = q L g_N with q = 0.5 rho L d U^2,
-g a small MLP (plus a linear path) of [v', r', delta, U / U0, n / n_ref - 1], v' = v / U, r' = r L / U. The
+``f`` holds the hull, rudder and propeller forces and the added-mass Coriolis terms (m_y v r, -m_x u r): the
+MMG forces of a baseline coefficient set (:func:`baseline_forces`, the identification's prior; or none) plus a
+network's correction in the MMG prime system, q g_X, q g_Y and q L g_N with q = 0.5 rho L d U^2, g a small MLP
+(plus a linear path) of [v', r', delta, U / U0, n / n_ref - 1], v' = v / U, r' = r L / U. The
 prime scaling carries the speed dependence, so a turn that loses half its speed is not an extrapolation in
 force magnitude. M_A starts at the empirical added masses of the main particulars and is learned, pulled
 toward them by a prior: a run of one deterministic maneuver does not determine M_A apart from f (the
@@ -41,6 +42,7 @@ from pine.simulator.mmg import MMGModel
 
 FEATURES = ("v_U", "rL_U", "delta", "U_U0", "n_nref")
 _ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "sigmoid": nn.Sigmoid}
+ACTIVATIONS = tuple(_ACTIVATIONS)
 MODEL_FILE, CONFIG_FILE = "neural_hydrodynamics.pt", "neural_hydrodynamics.json"
 
 
@@ -60,13 +62,13 @@ class StructuredForces(nn.Module):
         feature_std,
         prime_mean,
         prime_std,
-        hidden_layers: int = 2,
-        width: int = 32,
-        activation: str = "tanh",
+        hidden_layers: int,
+        width: int,
+        activation: str,
     ):
         super().__init__()
-        if activation not in _ACTIVATIONS:
-            raise ConfigError(f"identify.neural.activation={activation!r}: one of {', '.join(_ACTIVATIONS)}")
+        if activation not in ACTIVATIONS:
+            raise ConfigError(f"activation {activation!r}: one of {', '.join(ACTIVATIONS)}")
         self.constants = {k: float(constants[k]) for k in ("rho", "L", "d", "U0", "n_ref", "U_floor")}
         self.shape = {"hidden_layers": int(hidden_layers), "width": int(width), "activation": activation}
         as_t = lambda a: torch.as_tensor(np.asarray(a, dtype=float), dtype=torch.float32)  # noqa: E731
@@ -146,10 +148,16 @@ class StructuredForces(nn.Module):
                 f"{path}: not a neural hydrodynamic model (no {CONFIG_FILE} and {MODEL_FILE}; "
                 "`pine identify identify.neural.enabled=true` writes one into <run dir>/neural_model)"
             )
-        args = json.loads((path / CONFIG_FILE).read_text())
-        info = args.pop("info", {})
-        model = cls(**args)
-        model.load_state_dict(torch.load(path / MODEL_FILE, weights_only=True))
+        try:  # files this code wrote: anything else (edited, truncated, another version) is one line
+            args = json.loads((path / CONFIG_FILE).read_text())
+            info = args.pop("info")
+            model = cls(**args)
+            model.load_state_dict(torch.load(path / MODEL_FILE, weights_only=True))
+        except Exception as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+            raise ConfigError(
+                f"{path}: the neural hydrodynamic model does not load ({type(exc).__name__}: {first[:200]})"
+            ) from None
         return model.eval(), info
 
 
@@ -162,21 +170,21 @@ def baseline_forces(model: MMGModel, u, v, r, delta, n) -> np.ndarray:
     return np.stack([X_H + X_P + X_R + model.m_y * v * r, Y_H + Y_R - model.m_x * u * r, N_H + N_R], -1)
 
 
+# what a saved model records of the ship it was trained for, and checks against the ship it is loaded for
+SHIP_KEYS = ("L", "d", "rho", "m", "I_zz", "x_G")
+
+
 class NeuralHydrodynamics:
     """The simulator's interface (that of :class:`pine.simulator.mmg.MMGModel`) over a :class:`StructuredForces`
-    for ``ship``'s mass properties; numpy in and out, broadcasting like MMGModel. ``n_range`` [rps]: the
-    revolutions the model was trained on (a model of a constant-revolutions run answers for that n only);
-    ``baseline``: the MMG model whose :func:`baseline_forces` the network corrects, or None."""
+    for ``ship``'s mass properties; numpy in and out, broadcasting like MMGModel. ``info``: what the training
+    recorded (``n_range_rps``, ``U_range_m_s``: the revolutions and speeds it saw; a model of a
+    constant-revolutions run answers for that n only); ``baseline``: the MMG model whose
+    :func:`baseline_forces` the network corrects, or None."""
 
-    def __init__(
-        self,
-        net: StructuredForces,
-        ship: Ship,
-        n_range: tuple[float, float],
-        baseline: MMGModel | None = None,
-    ):
+    def __init__(self, net: StructuredForces, ship: Ship, info: dict, baseline: MMGModel | None = None):
         self.net, self.ship, self.baseline = net, ship, baseline  # the weights are copied below
-        self.n_range = (float(n_range[0]), float(n_range[1]))
+        self.n_range = tuple(float(a) for a in info["n_range_rps"])
+        self.U_range = tuple(float(a) for a in info["U_range_m_s"])
         # f in float64 numpy: one sample per call in the integrators, where torch's per-call cost would be
         # 5x the arithmetic (a test holds it equal to StructuredForces.f)
         as_np = lambda t: t.detach().double().numpy()  # noqa: E731
@@ -196,13 +204,24 @@ class NeuralHydrodynamics:
 
     @classmethod
     def load(cls, path, ship: Ship) -> NeuralHydrodynamics:
+        """The model saved in ``path`` for ``ship``; ConfigError when ``ship`` is not the ship it was trained for
+        (its mass properties and particulars are in the model: another ship's would silently mix two ships)."""
         net, info = StructuredForces.load(path)
-        baseline = None
-        if info.get("baseline_coefficients"):
-            baseline = MMGModel(
-                dataclasses.replace(ship, mmg=MMGCoefficients(**info["baseline_coefficients"]))
+        trained = info["ship_particulars"]
+        differs = [k for k in SHIP_KEYS if not np.isclose(float(getattr(ship, k)), trained[k], rtol=1e-6)]
+        if differs:
+            raise ConfigError(
+                f"{path}: the neural model was trained for ship {info['ship']!r}; ship {ship.name!r} differs in "
+                + ", ".join(
+                    f"{k} ({trained[k]:.6g} there, {float(getattr(ship, k)):.6g} here)" for k in differs
+                )
+                + f": use ship={info['ship']}"
             )
-        return cls(net, ship, tuple(info.get("n_range_rps", (net.constants["n_ref"],) * 2)), baseline)
+        coefficients = info["baseline_coefficients"]
+        baseline = None
+        if coefficients is not None:
+            baseline = MMGModel(dataclasses.replace(ship, mmg=MMGCoefficients(**coefficients)))
+        return cls(net, ship, info, baseline)
 
     def f(self, u, v, r, delta, n) -> np.ndarray:
         """:meth:`StructuredForces.f` in float64 numpy, plus the baseline's forces: (..., 3) [N, N, N m]."""
@@ -238,14 +257,21 @@ class NeuralHydrodynamics:
         return du, dv, dr, u * cpsi - v * spsi, u * spsi + v * cpsi, r
 
     def self_propulsion_rps(self, U: float | None = None) -> float:
-        """The revolutions of the training run when it kept them constant (the model knows no other), else
-        those within its range at which du = 0 straight ahead at speed U."""
+        """The revolutions of the training run when it kept them constant (the model knows no other; refused
+        for an approach speed outside the speeds it saw), else those within its range at which du = 0
+        straight ahead at speed U."""
         lo, hi = self.n_range
+        U = self.ship.U0 if U is None else U
         if hi - lo <= 1e-6 * max(abs(hi), 1.0):
+            u_lo, u_hi = self.U_range
+            if not 0.98 * u_lo <= U <= 1.02 * u_hi:
+                raise ConfigError(
+                    f"the neural model was trained at n = {lo:.4g} rps only, at speeds {u_lo:.3f}..{u_hi:.3f} m/s: "
+                    f"its self-propulsion point at U = {U:.3f} m/s is unknown (simulator.U0_kn)"
+                )
             return lo
         from scipy.optimize import brentq
 
-        U = self.ship.U0 if U is None else U
         surge = lambda n: float(self.accelerations(U, 0.0, 0.0, 0.0, n)[0])  # noqa: E731
         if surge(lo) * surge(hi) > 0:
             raise ConfigError(

@@ -48,6 +48,10 @@ def run(cfg: DictConfig, out: Path) -> dict:
     for s in sources[1:]:
         if s not in LABELS:
             raise ConfigError(f"compare_labels: {s!r} is not a label source ({', '.join(LABELS)})")
+    if icfg.neural.enabled:
+        from pine.identify.neural import check_config
+
+        check_config(icfg)
     with tracking.stage_run(cfg, "identify", run_name=f"{ship.name}-{label}-{icfg.labels}-{icfg.prior}"):
         metrics: dict[str, float] = {}
         for s in sources:  # the EKF runs once, PINE trains once
