@@ -230,7 +230,9 @@ def test_tiny_grid_end_to_end(compose, tmp_path, shared_mlflow):
         ],
     )
     fit = train_model(sim, prepare_simulation(sim), "check", log_to_mlflow=False)
-    assert fit.metrics["val/nrmse_mean"] == pytest.approx(cell["value"], rel=1e-9)
+    # the search trained this cell in a pack beside others: a tile's products sum in another order (float32), so
+    # equal to float tolerance (the packed engine's 1e-5 contract); 1e-9 held on AVX-512, not on AVX2 (3.8e-9)
+    assert fit.metrics["val/nrmse_mean"] == pytest.approx(cell["value"], rel=1e-6)
 
     # the best cell as an experiment file that pine simulation composes
     exp = out / "experiment" / "search_best.yaml"

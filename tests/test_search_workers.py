@@ -66,8 +66,9 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
         "[{name:layers,key:model.hidden_layers,grid:[1,2,3]},{name:neurons,key:model.width,grid:[3]},"
         "{name:activation,key:model.activation,grid:[tanh]}]"
     )
-    # 1000 epochs: a trial stays long enough between its first report and its end for the 0.1 s poll to see it
-    common = dict(epochs=1000, val_every=500, report=(500, 1000), space=space)
+    # 2000 epochs: a trial stays long enough between its first report (500) and its end for the 0.1 s poll to see
+    # it, also on a loaded machine (1000 epochs: missed once in a CI-like run beside a CPU-bound job)
+    common = dict(epochs=2000, val_every=500, report=(500, 2000), space=space)
     uri = fresh_mlflow(mlflow_template, tmp_path)
     ov = [
         *search_overrides(tmp_path / "a", mlflow_uri=uri, **common),
