@@ -7,8 +7,9 @@ from dataclasses import dataclass, field
 
 @dataclass
 class NeuralIdentifyConfig:
-    """The neural variant (:mod:`pine.identify.neural`): F = -M_A a + f(u, v, r, delta, n), f an MLP with a
-    linear path in the prime system, trained with the stage's loss weights on the same labels."""
+    """The neural variant (:mod:`pine.identify.neural`): F = -M_A a + f(u, v, r, delta, n), f the baseline's MMG
+    forces plus an MLP's correction (with a linear path) in the prime system, trained with the stage's loss
+    weights on the same labels."""
 
     enabled: bool = False  # train it after the polynomial and predict the validation maneuvers with it too
     hidden_layers: int = 2
