@@ -16,7 +16,11 @@ import pytest
 from conftest import fresh_mlflow, tiny_study
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = tiny_study(60, 30, epochs=10, val_every=5, figures="false", log_models="false")
+# the paper's single study, not the default four-study story: the launchers are under test (a job 12 s, not 40 s)
+TINY = [
+    "experiment=paper_sim",
+    *tiny_study(60, 30, epochs=10, val_every=5, figures="false", log_models="false"),
+]
 SWEEP = ["loss.lambda_d=0,1", "sensors=ideal,realistic"]
 COMBOS = {(0.0, "ideal"), (0.0, "realistic"), (1.0, "ideal"), (1.0, "realistic")}
 
