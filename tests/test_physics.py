@@ -55,3 +55,13 @@ def test_savgol_config_is_used(kass):
     table["u"], table["v"], table["r"] = 7.0 + 0.0 * table.t, 0.0 * table.t, 0.0 * table.t
     with pytest.raises(ValueError, match="window"):
         physics_forces(table, kass, {"derivative": "savgol", "window": 10, "order": 3})
+
+
+def test_the_mass_matrix_is_the_acceleration_part_of_eq_1_3():
+    rng = np.random.default_rng(3)
+    m, I_zz, x_G = 2.0e6, 4.0e9, -1.5
+    u, v, r, du, dv, dr = rng.normal(size=(6, 20))
+    F = np.stack(physics.forces_from_motion(m, I_zz, x_G, u, v, r, du, dv, dr), -1)
+    C = np.stack(physics.forces_from_motion(m, I_zz, x_G, u, v, r, 0.0, 0.0, 0.0), -1)
+    a = np.stack([du, dv, dr], -1)
+    assert np.allclose(F, C + a @ physics.mass_matrix(m, I_zz, x_G).T, rtol=1e-12, atol=1e-3)

@@ -28,6 +28,11 @@ def forces_from_motion(m, I_zz, x_G, u, v, r, du, dv, dr):
     return X, Y, N
 
 
+def mass_matrix(m, I_zz, x_G) -> np.ndarray:
+    """The rigid-body mass matrix of eq. 1-3 (3, 3): (X, Y, N) = M (du, dv, dr) + forces_from_motion(..., 0, 0, 0)."""
+    return np.array([[m, 0.0, 0.0], [0.0, m, m * x_G], [0.0, m * x_G, I_zz]], dtype=float)
+
+
 def body_accelerations(u, v, r, du, dv, x_G: float = 0.0):
     """The surge and sway accelerations of G in the body frame, the brackets of eq. (1) and (2):
     (du - v r - x_G r^2, dv + u r), arrays of the shape of ``u`` [m/s^2]. The x_G dr of eq. (2) is left out:

@@ -41,10 +41,10 @@ from pine.simulator.mmg import MMGModel
 from pine.simulator.neural import (
     ACTIVATIONS,
     FEATURES,
-    SHIP_KEYS,
     NeuralHydrodynamics,
     StructuredForces,
     baseline_forces,
+    trained_for,
 )
 
 log = logging.getLogger("pine.identify")
@@ -165,7 +165,7 @@ def fit_neural(
     val_data = {"x": T(x[val]), "F_phys": T(F_phys[val]) / scale, "F_ekf": T(F_label[val]) / scale}
     info = {
         "ship": ship.name,
-        "ship_particulars": {k: float(getattr(ship, k)) for k in SHIP_KEYS},
+        "ship_particulars": trained_for(ship),
         "labels": icfg.labels,
         "prior": icfg.prior,
         "n_range_rps": [float(n.min()), float(n.max())],

@@ -15,11 +15,10 @@ force magnitude. M_A starts at the empirical added masses of the main particular
 toward them by a prior: a run of one deterministic maneuver does not determine M_A apart from f (the
 accelerations are themselves a function of the state and the controls), so the prior decides it.
 
-With eq. 1-3 on the left, the simulator's accelerations solve
+With eq. 1-3 on the left (:mod:`pine.physics`: mass matrix M and the velocity terms C(u, v, r), the forces
+at zero acceleration), the simulator's accelerations solve
 
-    (m + m_x) du                        = f_X + m v r + m x_G r^2
-    (m + m_y) dv + m x_G dr             = f_Y - m u r
-    m x_G dv + (I_zz + J_z) dr          = f_N - m x_G u r
+    (M + M_A) a = f(u, v, r, delta, n) - C(u, v, r)
 
 :class:`NeuralHydrodynamics` answers the calls the simulator makes of :class:`pine.simulator.mmg.MMGModel`
 (``accelerations``, ``state_derivative``, ``self_propulsion_rps``), so ``pine simulate
@@ -36,6 +35,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from pine import physics
 from pine.errors import ConfigError
 from pine.ship import MMGCoefficients, Ship
 from pine.simulator.mmg import MMGModel
@@ -170,8 +170,10 @@ def baseline_forces(model: MMGModel, u, v, r, delta, n) -> np.ndarray:
     return np.stack([X_H + X_P + X_R + model.m_y * v * r, Y_H + Y_R - model.m_x * u * r, N_H + N_R], -1)
 
 
-# what a saved model records of the ship it was trained for, and checks against the ship it is loaded for
-SHIP_KEYS = ("L", "d", "rho", "m", "I_zz", "x_G")
+def trained_for(ship: Ship) -> dict:
+    """What a saved model records of the ship it was trained for, and checks against the ship it is loaded for:
+    the particulars of the prime scaling and the baseline, and eq. 1-3's mass properties."""
+    return {"L": float(ship.L), "d": float(ship.d), "rho": float(ship.rho), **ship.mass_properties()}
 
 
 class NeuralHydrodynamics:
@@ -197,24 +199,21 @@ class NeuralHydrodynamics:
             as_np(getattr(net, k)) for k in ("feature_mean", "feature_std", "prime_mean", "prime_std")
         ]
         self._c = dict(net.constants)
-        m_x, m_y, J_z = (float(a) for a in net.added_mass.detach())
-        m, x_G, I_zz = ship.m, ship.x_G, ship.I_zz
-        self.m_x = m_x
-        self.M_inv = np.linalg.inv(np.array([[m + m_y, m * x_G], [m * x_G, I_zz + J_z]]))
+        self._mass = ship.mass_properties()
+        M = physics.mass_matrix(**self._mass) + np.diag(net.added_mass.detach().double().numpy())
+        self.M_inv = np.linalg.inv(M)
 
     @classmethod
     def load(cls, path, ship: Ship) -> NeuralHydrodynamics:
         """The model saved in ``path`` for ``ship``; ConfigError when ``ship`` is not the ship it was trained for
         (its mass properties and particulars are in the model: another ship's would silently mix two ships)."""
         net, info = StructuredForces.load(path)
-        trained = info["ship_particulars"]
-        differs = [k for k in SHIP_KEYS if not np.isclose(float(getattr(ship, k)), trained[k], rtol=1e-6)]
+        trained, here = info["ship_particulars"], trained_for(ship)
+        differs = [k for k in here if not np.isclose(here[k], trained[k], rtol=1e-6)]
         if differs:
             raise ConfigError(
                 f"{path}: the neural model was trained for ship {info['ship']!r}; ship {ship.name!r} differs in "
-                + ", ".join(
-                    f"{k} ({trained[k]:.6g} there, {float(getattr(ship, k)):.6g} here)" for k in differs
-                )
+                + ", ".join(f"{k} ({trained[k]:.6g} there, {here[k]:.6g} here)" for k in differs)
                 + f": use ship={info['ship']}"
             )
         coefficients = info["baseline_coefficients"]
@@ -241,13 +240,8 @@ class NeuralHydrodynamics:
     def accelerations(self, u, v, r, delta, n):
         """(du, dv, dr) [m/s^2, m/s^2, rad/s^2] of the states and controls (arrays or floats)."""
         u, v, r, delta, n = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (u, v, r, delta, n)))
-        F = self.f(u, v, r, delta, n)
-        m, x_G = self.ship.m, self.ship.x_G
-        du = (F[..., 0] + m * v * r + m * x_G * r * r) / (m + self.m_x)
-        b_v = F[..., 1] - m * u * r
-        b_r = F[..., 2] - m * x_G * u * r
-        dv = self.M_inv[0, 0] * b_v + self.M_inv[0, 1] * b_r
-        dr = self.M_inv[1, 0] * b_v + self.M_inv[1, 1] * b_r
+        C = np.stack(physics.forces_from_motion(**self._mass, u=u, v=v, r=r, du=0.0, dv=0.0, dr=0.0), -1)
+        du, dv, dr = np.moveaxis((self.f(u, v, r, delta, n) - C) @ self.M_inv.T, -1, 0)
         return du, dv, dr
 
     def state_derivative(self, u, v, r, psi, delta, n):
