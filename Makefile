@@ -26,10 +26,12 @@ install: $(STAMP)
 run: $(STAMP)
 	$(PINE) simulation-study
 
-## lint: ruff (lint rules and formatting, configured in pyproject.toml); part of make test
+## lint: ruff (lint rules and formatting) and import-linter (the layers of src/pine, no import circle), both
+## configured in pyproject.toml; part of make test
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/lint-imports
 
 ## format: apply ruff's fixes and formatting
 format: $(STAMP)

@@ -50,9 +50,9 @@ def _compose(name: str, overrides: list[str]):
 
 def ekf_case(ship: str, maneuver: str, kind: str, extra: list[str] = ()) -> dict[str, float]:
     """Forward EKF and RTS R^2 per force (``ekf/<F>/r2``, ``rts/<F>/r2``) of one simulated run."""
-    from pine.data.simulated import load_dataset, truth_of
     from pine.ekf import run_ekf
     from pine.ekf.tune import auto_tune
+    from pine.simulated import load_dataset, truth_of
 
     cfg = _compose(
         "ekf",
@@ -74,8 +74,8 @@ def ekf_case(ship: str, maneuver: str, kind: str, extra: list[str] = ()) -> dict
 
 def pine_case(ship: str, kind: str, extra: list[str] = ()) -> dict[str, float]:
     """PINE(L_p+L_d) of the recommended experiment: 10/10 train -> 20/20 test R^2 (``pine/<F>/r2``)."""
-    from pine.data.simulated import prepare_simulation
     from pine.model import train_model
+    from pine.simulated import prepare_simulation
 
     over = [f"ship={ship}", f"experiment={PINE_EXPERIMENT[kind]}", *extra]
     if kind == "realistic":

@@ -22,7 +22,8 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from pine.config import compose
-from pine.runtime import run_stage, stage_named
+from pine.config.stages import stage_named
+from pine.runtime import run_stage
 
 ROOT = Path(__file__).resolve().parents[1]
 LINEAR = ("Y_v", "Y_r", "N_v", "N_r")

@@ -26,8 +26,8 @@ import pandas as pd
 
 def train(lag: float, train_s: float, test_s: float):
     from pine.config import compose
-    from pine.data.simulated import prepare_simulation
     from pine.model import train_model
+    from pine.simulated import prepare_simulation
 
     cfg = compose(
         "simulation",

@@ -35,10 +35,10 @@ def main(sensors: str, variants: list[str]) -> None:
     from omegaconf import open_dict
 
     from pine.config import compose
-    from pine.data.simulated import prepare_simulation
     from pine.metrics import force_metrics
     from pine.model import train_model
     from pine.schema import FORCES
+    from pine.simulated import prepare_simulation
 
     logging.disable(logging.INFO)
     overrides = [f"sensors={sensors}"] + (["physics=savgol"] if sensors == "realistic" else [])

@@ -209,10 +209,10 @@ def main() -> int:
 
     logging.getLogger("pine").setLevel(logging.WARNING)
     from pine.config import compose
-    from pine.data.simulated import prepare_simulation
     from pine.model import train_model
     from pine.model.fit import fit_setup, training_tensors
     from pine.model.fit_pack import train_models
+    from pine.simulated import prepare_simulation
 
     base = compose("simulation", ["experiment=paper_sim", "figures=false", "log_models=false"])
     t0 = time.perf_counter()

@@ -4,15 +4,14 @@ Each is the same line, ``main = entry("<config>")``: Hydra composes ``conf/<conf
 (:mod:`pine.config`, registered on import) and :func:`pine.runtime.run_stage` runs the stage's library function.
 """
 
-from pathlib import Path
-
 import hydra
 
-import pine.config  # noqa: F401  (registers the schemas before Hydra composes)
-from pine.runtime import run_stage, stage_named
+from pine.config import stage_named  # importing pine.config registers the schemas before Hydra composes
+from pine.paths import conf_dir
+from pine.runtime import run_stage
 
 # Absolute, so that Hydra finds conf/ whether a stage runs as `pine <stage>` or `python pipelines/<stage>.py`.
-CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
+CONF_DIR = str(conf_dir())
 
 
 def entry(config_name: str):

@@ -288,7 +288,8 @@ def test_a_physics_window_longer_than_a_piece_is_shortened_or_the_piece_dropped(
 
 
 def _stage_line(compose, tracking_overrides, tmp_path, capsys, overrides) -> str:
-    from pine.runtime import run_stage, stage_named
+    from pine.config.stages import stage_named
+    from pine.runtime import run_stage
 
     cfg = compose("voyage", [*tracking_overrides, "figures=false", "trainer.epochs=20", *overrides])
     with pytest.raises(SystemExit) as exc:

@@ -10,7 +10,8 @@ import sys
 import pytest
 
 from pine.cli import main
-from pine.runtime import STAGES, run_stage, stage_named
+from pine.config.stages import STAGES, stage_named
+from pine.runtime import run_stage
 
 
 def _pine(*args, cwd=None):

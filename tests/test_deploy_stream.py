@@ -154,7 +154,8 @@ def test_a_model_made_for_another_stream_is_refused(stream_model, seapath, tmp_p
     """Issue 12: the README's realtime/UDP examples streamed the 10 Hz simulation model over the 1 Hz
     research-vessel log with no warning (N up to 9.8e8 N m). Now the model's sample time is compared with the
     measured fix interval and its ship with the stream's: refused (one line, exit 2), or warned."""
-    from pine.runtime import STAGES, run_stage
+    from pine.config.stages import STAGES
+    from pine.runtime import run_stage
 
     stage = next(s for s in STAGES if s.name == "estimate")
     sim10hz = _record_with_dt(stream_model, tmp_path, 0.1)

@@ -101,7 +101,8 @@ def test_kvlcc2_csv_without_metadata_with_defaults(kvlcc2, tmp_path, mlflow_temp
 def test_a_ship_without_what_the_prime_scale_needs_is_one_line_and_exit_2(kass, compose, tmp_path, capsys):
     """A measured dataset with a ship config that lacks U0 (the simulator is not involved): one line naming the
     key, exit code 2, before any MLflow run (the stage wrapper of every `pine <stage>`)."""
-    from pine.runtime import run_stage, stage_named
+    from pine.config.stages import stage_named
+    from pine.runtime import run_stage
 
     table, _ = _simulate(kass, "zigzag_10_10", duration=30.0)
     write_dataset(table, tmp_path / "run.csv", {})
@@ -147,8 +148,8 @@ def test_cross_ship_tiny_one_default_config(ship):
 def test_auto_tune_in_pine_ekf_and_simulation(kass, compose):
     """ekf.tune.mode=auto: a bounded, seeded Optuna study on the innovations; the best is never worse than the
     config (it is the first trial); prepare_simulation tunes once on the training run."""
-    from pine.data.simulated import prepare_simulation
     from pine.ekf.tune import auto_tune
+    from pine.simulated import prepare_simulation
 
     table, meta = _simulate(kass, "zigzag_10_10", "realistic", 150.0)
     cfg = {**OmegaConf.to_container(group_option("ekf", "default")), "tune": {"mode": "auto", "n_trials": 5}}

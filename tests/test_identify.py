@@ -13,12 +13,13 @@ from hydra.utils import instantiate
 
 from pine.config import typed
 from pine.config.identify import IdentifyConfig
+from pine.config.stages import stage_named
 from pine.data import write_dataset
-from pine.data.simulated import read_or_simulate
 from pine.errors import InputError
 from pine.identify import identify
 from pine.identify.empirical import empirical_coefficients
-from pine.runtime import run_stage, stage_named
+from pine.runtime import run_stage
+from pine.simulated import read_or_simulate
 
 SHORT = ["maneuver.duration=400", "simulator.dt=0.5"]
 

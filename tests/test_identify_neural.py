@@ -12,10 +12,10 @@ from hydra.utils import instantiate
 
 from pine.config import typed
 from pine.config.identify import IdentifyConfig
-from pine.data.simulated import read_or_simulate
 from pine.errors import ConfigError
 from pine.identify.neural import fit_neural
 from pine.identify.predict import _rk4_python, predict_history
+from pine.simulated import read_or_simulate
 from pine.simulator import simulate_dataset
 from pine.simulator.mmg import MMGModel
 from pine.simulator.neural import NeuralHydrodynamics, StructuredForces

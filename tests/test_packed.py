@@ -171,7 +171,7 @@ def test_only_plain_mlps_and_adam_are_packable():
 @pytest.fixture(scope="module")
 def tiny(request):
     from conftest import compose_config, tiny_study
-    from pine.data.simulated import prepare_simulation
+    from pine.simulated import prepare_simulation
 
     cfg = compose_config(
         "simulation", tiny_study(150, 60, epochs=60, val_every=20, figures="false", log_models="false")

@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 from pine.cli import refusal
-from pine.runtime import STAGES
+from pine.config.stages import STAGES
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 PLACEHOLDER = re.compile(r"<[^<>]+>|\.\.\.")

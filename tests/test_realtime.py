@@ -118,8 +118,9 @@ def test_estimate_refuses_a_model_trained_on_smoothed_states(study, tmp_path, ca
     offline estimator) is refused by pine estimate with one line and exit 2; a window model reads measured states."""
     from conftest import CONF_DIR
     from pine.config import compose
+    from pine.config.stages import stage_named
     from pine.model.fit import input_states
-    from pine.runtime import run_stage, stage_named
+    from pine.runtime import run_stage
 
     model = study["models"][0.0]
     assert model.info["input_states"] == "measured" and "u_raw" in study["test"].columns

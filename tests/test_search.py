@@ -153,8 +153,8 @@ def test_trial_config_is_the_simulation_config_with_the_trial_overrides(compose,
 def test_value_at_epoch_e_of_a_long_run_equals_an_e_epoch_run(compose):
     """The paper grid's epoch axis is read from one training per cell: with the seed, full batch and a
     constant learning rate fixed, epoch 10 of a 20-epoch run is the 10-epoch run."""
-    from pine.data.simulated import prepare_simulation
     from pine.model import train_model
+    from pine.simulated import prepare_simulation
 
     cfg = compose(
         "simulation", [*TINY_BASE, "model.hidden_layers=2", "model.width=6", "trainer.val_every=10"]
@@ -182,9 +182,9 @@ def test_value_at_epoch_e_of_a_long_run_equals_an_e_epoch_run(compose):
 def test_tiny_grid_end_to_end(compose, tmp_path, shared_mlflow):
     import mlflow
 
-    from pine.data.simulated import prepare_simulation
     from pine.model import train_model
     from pine.search import run_search
+    from pine.simulated import prepare_simulation
 
     ov = search_overrides(tmp_path, mlflow_uri=shared_mlflow, plots=True)
     cfg = compose("search", ov)

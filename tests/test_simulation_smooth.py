@@ -9,7 +9,7 @@ TINY = ["train_maneuver.duration=120", "test_maneuver.duration=120", "simulator.
 
 
 def test_smoothing_changes_pine_inputs_not_ekf_input(compose):
-    from pine.data.simulated import prepare_simulation
+    from pine.simulated import prepare_simulation
 
     smooth = prepare_simulation(compose("simulation", ["experiment=sim_realistic", *TINY]))
     plain = prepare_simulation(
@@ -37,7 +37,7 @@ def test_smoothing_changes_pine_inputs_not_ekf_input(compose):
 
 
 def test_labels_rts_needs_the_smoother(compose):
-    from pine.data.simulated import prepare_simulation
+    from pine.simulated import prepare_simulation
 
     with pytest.raises(ValueError, match="ekf.smoother=rts"):
         prepare_simulation(

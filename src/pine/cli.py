@@ -13,7 +13,8 @@ import importlib
 import sys
 from pathlib import Path
 
-from pine.runtime import STAGES, Stage, stage_named
+from pine.config.stages import STAGES, Stage, stage_named
+from pine.paths import conf_dir
 
 # `pine ekf data=run.parquet`: `data` is also a config group (conf/data/), so a file path given to it is
 # passed on as the plain key `data.path`; group choices (no path separator, no dataset suffix) are left alone.
@@ -87,7 +88,6 @@ def check_config(stage: Stage, args: list[str]) -> str | None:
     from hydra.core.global_hydra import GlobalHydra
 
     import pine.config as config
-    from pipelines import CONF_DIR
 
     try:
         parsed = get_args_parser().parse_args(args)
@@ -101,7 +101,7 @@ def check_config(stage: Stage, args: list[str]) -> str | None:
     try:
         jobs = _sweeps(overrides) if parsed.multirun else [overrides]
         GlobalHydra.instance().clear()
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
             for job in jobs[:_MAX_SWEEP_CHECKS]:
                 config.check(compose(config_name=parsed.config_name or stage.config, overrides=job))
     except Exception as exc:

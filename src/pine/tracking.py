@@ -16,20 +16,13 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+from pine.config import TrackingConfig, typed
+from pine.config.stages import stage_named
+from pine.paths import project_root
+
 log = logging.getLogger(__name__)
 
 SWEEP_TAG = "pine.sweep_dir"
-
-
-def project_root() -> Path:
-    """The project checkout (holds ``mlruns/``): $PINE_HOME, else the source tree of this package, else cwd."""
-    env = os.environ.get("PINE_HOME")
-    if env:
-        return Path(env).resolve()
-    here = Path(__file__).resolve().parents[2]
-    if (here / "pyproject.toml").exists() and (here / "conf").is_dir():
-        return here
-    return Path.cwd().resolve()
 
 
 def default_tracking_uri() -> str:
@@ -38,8 +31,6 @@ def default_tracking_uri() -> str:
 
 def resolve_tracking(cfg: Mapping | None) -> tuple[str, str]:
     """(tracking_uri, artifact_root) from a ``tracking`` config node or mapping (pine.config.TrackingConfig)."""
-    from pine.config import TrackingConfig, typed
-
     tc = typed(TrackingConfig, cfg)
     uri = tc.uri or default_tracking_uri()
     artifact_root = tc.artifact_root
@@ -107,8 +98,6 @@ def sqlite_wal(uri: str) -> None:
 
 def describe(stage: str) -> str:
     """The description of a stage's experiment: what its runs are, from the stage table."""
-    from pine.runtime import stage_named
-
     found = stage_named(stage)
     what = f"`pine {found.name}`: {found.help}." if found else f"runs of {stage}."
     return (
@@ -352,8 +341,6 @@ class SweepParentCallback(_HydraCallback):
 
     def on_multirun_start(self, config, **kwargs) -> None:
         from omegaconf import open_dict
-
-        from pine.runtime import stage_named
 
         stage = stage_named(str(config.hydra.job.config_name))
         if (

@@ -186,7 +186,7 @@ class Prepared:
 def prepare(cfg) -> Prepared:
     """The data of ``cfg`` as its owning stage prepares it: a voyage data config (it names a log ``reader``) by
     :func:`pine.voyage.prepare.prepare_voyage` (test = its contiguous test pieces), else the simulation study's
-    :func:`pine.data.simulated.prepare_simulation` (test = the test run). The test stretches must carry a truth."""
+    :func:`pine.simulated.prepare_simulation` (test = the test run). The test stretches must carry a truth."""
     from pine.errors import ConfigError
 
     if "reader" in cfg.data:
@@ -202,8 +202,8 @@ def prepare(cfg) -> Prepared:
             data.train_lab,
         )
     else:
-        from pine.data.simulated import prepare_simulation
         from pine.model.fit import sample_time
+        from pine.simulated import prepare_simulation
 
         data = prepare_simulation(cfg)
         meta = data.meta["test"]

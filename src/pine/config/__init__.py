@@ -29,10 +29,11 @@ from pine.config.model import LossConfig, ModelConfig, PhysicsConfig, TrainerCon
 from pine.config.search import SearchConfig
 from pine.config.ship import ShipConfig
 from pine.config.simulator import MANEUVER_SCHEMAS, SensorsConfig, SimulatorConfig
-from pine.config.stages import STAGE_SCHEMAS
+from pine.config.stages import STAGE_SCHEMAS, STAGES, Stage, stage_named
 from pine.config.tracking import TrackingConfig
 from pine.config.voyage import SimulatedData, SyntheticConfig, VoyageConfig, VoyageLog
 from pine.errors import ConfigError
+from pine.paths import conf_dir as default_conf_dir
 
 T = TypeVar("T")
 
@@ -81,6 +82,16 @@ def typed(schema: type[T], node: Any = None) -> T:
     if node is not None:
         base = OmegaConf.merge(base, node)
     return OmegaConf.to_object(base)
+
+
+def plain(node: Any) -> dict:
+    """A config node (DictConfig, resolved; or a typed config: a dataclass instance) or any mapping as a plain
+    dict; None gives {}."""
+    if isinstance(node, DictConfig):
+        return OmegaConf.to_container(node, resolve=True)
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        return OmegaConf.to_container(OmegaConf.structured(node), resolve=True)
+    return dict(node or {})
 
 
 def _fields(node: DictConfig) -> set[str] | None:
@@ -214,9 +225,7 @@ def compose(
 
     if GlobalHydra.instance().is_initialized():
         return hydra_compose(config_name=config_name, overrides=list(overrides))
-    from pine.tracking import project_root
-
-    with initialize_config_dir(config_dir=str(conf_dir or project_root() / "conf"), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(conf_dir or default_conf_dir()), version_base="1.3"):
         return hydra_compose(config_name=config_name, overrides=list(overrides))
 
 
@@ -230,7 +239,9 @@ register()
 
 __all__ = [
     "GROUP_SCHEMAS",
+    "STAGES",
     "STAGE_SCHEMAS",
+    "Stage",
     "ConfigError",
     "EKFConfig",
     "FrameConfig",
@@ -249,7 +260,9 @@ __all__ = [
     "compose",
     "load_option",
     "one_line",
+    "plain",
     "problems",
     "register",
+    "stage_named",
     "typed",
 ]

@@ -69,8 +69,8 @@ class TrainerConfig:
     # Lightning step per validation interval); other networks and optimizers, or autograd: PineLightning
     engine: str = "auto"
     # packed engine: Python threads a pack's networks are spread over (each kernel stays single-threaded);
-    # 2 uses both cores of a 2-core machine for a pack of several networks
-    pack_threads: int = 1
+    # auto: the cores of this process shared among $PINE_WORKERS worker processes (pine.machine.pack_threads)
+    pack_threads: Any = "auto"
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
 
 

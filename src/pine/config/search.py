@@ -43,7 +43,7 @@ class SearchConfig:
         ]
     )
     # cfg -> data, once per process (pine.voyage.prepare.prepare_voyage for a voyage base config)
-    prepare: str = "pine.data.simulated.prepare_simulation"
+    prepare: str = "pine.simulated.prepare_simulation"
     # (cfg, data, name, callbacks, log_to_mlflow) -> FitResult
     train: str = "pine.model.train_model"
     # trials trained together as one computation (pine.model.packed): a number, or auto (grid: 25 cells;

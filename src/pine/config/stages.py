@@ -8,6 +8,8 @@ are typed by the option's own schema (``defaults: [<kind>_schema, _self_]`` in t
 
 from __future__ import annotations
 
+import importlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -122,7 +124,7 @@ class _Training(_ShipStage):
 
 @dataclass
 class _Study(_Training):
-    """Training on the simulation study's runs (pine.data.simulated.prepare_simulation): a training and a test
+    """Training on the simulation study's runs (pine.simulated.prepare_simulation): a training and a test
     maneuver simulated (or datasets), optionally smoothed, with EKF or RTS labels."""
 
     simulator: SimulatorConfig = MISSING
@@ -289,18 +291,131 @@ class IdentifyStage(_Filtered, _Training):
     figures: bool = True
 
 
+@dataclass(frozen=True)
+class Stage:
+    """One stage, its one record: the CLI ``name`` (and old ``aliases``), its ``config`` (conf/<config>.yaml, the
+    entry point pipelines/<config>.py and the run dir outputs/<config>/), the ``schema`` of that config, the
+    library's ``run`` as ``module:function`` and the one-line ``help``. The CLI, the entry points, the schema
+    registration and the MLflow experiment description all read :data:`STAGES`."""
+
+    name: str
+    config: str
+    schema: type
+    run: str
+    help: str
+    aliases: tuple[str, ...] = ()
+    tracking: str | None = None  # the name its MLflow runs carry (pine.tracking.stage_run), if not ``config``
+
+    @property
+    def tracking_name(self) -> str:
+        """The stage name of its MLflow runs: experiment ``pine-<tracking_name>`` unless tracking.experiment."""
+        return self.tracking or self.config
+
+    def load(self) -> Callable:
+        """The stage's ``run(cfg, out) -> metrics`` (imported only when the stage runs)."""
+        module, func = self.run.split(":")
+        return getattr(importlib.import_module(module), func)
+
+
+# `simulate` and `simulation` were easy to mix up: the one-maneuver stage is simulate-maneuver and the paper's
+# study simulation-study; the old names stay aliases for one release (pine --help says so).
+STAGES: tuple[Stage, ...] = (
+    Stage(
+        "simulate-maneuver",
+        "simulate",
+        SimulateStage,
+        "pine.stages.simulate:run",
+        "one MMG maneuver: dataset with exact forces, zigzag figures, Fig. 3",
+        aliases=("simulate",),
+    ),
+    Stage(
+        "ekf",
+        "ekf",
+        EKFStage,
+        "pine.stages.ekf:run",
+        "EKF (+ RTS smoother) force estimates, pseudo-labels X_ekf, Y_ekf, N_ekf",
+    ),
+    Stage(
+        "ekf-tune",
+        "ekf_tune",
+        EKFTuneStage,
+        "pine.stages.ekf_tune:run",
+        "Optuna tuning of the EKF noise (innovation likelihood)",
+        tracking="ekf-tune",
+    ),
+    Stage(
+        "simulation-study",
+        "simulation",
+        SimulationStage,
+        "pine.stages.simulation:run",
+        "paper sec. 3: simulate, EKF, train PINE(L_p) and PINE(L_p+L_d), Table 3",
+        aliases=("simulation",),
+    ),
+    Stage(
+        "search",
+        "search",
+        SearchStage,
+        "pine.search:run_search",
+        "Optuna architecture search (paper grid, voyage grid, TPE)",
+    ),
+    Stage(
+        "voyage",
+        "voyage",
+        VoyageStage,
+        "pine.stages.voyage:run_voyage",
+        "paper sec. 4: voyage log in, forces out",
+    ),
+    Stage(
+        "simulate-voyage",
+        "simulate_voyage",
+        SimulateVoyageStage,
+        "pine.stages.simulate_voyage:run",
+        "synthetic 66 h voyage log with true forces",
+    ),
+    Stage(
+        "export",
+        "export",
+        ExportStage,
+        "pine.stages.export:run",
+        "register a trained model in the MLflow registry, write ONNX",
+    ),
+    Stage(
+        "estimate",
+        "estimate",
+        EstimateStage,
+        "pine.stages.estimate:run",
+        "real-time force estimates from an NMEA stream",
+    ),
+    Stage(
+        "finetune",
+        "finetune",
+        FinetuneStage,
+        "pine.stages.finetune:run",
+        "fine-tune a registered model on another ship's data",
+    ),
+    Stage(
+        "lag-study",
+        "lag_study",
+        LagStudyStage,
+        "pine.stages.lag_study:run",
+        "real-time PINE vs the fixed-lag smoother at each lag: R^2, NRMSE, 95 % coverage",
+    ),
+    Stage(
+        "identify",
+        "identify",
+        IdentifyStage,
+        "pine.stages.identify:run",
+        "MMG coefficients from force labels (prior, bootstrap), validation maneuvers predicted",
+    ),
+)
+
 # config name (conf/<name>.yaml) -> schema, stored as <name>_schema
-STAGE_SCHEMAS = {
-    "simulate": SimulateStage,
-    "ekf": EKFStage,
-    "ekf_tune": EKFTuneStage,
-    "simulation": SimulationStage,
-    "search": SearchStage,
-    "voyage": VoyageStage,
-    "simulate_voyage": SimulateVoyageStage,
-    "export": ExportStage,
-    "estimate": EstimateStage,
-    "finetune": FinetuneStage,
-    "lag_study": LagStudyStage,
-    "identify": IdentifyStage,
-}
+STAGE_SCHEMAS = {s.config: s.schema for s in STAGES}
+
+
+def stage_named(name: str) -> Stage | None:
+    """The stage a CLI name, an alias or a config name refers to."""
+    for s in STAGES:
+        if name in (s.name, s.config, *s.aliases):
+            return s
+    return None

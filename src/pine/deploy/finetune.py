@@ -19,12 +19,11 @@ import numpy as np
 import pandas as pd
 import torch
 
-from pine.config import ConfigError, typed
+from pine.config import ConfigError, plain, typed
 from pine.config.model import LossConfig
 from pine.model import FitResult, PineModel
 from pine.model import fit as fitmod
 from pine.model.features import FeatureSpec
-from pine.runtime import plain
 
 log = logging.getLogger("pine.finetune")
 

@@ -26,6 +26,7 @@ from pine.config import typed
 from pine.config.deploy import FrameConfig, ModelSource
 from pine.config.voyage import HeadingRate
 from pine.deploy.pyfunc import ARTIFACT, load_deployed, signature_and_example
+from pine.errors import UserError
 
 log = logging.getLogger("pine.deploy")
 
@@ -33,7 +34,7 @@ ENTRY = Path(__file__).with_name("pyfunc_entry.py")
 MODEL_FILES = ("model.json", "weights.pt")
 
 
-class ExportError(ValueError):
+class ExportError(UserError):
     """The model to export cannot be found or read; the message says where it looked."""
 
 

@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from pine.config import typed
+from pine.config import plain, typed
 from pine.config.ekf import EKFConfig
-from pine.runtime import plain
+from pine.errors import UserError
 from pine.schema import FORCES, STATE_COLUMNS
 from pine.ship import ShipConfigError
 
@@ -34,7 +34,7 @@ UNITS = ("prime", "si")
 R_SOURCES = ("auto", "sensors", "data", "config")
 
 
-class EKFConfigError(ValueError):
+class EKFConfigError(UserError):
     """An ``ekf`` config entry is missing or impossible (the message names the entry)."""
 
 

@@ -26,7 +26,9 @@ import pandas as pd
 from pine.ekf import model
 from pine.ekf.filter import EKFDivergedError, run_ekf
 from pine.ekf.model import EKFConfigError
+from pine.paths import project_root
 from pine.schema import FORCES, STATE_COLUMNS
+from pine.tracking import resolve_tracking
 
 
 def default_params(order: int, tune_R: bool = False) -> list[str]:
@@ -245,8 +247,6 @@ def storage_url(tracking_cfg: Mapping | None, explicit: str | None = None) -> st
     ``<project_root>/mlruns/optuna.db``."""
     if explicit:
         return str(explicit)
-    from pine.tracking import project_root, resolve_tracking
-
     uri, _ = resolve_tracking(tracking_cfg)
     if uri.startswith("sqlite:///"):
         folder = Path(uri[len("sqlite:///") :]).parent

@@ -16,9 +16,9 @@ import pandas as pd
 
 from pine.data.dataset import chronological_split
 from pine.data.labels import with_labels
-from pine.data.simulated import SimulationData
 from pine.errors import InputError
 from pine.schema import FORCES, PINE, RTS
+from pine.simulated import SimulationData
 
 
 def with_pine_labels(cfg, ship, table: pd.DataFrame, meta: dict, source: str = "<run>"):

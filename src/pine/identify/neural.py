@@ -121,7 +121,7 @@ def fit_neural(
     table, ship: Ship, icfg: IdentifyConfig, lambda_d: float, lambda_p: float, source: str = "<run>"
 ) -> NeuralFit:
     """Train the structured model on one labelled run (the table :func:`pine.identify.identify` takes)."""
-    from pine.model.fit import fit_lightning
+    from pine.model.module import fit_lightning
 
     ncfg: NeuralIdentifyConfig = icfg.neural
     check_config(icfg)

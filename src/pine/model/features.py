@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from pine import physics
-from pine.errors import ConfigError
+from pine.errors import ConfigError, UserError
 from pine.schema import RUDDER, STATE_COLUMNS, TIME, VELOCITIES
 
 # model.inputs -> (feature names, the dataset columns they are computed from)
@@ -51,7 +51,7 @@ INPUTS = tuple(REPRESENTATIONS)
 OUTPUTS = ("prime", "standard")
 
 
-class FeatureError(ValueError):
+class FeatureError(UserError):
     """The table lacks a column the model's input representation needs."""
 
 

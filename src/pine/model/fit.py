@@ -6,7 +6,6 @@ import logging
 import math
 import sys
 import time
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -16,15 +15,15 @@ import pandas as pd
 import torch
 
 from pine import physics
-from pine.config import ConfigError, typed
+from pine.config import ConfigError, plain, typed
 from pine.config.model import LossConfig, ModelConfig, PhysicsConfig, TrainerConfig
+from pine.model import packed
 from pine.model.features import FeatureSpec, Normalization, force_scale, speed, stack_forces
-from pine.model.module import PineLightning, RepeatBatch
+from pine.model.module import PineLightning, fit_lightning
 from pine.model.pine_model import PineModel, network_for
 from pine.model.uncertainty import KINDS as UNCERTAINTY
 from pine.model.uncertainty import label_std
 from pine.model.window import EKF_CHANNEL, EKF_RATES, ekf_settings, filter_ship, is_window, window_spec
-from pine.runtime import plain
 from pine.schema import EKF_COLUMNS, FORCES, RAW, VELOCITIES
 
 log = logging.getLogger("pine.model")
@@ -458,8 +457,6 @@ def train_full_batch(
     A plain MLP with Adam trains as a pack of one (:mod:`pine.model.packed`: feature-major products, manual
     backpropagation, one Lightning step per validation interval); other networks or optimizers, and
     ``trainer.engine=autograd``, through :class:`PineLightning` (autograd, one Lightning step per epoch)."""
-    from pine.model import packed
-
     tc = typed(TrainerConfig, trainer_cfg)
     factory = _optimizer_factory(tc)
     adam = packed.adam_settings(factory)
@@ -491,50 +488,6 @@ def train_full_batch(
 
 def _progress_bar(tc: TrainerConfig) -> bool:
     return sys.stderr.isatty() if tc.progress_bar == "auto" else bool(tc.progress_bar)
-
-
-def fit_lightning(module, steps: int, progress_bar: bool, batch: tuple = ()) -> float:
-    """``Trainer.fit`` of ``module`` for ``steps`` steps, each on the whole ``batch`` (no checkpoints, no
-    logger, no Lightning validation loop: the module validates itself). Returns the wall time [s]."""
-    import lightning as L
-    from lightning.pytorch.callbacks import TQDMProgressBar
-
-    loader = torch.utils.data.DataLoader(RepeatBatch(batch), batch_size=None, collate_fn=lambda b: b)
-    _quiet_lightning()  # before the Trainer: it announces accelerators and tips when it is built
-    trainer = L.Trainer(
-        accelerator="cpu",
-        devices=1,
-        max_epochs=1,
-        max_steps=steps,
-        logger=False,
-        enable_checkpointing=False,
-        enable_progress_bar=progress_bar,
-        callbacks=[TQDMProgressBar(refresh_rate=max(1, steps // 100))] if progress_bar else None,
-        enable_model_summary=False,
-        num_sanity_val_steps=0,
-        limit_val_batches=0,
-        inference_mode=False,
-        deterministic=False,
-        log_every_n_steps=max(steps, 1),
-    )
-    t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.filterwarnings(
-            "ignore",
-            message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger|configure_optimizers).*",
-        )
-        trainer.fit(module, train_dataloaders=loader)
-    return time.perf_counter() - t0
-
-
-def _quiet_lightning():
-    for name in (
-        "lightning.pytorch.utilities.rank_zero",
-        "pytorch_lightning.utilities.rank_zero",
-        "lightning.pytorch.accelerators.cuda",
-        "lightning.fabric.utilities.seed",
-    ):
-        logging.getLogger(name).setLevel(logging.WARNING)
 
 
 def log_history(result: FitResult, run_id: str | None = None) -> None:

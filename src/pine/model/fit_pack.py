@@ -14,11 +14,11 @@ import logging
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from pine.config import typed
+from pine import machine
+from pine.config import plain, typed
 from pine.config.model import LossConfig, ModelConfig
 from pine.model import fit, packed
 from pine.model.fit import FitResult
-from pine.runtime import plain
 
 log = logging.getLogger("pine.model")
 
@@ -132,7 +132,7 @@ def _train_pack(cfgs: Sequence, data, callbacks: Sequence[Sequence[Callable]], t
         adam=adams.pop(),
         tile_rows=tile_rows,
         progress_bar=fit._progress_bar(tc),
-        threads=tc.pack_threads,
+        threads=machine.pack_threads(tc.pack_threads),
     )
     log.info("trained a pack of %d PINE networks, %d epochs, in %.1f s", len(members), tc.epochs, wall)
     for k, i in enumerate(where):

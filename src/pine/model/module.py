@@ -7,7 +7,10 @@ inside the module (no Lightning val loop, no checkpoint writes), and calls the u
 
 from __future__ import annotations
 
+import logging
 import math
+import time
+import warnings
 from collections.abc import Callable, Sequence
 
 import lightning as L
@@ -102,3 +105,47 @@ class RepeatBatch(torch.utils.data.IterableDataset):
     def __iter__(self):
         while True:
             yield self.batch
+
+
+def fit_lightning(module, steps: int, progress_bar: bool, batch: tuple = ()) -> float:
+    """``Trainer.fit`` of ``module`` for ``steps`` steps, each on the whole ``batch`` (no checkpoints, no
+    logger, no Lightning validation loop: the module validates itself). Returns the wall time [s]."""
+    import lightning as L
+    from lightning.pytorch.callbacks import TQDMProgressBar
+
+    loader = torch.utils.data.DataLoader(RepeatBatch(batch), batch_size=None, collate_fn=lambda b: b)
+    _quiet_lightning()  # before the Trainer: it announces accelerators and tips when it is built
+    trainer = L.Trainer(
+        accelerator="cpu",
+        devices=1,
+        max_epochs=1,
+        max_steps=steps,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=progress_bar,
+        callbacks=[TQDMProgressBar(refresh_rate=max(1, steps // 100))] if progress_bar else None,
+        enable_model_summary=False,
+        num_sanity_val_steps=0,
+        limit_val_batches=0,
+        inference_mode=False,
+        deterministic=False,
+        log_every_n_steps=max(steps, 1),
+    )
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore",
+            message=".*(num_workers|does not have many workers|IterableDataset|max_epochs|GPU available|TPU available|LitLogger|litlogger|configure_optimizers).*",
+        )
+        trainer.fit(module, train_dataloaders=loader)
+    return time.perf_counter() - t0
+
+
+def _quiet_lightning():
+    for name in (
+        "lightning.pytorch.utilities.rank_zero",
+        "pytorch_lightning.utilities.rank_zero",
+        "lightning.pytorch.accelerators.cuda",
+        "lightning.fabric.utilities.seed",
+    ):
+        logging.getLogger(name).setLevel(logging.WARNING)

@@ -42,6 +42,8 @@ import lightning as L
 import torch
 from torch import nn
 
+from pine.model.module import fit_lightning, validation_metrics
+
 ACTIVATIONS = ("linear", "tanh", "relu", "sigmoid")
 _MODULE_ACT = {nn.Identity: "linear", nn.Tanh: "tanh", nn.ReLU: "relu", nn.Sigmoid: "sigmoid"}
 # Hidden units per tile: 16 measured fastest of {1, 8, 16, 32} on the paper grid (benchmarks/bench_sweep.py)
@@ -638,8 +640,6 @@ class PackedLightning(L.LightningModule):
             self.trainer.should_stop = True
 
     def _validate(self, epoch: int) -> None:
-        from pine.model.module import validation_metrics
-
         z = self.pack.predict(self.val_data["x"])
         leave = []
         for pos, i in enumerate(self.active):
@@ -692,8 +692,6 @@ def train_packed(
     :class:`PackedLightning`) on ``threads`` Python threads. The trained parameters are written back into
     ``nets`` (left in eval mode).
     Returns (one :class:`MemberRun` per member, wall time [s])."""
-    from pine.model.fit import fit_lightning
-
     n_in = int(batch[0].shape[1])
     module = PackedLightning(
         PackedMLP(members, n_in, adam, tile_rows=tile_rows),

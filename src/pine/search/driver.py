@@ -9,6 +9,7 @@ name resumes a study; several processes on one PostgreSQL study share the cells.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -18,14 +19,16 @@ from omegaconf import DictConfig
 from optuna.trial import TrialState
 
 from pine.config.search import SearchConfig
+from pine.machine import setup_threads
 from pine.progress import Progress
-from pine.runtime import log, setup_threads
 from pine.search.objective import Objective, compose_trial, load_callable, parent_run
 from pine.search.packs import pack_size, run_pack
 from pine.search.report import summarize
 from pine.search.space import Param, n_cells, parse_space
 from pine.search.storage import resolve_storage_url
 from pine.search.study import grid_todo, open_study, queue_missing_cells, safe_url
+
+log = logging.getLogger("pine")
 
 
 def optimize(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import logging
 import math
 import time
 import warnings
@@ -23,10 +24,11 @@ from optuna.trial import TrialState
 
 from pine import tracking
 from pine.errors import ConfigError
-from pine.runtime import log
 from pine.search import results as R
 from pine.search.space import Param, overrides_for
 from pine.search.study import cell, known_cell, safe_url, sqlite_lock
+
+log = logging.getLogger("pine")
 
 STUDY_TAG = "pine.optuna_study"
 
@@ -66,7 +68,7 @@ def load_callable(path: str | Callable) -> Callable:
     if not callable(fn):
         raise ConfigError(
             f"search.prepare/search.train: {module} has no function {name!r}; the search prepares the data with "
-            f"prepare(cfg) -> data (pine.data.simulated.prepare_simulation, pine.voyage.prepare.prepare_voyage) and "
+            f"prepare(cfg) -> data (pine.simulated.prepare_simulation, pine.voyage.prepare.prepare_voyage) and "
             f"trains with train(cfg, data, name, callbacks, log_to_mlflow) (pine.model.train_model)"
         )
     return fn

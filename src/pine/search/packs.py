@@ -13,6 +13,7 @@ exactly as with ``search.pack_size=1``.
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import warnings
 
@@ -21,9 +22,10 @@ from optuna.trial import TrialState
 
 from pine.config import ConfigError
 from pine.model.fit import log_history
-from pine.runtime import log
 from pine.search.objective import Objective, TrialRun
 from pine.search.space import Param, n_cells
+
+log = logging.getLogger("pine")
 
 AUTO_GRID = 25  # cells per pack of a grid: a quarter of the paper grid (so four workers can share it)
 

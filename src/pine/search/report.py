@@ -5,6 +5,7 @@ Table-2/4-shaped printout, Optuna's figures, the best cell as an experiment file
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -14,10 +15,11 @@ from omegaconf import DictConfig, OmegaConf
 from optuna.trial import TrialState
 
 from pine import tracking
-from pine.runtime import log
 from pine.search import results as R
 from pine.search.objective import compose_trial
 from pine.search.space import Param
+
+log = logging.getLogger("pine")
 
 
 def summarize(

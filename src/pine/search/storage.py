@@ -13,12 +13,12 @@ from pathlib import Path
 
 import optuna
 
-from pine import tracking
+from pine.paths import project_root
 
 
 def default_storage_url() -> str:
     """``sqlite:///<project>/mlruns/optuna.db`` (next to MLflow's store)."""
-    return f"sqlite:///{tracking.project_root() / 'mlruns' / 'optuna.db'}"
+    return f"sqlite:///{project_root() / 'mlruns' / 'optuna.db'}"
 
 
 def resolve_storage_url(url: str | None) -> str:

@@ -13,6 +13,7 @@ import contextlib
 import hashlib
 import itertools
 import json
+import logging
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -23,10 +24,11 @@ from omegaconf import DictConfig, OmegaConf
 from optuna.trial import TrialState
 
 from pine.errors import ConfigError
-from pine.runtime import log
 from pine.search import results as R
 from pine.search.space import Param, grid_space
 from pine.search.storage import make_storage, resolve_storage_url
+
+log = logging.getLogger("pine")
 
 
 def fingerprint(scfg: DictConfig) -> str:

@@ -11,10 +11,11 @@ from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
+from pine.errors import UserError
 from pine.schema import KNOT
 
 
-class ShipConfigError(ValueError):
+class ShipConfigError(UserError):
     """A ship config is missing a value the stage needs, or has an impossible one."""
 
 

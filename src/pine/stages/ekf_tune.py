@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from omegaconf import DictConfig
 
 from pine import tracking
 from pine.data import chronological_split
-from pine.data.simulated import load_dataset, truth_of
 from pine.ekf import model, run_ekf
 from pine.ekf import tune as ekf_tune
 from pine.metrics import force_metrics
-from pine.runtime import log
+from pine.simulated import load_dataset, truth_of
+
+log = logging.getLogger("pine")
 
 
 def run(cfg: DictConfig, out: Path) -> dict:

@@ -16,8 +16,8 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from pine import tracking
+from pine.config import plain
 from pine.deploy.registry import load_model
-from pine.runtime import plain
 
 log = logging.getLogger("pine.estimate")
 

@@ -2,7 +2,7 @@
 
 Data: the target ship's runs as in ``pine simulation`` (``data.train``/``data.test`` contract datasets, or
 simulated ``train_maneuver``/``test_maneuver`` of ``ship``), EKF-labelled and split 75/25
-chronologically by the same library code (:func:`pine.data.simulated.prepare_simulation`); or a voyage data
+chronologically by the same library code (:func:`pine.simulated.prepare_simulation`); or a voyage data
 config (``data=synthetic_voyage``, ``data=nbp1406_nmea``, ...: the one voyage data preparation of ``pine voyage``,
 :func:`pine.voyage.prepare.prepare_voyage`, smoothing and RTS labels included, so both train on the same tables).
 
@@ -67,13 +67,13 @@ def target_data(cfg: DictConfig):
     """(ship, train, val, test) of the target ship, prepared by the library as the stage that owns the data does:
     a voyage data config (it names a log ``reader``) as ``pine voyage`` (:func:`pine.voyage.prepare.prepare_voyage`,
     ``test`` = the contiguous test pieces), else as ``pine simulation``
-    (:func:`pine.data.simulated.prepare_simulation`)."""
+    (:func:`pine.simulated.prepare_simulation`)."""
     if "reader" in cfg.data:  # a voyage log config (VoyageLog), not data=simulated (SimulatedData)
         from pine.voyage.prepare import prepare_voyage
 
         data = prepare_voyage(cfg)
         return data.ship, data.train, data.val, data.test_pieces
-    from pine.data.simulated import prepare_simulation
+    from pine.simulated import prepare_simulation
 
     data = prepare_simulation(cfg)
     return data.ship, data.train, data.val, data.test

@@ -11,6 +11,7 @@ model: ``pine simulate simulator.hydrodynamics=<run dir>/neural_model``), its pr
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import time
 from pathlib import Path
@@ -20,17 +21,19 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from pine import plots, tracking
+from pine.config import plain
 from pine.config.identify import IdentifyConfig
 from pine.data.dataset import forces_of, read_dataset
-from pine.data.simulated import data_path, read_or_simulate, truth_of
 from pine.errors import ConfigError
 from pine.identify import LABELS, Identified, check_controls, identify
 from pine.identify.predict import compare, initial_state, predict_history
 from pine.metrics import force_metrics
-from pine.runtime import log, plain
 from pine.schema import EKF, FORCES, PROPELLER, RTS, RUDDER, STATE_COLUMNS, TIME, TRUE, VELOCITIES
 from pine.ship import MMGCoefficients
+from pine.simulated import data_path, read_or_simulate, truth_of
 from pine.simulator.mmg import MMGModel
+
+log = logging.getLogger("pine")
 
 _MMG_FIELDS = {f.name for f in dataclasses.fields(MMGCoefficients)}
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from hydra.utils import instantiate
@@ -9,8 +10,9 @@ from omegaconf import DictConfig
 
 from pine import plots, tracking
 from pine.data import write_dataset
-from pine.runtime import log
 from pine.simulator import simulate_dataset
+
+log = logging.getLogger("pine")
 
 
 def run(cfg: DictConfig, out: Path) -> dict:

@@ -16,8 +16,8 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from pine import tracking
+from pine.paths import resolve_path
 from pine.schema import FORCES
-from pine.voyage.readers import resolve_path
 from pine.voyage.scenario import synthetic_voyage, write_synthetic
 
 log = logging.getLogger("pine.voyage")

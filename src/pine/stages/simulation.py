@@ -5,7 +5,7 @@ PINE(L_p+L_d) on the 10/10 run (chronological 75/25), evaluate EKF and both PINE
 (:func:`compare_config`), run by :func:`study` in a worker process beside the command's own study, a nested MLflow
 run, and a column or table of the printout, which also quotes the paper's own Table 3 (:data:`PAPER_TABLE3`).
 
-The reusable halves live in the library: :func:`pine.data.simulated.prepare_simulation` (simulate or read,
+The reusable halves live in the library: :func:`pine.simulated.prepare_simulation` (simulate or read,
 EKF, smoothing, labels, split; also used by ``pine finetune`` and ``pine search``, which prepares once and
 trains many times) and :func:`pine.model.train_model`; ``run(cfg, out)`` is the whole stage.
 """
@@ -23,12 +23,13 @@ import pandas as pd
 from omegaconf import DictConfig, open_dict
 
 from pine import plots, tracking
+from pine.config import plain
 from pine.data import forces_of, has_forces, write_dataset
-from pine.data.simulated import SimulationData, prepare_simulation, truth_of
+from pine.machine import setup_threads
 from pine.metrics import force_metrics
 from pine.model import FitResult, PineModel, train_model
-from pine.runtime import plain
 from pine.schema import EKF, FORCES, RTS, STD
+from pine.simulated import SimulationData, prepare_simulation, truth_of
 
 log = logging.getLogger("pine.simulation")
 
@@ -247,8 +248,6 @@ def study(
 def _study_in_worker(cfg: DictConfig, out: Path, parent_id: str, name: str, methods) -> StudyResult:
     """A compare case in its own process: tracking set up as the stage's, one thread, then :func:`study`."""
     import mlflow
-
-    from pine.runtime import setup_threads
 
     setup_threads()
     mlflow.set_tracking_uri(tracking.resolve_tracking(cfg.tracking)[0])

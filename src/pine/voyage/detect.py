@@ -24,6 +24,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pine.errors import VoyageInputError
+
 SNIFF_LINES = 400
 
 # log column -> recognised header names (normalised: lower case, letters and digits only)
@@ -161,7 +163,6 @@ def n2k_format(line: str) -> str | None:
 def detect_reader(path: str | Path, mmsi: int | None = None) -> Detection:
     """The reader for ``path`` (module docstring); :class:`pine.voyage.readers.VoyageInputError` when none fits."""
     from pine.voyage.nmea import BadSentence, split_line
-    from pine.voyage.readers import VoyageInputError
 
     path = Path(path)
     source = str(path)

@@ -26,7 +26,7 @@ import pandas as pd
 
 from pine.config import typed
 from pine.config.voyage import HeadingRate, VoyageConfig
-from pine.errors import ConfigError
+from pine.errors import ConfigError, VoyageInputError
 from pine.schema import DEG, DEG_PER_MIN, KNOT, PROPELLER, RPS_PER_RPM, RUDDER, STW
 from pine.voyage import segments as seg
 
@@ -247,8 +247,6 @@ def log_to_states(
         when the log has them, ``stw`` [m/s], ``delta`` [rad] (rudder) and ``n`` [rps] (propeller).
         ``attrs`` holds ``crs``, ``dt`` (the sample time used), ``epoch`` (UTC of t = 0), ``r_source`` and ``report`` (counts, notes).
     """
-    from pine.voyage.readers import VoyageInputError
-
     counts: dict[str, float] = {}
     notes: list[str] = []
     if len(log_df) == 0:

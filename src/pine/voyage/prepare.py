@@ -39,10 +39,12 @@ from pine.config.voyage import VoyageConfig, VoyageLog
 from pine.data import chronological_split, has_forces
 from pine.data.labels import with_labels
 from pine.ekf.smoothing import smooth_states, with_rts_states
+from pine.errors import VoyageInputError
+from pine.paths import resolve_path
 from pine.schema import FORCES, KNOT, RTS, TIMED_STATE_COLUMNS
 from pine.voyage import segments as seg
 from pine.voyage.frames import log_to_states
-from pine.voyage.readers import VoyageInputError, read_log, resolve_path
+from pine.voyage.readers import read_log
 
 log = logging.getLogger("pine.voyage")
 

@@ -53,7 +53,8 @@ import pandas as pd
 
 from pine.config import typed
 from pine.config.voyage import VoyageLog
-from pine.errors import InputError
+from pine.errors import VoyageInputError
+from pine.paths import resolve_path
 from pine.schema import (
     DEG,
     DEG_PER_MIN,
@@ -92,10 +93,6 @@ DMA_COLUMNS = {
 DMA_TIME_FORMAT = "%d/%m/%Y %H:%M:%S"
 NMEA_OPTIONS = ("max_age_s", "time_source", "require_checksum", "max_sog_kn", "max_rot_deg_min", "sources")
 READERS = ("auto", "table", "dma_ais", "nmea", "ais_nmea", "n2k")
-
-
-class VoyageInputError(InputError):
-    """A voyage input cannot be used. The message names the file and the cause (and the row/column if known)."""
 
 
 @dataclass
@@ -750,14 +747,6 @@ def read_ais_nmea(path: str | Path, mmsi: int | None = None, **options) -> tuple
 
 
 # --- dispatch ----------------------------------------------------------------------------------------
-def resolve_path(path: str | Path) -> Path:
-    """A data path: absolute, or relative to the project root (``../shared/...`` reaches the shared folder)."""
-    from pine.tracking import project_root
-
-    p = Path(str(path)).expanduser()
-    return p if p.is_absolute() else (project_root() / p).resolve()
-
-
 def read_log(data_cfg: VoyageLog | Mapping[str, Any]) -> tuple[pd.DataFrame, ReadReport]:
     """Read the voyage log a data config describes: the ``data`` node or a mapping with ``reader``, ``path`` and
     the reader's options (the keys it lacks take the schema's defaults, pine.config.voyage.VoyageLog).

@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pine.errors import VoyageInputError
+
 log = logging.getLogger("pine.voyage")
 
 
@@ -104,7 +106,6 @@ def split_train_test(
     """
     from pine.config import typed
     from pine.config.voyage import VoyageConfig
-    from pine.voyage.readers import VoyageInputError
 
     vc = typed(VoyageConfig, voyage_cfg)
     train_rng, test_rng = vc.train, vc.test

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pine.errors import VoyageInputError
 from pine.schema import KNOT
 
 G = 9.81  # [m/s^2]
@@ -144,8 +145,6 @@ def ship_from_log(info: VesselInfo | None, sog_kn: np.ndarray, min_speed_kn: flo
     L, B, d = info.length, info.beam, info.draught
     if L is None:
         if u_kn is None:
-            from pine.voyage.readers import VoyageInputError
-
             raise VoyageInputError(
                 "<log>",
                 "no ship config, no AIS static data and no fix underway to guess the ship from: give ship=...",
