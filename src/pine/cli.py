@@ -13,6 +13,7 @@ import importlib
 import sys
 from pathlib import Path
 
+import pine.config as config
 from pine.config.stages import STAGES, Stage, stage_named
 from pine.paths import conf_dir
 
@@ -86,8 +87,6 @@ def check_config(stage: Stage, args: list[str]) -> str | None:
     from hydra import compose, initialize_config_dir
     from hydra._internal.utils import get_args_parser  # Hydra's own command line, as hydra.main parses it
     from hydra.core.global_hydra import GlobalHydra
-
-    import pine.config as config
 
     try:
         parsed = get_args_parser().parse_args(args)

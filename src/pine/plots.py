@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from pine.schema import FORCES
+from pine.tradeoff import lag_key
 
 FORCE_LABELS = {"X": "X [kN]", "Y": "Y [kN]", "N": "N [MN m]"}
 FORCE_SCALE = {"X": 1e-3, "Y": 1e-3, "N": 1e-6}
@@ -215,8 +216,6 @@ def bands_figure(
 def tradeoff_figure(metrics: Mapping[str, float], lags_s: Sequence[float], title: str = "") -> plt.Figure:
     """R^2 and NRMSE per force against the lag: forward EKF / fixed-lag smoother and PINE, the batch RTS
     smoother as a line (metric names of :mod:`pine.tradeoff`)."""
-    from pine.tradeoff import lag_key
-
     fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
     lags = [float(v) for v in lags_s]
     x = [max(v, 0.3) for v in lags]  # log axis: lag 0 drawn at 0.3 s

@@ -23,8 +23,13 @@ from omegaconf import DictConfig
 
 from pine.data.dataset import chronological_split, forces_of, has_forces, read_dataset
 from pine.data.labels import with_labels
+from pine.ekf import run_ekf
+from pine.ekf.smoothing import sample_interval, smooth_states, with_rts_states
+from pine.ekf.tune import auto_tune
 from pine.metrics import force_metrics
+from pine.model import physics_forces
 from pine.schema import EKF, FORCES, RTS
+from pine.simulator import simulate_dataset
 
 log = logging.getLogger("pine.simulation")
 
@@ -72,7 +77,6 @@ def read_or_simulate(cfg: DictConfig, ship, path, maneuver_cfg) -> tuple[pd.Data
                 ship.mass_properties(),
             )
         return table, meta, Path(str(path)).stem
-    from pine.simulator import simulate_dataset
 
     maneuver, sensors = instantiate(maneuver_cfg), instantiate(cfg.sensors)
     table, meta, _, _ = simulate_dataset(ship, maneuver, sensors, cfg.simulator)
@@ -105,8 +109,6 @@ def load_run(cfg: DictConfig, ship, which: str) -> tuple[pd.DataFrame, dict, flo
 def label_with_ekf(ekf_cfg, ship, table: pd.DataFrame, meta: dict):
     """Run the EKF (pine.ekf.run_ekf) with the ``ekf`` config ``ekf_cfg`` and return (labelled table with X_ekf,
     Y_ekf, N_ekf, EKF result)."""
-    from pine.ekf import run_ekf
-
     res = run_ekf(table, ship, ekf_cfg, sensor_sigmas=meta.get("sensor_sigmas"))
     return res.label(table), res
 
@@ -120,8 +122,6 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
     pseudo-labels X_ekf... are the RTS-smoothed forces (``ekf/*`` metrics stay the forward filter).
     ``ekf.tune.mode=auto``: the noise is tuned on the training run's innovations (no truth) and both runs are
     filtered with the result (``ekf/tune/*`` metrics)."""
-    from pine.ekf.tune import auto_tune
-
     ship = instantiate(cfg.ship)
     metrics: dict[str, float] = {}
     tables, metas, ekf_res = {}, {}, {}
@@ -141,15 +141,11 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
             if has_forces(labelled, RTS):
                 metrics.update(force_metrics(truth, forces_of(labelled, RTS), f"rts/{which}"))
         if cfg.smooth:  # the EKF saw the measured states; PINE's inputs and L_p targets are smoothed
-            from pine.ekf.smoothing import sample_interval, smooth_states, with_rts_states
-
             dt = sample_interval(labelled)
             labelled = smooth_states(with_rts_states(labelled, res), cfg.smooth, dt, key="smooth")
         if (
             truth is not None
         ):  # reference: eq. 1-3 by finite differences of this run's own states (what L_p fits)
-            from pine.model import physics_forces
-
             F = physics_forces(labelled, ship, cfg.physics)
             metrics.update(
                 force_metrics(truth, {f: F[:, i] for i, f in enumerate(FORCES)}, f"physics/{which}")

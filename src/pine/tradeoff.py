@@ -20,10 +20,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pine.ekf import run_ekf
+from pine.ekf.fixed_lag import fixed_lag_smooth
+from pine.ekf.model import settings
+from pine.errors import ConfigError
 from pine.metrics import nrmse, r2_score
+from pine.model.fit import sample_time
 from pine.model.uncertainty import VarianceHead, coverage
 from pine.model.window import lag_samples, measured
 from pine.schema import FORCES, STATE_COLUMNS, STD, TIMED_STATE_COLUMNS
+from pine.simulated import prepare_simulation
+from pine.voyage.prepare import prepare_voyage
 
 Estimate = dict  # force name -> (n,) array, and force name + "_std" -> (n,) array
 
@@ -42,10 +49,6 @@ def classical_estimates(
 ) -> dict:
     """{"ekf": forward filter, "rts": batch RTS smoother, "fixed_lag": {lag_s: fixed-lag smoother}} of one
     contiguous ``piece`` (its measured states: ``u_raw`` ... where the table was smoothed), each an Estimate."""
-    from pine.ekf import run_ekf
-    from pine.ekf.fixed_lag import fixed_lag_smooth
-    from pine.ekf.model import settings
-
     z = pd.DataFrame({c: measured(piece, c) for c in TIMED_STATE_COLUMNS})
     cfg = {**settings(ekf_cfg), "smoother": "rts"}
     res = run_ekf(z, ship, cfg, sensor_sigmas=sensor_sigmas, keep_filtered=True, source="test piece")
@@ -187,11 +190,7 @@ def prepare(cfg) -> Prepared:
     """The data of ``cfg`` as its owning stage prepares it: a voyage data config (it names a log ``reader``) by
     :func:`pine.voyage.prepare.prepare_voyage` (test = its contiguous test pieces), else the simulation study's
     :func:`pine.simulated.prepare_simulation` (test = the test run). The test stretches must carry a truth."""
-    from pine.errors import ConfigError
-
     if "reader" in cfg.data:
-        from pine.voyage.prepare import prepare_voyage
-
         data = prepare_voyage(cfg)
         prepared = Prepared(
             data,
@@ -202,9 +201,6 @@ def prepare(cfg) -> Prepared:
             data.train_lab,
         )
     else:
-        from pine.model.fit import sample_time
-        from pine.simulated import prepare_simulation
-
         data = prepare_simulation(cfg)
         meta = data.meta["test"]
         name = f"{meta.get('source', 'test run')}, {meta.get('sensors', '')} sensors, {data.ship.name}"

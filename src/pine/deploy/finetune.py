@@ -23,7 +23,7 @@ from pine.config import ConfigError, plain, typed
 from pine.config.model import LossConfig
 from pine.model import FitResult, PineModel
 from pine.model import fit as fitmod
-from pine.model.features import FeatureSpec
+from pine.model.features import FeatureSpec, Normalization
 
 log = logging.getLogger("pine.finetune")
 
@@ -70,8 +70,6 @@ def finetune_pine(
     far = inputs_out_of_range(base, tr.features)
     refit = inputs == "refit" or (inputs == "auto" and bool(far))
     if refit:
-        from pine.model.features import Normalization
-
         fitted = Normalization.fit(tr.features, np.zeros((len(tr.features), 3)), norm.outputs, norm.U_floor)
         norm.in_mean, norm.in_std = fitted.in_mean, fitted.in_std
         log.info(

@@ -24,12 +24,12 @@ import numpy as np
 import pandas as pd
 
 from pine.errors import ConfigError
+from pine.physics import time_derivative
 from pine.schema import KNOT, LOG_COLUMNS, LOG_REQUIRED
+from pine.voyage import frames
 
 
 def _frames():
-    from pine.voyage import frames
-
     return frames
 
 
@@ -137,8 +137,6 @@ def states_from_log(log: pd.DataFrame, spec: FrameSpec, source: str = "<request>
         if len(t) > 1 and np.all(np.diff(t) > 0):
             dt = float(np.median(np.diff(t)))
             if spec.rate_window > 2 and len(t) >= spec.rate_window and np.allclose(np.diff(t), dt, rtol=1e-3):
-                from pine.physics import time_derivative  # the voyage stage's Savitzky-Golay heading rate
-
                 window = spec.rate_window if spec.rate_window % 2 else spec.rate_window + 1
                 r_hdg = time_derivative(psi, dt, "savgol", window, spec.rate_order)
             else:

@@ -33,6 +33,9 @@ try:
 except ImportError:  # pragma: no cover - the package works without MLflow for the stream
     PythonModel = object
 
+from pine.deploy.frame import FrameSpec, states_from_log
+from pine.deploy.validate import InvalidInput, check_request
+from pine.model import PineModel
 from pine.schema import FORCES, LOG_COLUMNS, STATE_COLUMNS, STD, TIME
 
 ARTIFACT = "pine_model"
@@ -41,8 +44,6 @@ ROW = "row"  # output column: the 0-based position of the input row an estimate 
 
 def load_deployed(directory: str | Path):
     """(PineModel, deploy dict) from an exported ``pine_model`` directory."""
-    from pine.model import PineModel
-
     directory = Path(directory)
     model = PineModel.load(directory)
     deploy_path = directory / "deploy.json"
@@ -84,9 +85,6 @@ def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refu
     then the model call. Output ``row`` (the input row's 0-based position), ``X, Y`` [N], ``N`` [N m]: one
     row per estimate, finite; ``attrs["dropped"]``: the rows without an estimate per rule (they add up to the
     input rows with the estimates), ``attrs["repaired"]``: the repairs per rule."""
-    from pine.deploy.frame import FrameSpec, states_from_log
-    from pine.deploy.validate import InvalidInput, check_request
-
     checked = check_request(df, model, on_invalid)
     if checked.schema == "voyage":
         states = states_from_log(checked.table, FrameSpec.from_dict(deploy.get("frame")), "request")
@@ -136,8 +134,6 @@ class PinePyfunc(PythonModel):
         self.model, self.deploy = load_deployed(context.artifacts[ARTIFACT])
 
     def predict(self, context, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
-        from pine.deploy.validate import InvalidInput
-
         on_invalid = (params or {}).get("on_invalid") or "refuse"
         try:
             return predict_frame(self.model, self.deploy, model_input, str(on_invalid))

@@ -22,11 +22,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pine import tracking
 from pine.config import typed
 from pine.config.deploy import FrameConfig, ModelSource
 from pine.config.voyage import HeadingRate
+from pine.deploy.frame import FrameSpec
 from pine.deploy.pyfunc import ARTIFACT, load_deployed, signature_and_example
 from pine.errors import UserError
+from pine.tracking import canonical, flatten
 
 log = logging.getLogger("pine.deploy")
 
@@ -160,8 +163,6 @@ def _hydra_config(model_dir: Path) -> dict:
     """The flattened ``.hydra/config.yaml`` of the run dir above a saved model (``<run>/models/<name>``), or {}."""
     from omegaconf import OmegaConf
 
-    from pine.tracking import flatten
-
     for parent in list(Path(model_dir).resolve().parents)[:3]:
         hydra_cfg = parent / ".hydra" / "config.yaml"
         if hydra_cfg.exists():
@@ -177,8 +178,6 @@ def _config_artifact(run_id: str) -> dict:
     runs are compared by), or {} for a run logged before it existed."""
     import mlflow
     from omegaconf import OmegaConf
-
-    from pine.tracking import canonical, flatten
 
     try:
         text = mlflow.artifacts.load_text(f"runs:/{run_id}/config.yaml")
@@ -221,8 +220,6 @@ def frame_for(model, frame_cfg: Mapping | FrameConfig | None, params: Mapping | 
     reference heading = the training mean of psi (streams unwrap onto the training branch). ``frame_cfg``: the
     ``frame`` node or a mapping (pine.config.deploy.FrameConfig; None values come from the training run
     ``params``, its flattened MLflow params)."""
-    from pine.deploy.frame import FrameSpec
-
     fc = typed(FrameConfig, frame_cfg)
     names = model.feature_names
     mean = np.asarray(model.norm.in_mean, dtype=float)
@@ -407,8 +404,6 @@ def load_model(spec: str, cfg_tracking=None):
     """(PineModel, deploy dict, onnx path or None) from a models:/ URI, runs:/ URI or a model directory (a plain
     saved model gets the export's frame and dt from its run dir config): the model of ``pine estimate`` and the
     base model of ``pine finetune``."""
-    from pine import tracking
-
     path = Path(str(spec)).expanduser()
     if path.is_dir():
         hits = [path / "model.json"] if (path / "model.json").exists() else sorted(path.rglob("model.json"))

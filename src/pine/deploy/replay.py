@@ -20,6 +20,10 @@ import socket
 import sys
 from pathlib import Path
 
+from pine.deploy.sources import file_lines
+from pine.voyage.nmea import log_to_multiplexed, log_to_nmea
+from pine.voyage.readers import read_log
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
@@ -51,8 +55,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.nmea:
         import pandas as pd
 
-        from pine.voyage.nmea import log_to_multiplexed, log_to_nmea
-
         log, _ = _read(src)
         if args.hours:
             log = log[log["time"] < log["time"].iloc[0] + pd.Timedelta(hours=args.hours)]
@@ -72,8 +74,6 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {args.nmea}: {len(log)} fixes, {len(lines)} lines", file=sys.stderr)
         return 0
     if args.udp:
-        from pine.deploy.sources import file_lines
-
         host, port = args.udp.rsplit(":", 1)
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         n = 0
@@ -89,8 +89,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def _read(path: Path):
     """(voyage log, read report) of any log ``pine voyage`` reads, its format detected."""
-    from pine.voyage.readers import read_log
-
     return read_log({"path": str(path.resolve()), "reader": "auto"})
 
 

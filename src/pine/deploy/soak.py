@@ -22,13 +22,16 @@ import numpy as np
 import pandas as pd
 
 from pine.deploy.serve import HOST
+from pine.deploy.sources import udp_lines
+from pine.deploy.streaming import ModelCheck, StreamingEstimator
+from pine.deploy.writers import EstimateWriter
+from pine.voyage.frames import unproject
+from pine.voyage.nmea import NmeaAssembler, log_to_nmea
 
 
 def synthetic_log(n: int, dt: float = 1.0, start: str = "2025-05-17T22:30:00Z") -> pd.DataFrame:
     """A voyage log of ``n`` fixes every ``dt`` s near Incheon, turning gently both ways (sog 14.6 kn): time,
     lat, lon, sog [kn], cog, hdg [deg], rot [deg/min]."""
-    from pine.voyage.frames import unproject
-
     t = np.arange(float(n)) * dt
     r = np.radians(0.3) * np.sin(2 * np.pi * t / 300.0)
     psi = np.radians(30.0) + np.cumsum(r) * dt
@@ -83,11 +86,6 @@ def run_soak(
     Returns the figures: log_hours, wall_s, lines_sent, lines (read), accounted (blank + used + ignored + bad),
     fixes, estimates, the stream's counts, latency_ms_{median,p99,max}, rss_mb_{start,end},
     growth_mb_per_log_hour, and ``samples`` (log hours, RSS MB) pairs."""
-    from pine.deploy.sources import udp_lines
-    from pine.deploy.streaming import ModelCheck, StreamingEstimator
-    from pine.deploy.writers import EstimateWriter
-    from pine.voyage.nmea import NmeaAssembler, log_to_nmea
-
     work = Path(workdir or tempfile.mkdtemp(prefix="pine-soak-"))
     work.mkdir(parents=True, exist_ok=True)
     n = int(seconds * speed / dt) + 1

@@ -45,6 +45,7 @@ import pandas as pd
 
 from pine.errors import InputError
 from pine.schema import LOG_COLUMNS, LOG_REQUIRED, TIME
+from pine.voyage.readers import AIS_SENTINELS
 
 ON_INVALID = ("refuse", "skip")
 RULES = (
@@ -148,8 +149,6 @@ def _show(value, limit: int = 60) -> str:
 
 
 def _sentinels() -> dict:
-    from pine.voyage.readers import AIS_SENTINELS  # the voyage readers' table: one home for the codes
-
     return AIS_SENTINELS
 
 

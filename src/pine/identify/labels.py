@@ -16,7 +16,9 @@ import pandas as pd
 
 from pine.data.dataset import chronological_split
 from pine.data.labels import with_labels
+from pine.ekf.smoothing import sample_interval, smooth_states
 from pine.errors import InputError
+from pine.model import train_model
 from pine.schema import FORCES, PINE, RTS
 from pine.simulated import SimulationData
 
@@ -28,15 +30,11 @@ def with_pine_labels(cfg, ship, table: pd.DataFrame, meta: dict, source: str = "
     ``table``: the run with the RTS labels X_rts ... (ekf.smoother=rts) and u_rts, v_rts, r_rts; ``cfg``: a
     stage config with the ``model``, ``loss``, ``trainer``, ``physics``, ``seed``, ``ekf``, ``smooth`` and
     ``pine_train_fraction`` nodes; ``meta``: the run's metadata (its ``sensor_sigmas`` for a window model)."""
-    from pine.model import train_model
-
     missing = [f + RTS for f in FORCES if f + RTS not in table.columns]
     if missing:
         raise InputError(source, "identify.labels=pine trains PINE on the RTS labels", column=missing[0])
     inputs = table
     if cfg.smooth:  # PINE's u, v, r and its eq. 1-3 targets smoothed; the regression keeps the RTS states
-        from pine.ekf.smoothing import sample_interval, smooth_states
-
         inputs = smooth_states(table, cfg.smooth, sample_interval(table), key="smooth")
     fit_table = with_labels(inputs, "rts")
     train, val = chronological_split(fit_table, cfg.pine_train_fraction)

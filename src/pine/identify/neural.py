@@ -34,7 +34,7 @@ from pine.identify import heading_of, labelled_run, open_loop_score, prior_coeff
 from pine.identify.predict import predict_with
 from pine.identify.regressors import with_coefficients
 from pine.metrics import r2_score
-from pine.model.module import PineLightning
+from pine.model.module import PineLightning, fit_lightning
 from pine.schema import FORCES, TIME
 from pine.ship import Ship
 from pine.simulator.mmg import MMGModel
@@ -121,8 +121,6 @@ def fit_neural(
     table, ship: Ship, icfg: IdentifyConfig, lambda_d: float, lambda_p: float, source: str = "<run>"
 ) -> NeuralFit:
     """Train the structured model on one labelled run (the table :func:`pine.identify.identify` takes)."""
-    from pine.model.module import fit_lightning
-
     ncfg: NeuralIdentifyConfig = icfg.neural
     check_config(icfg)
     t, u, v, r, delta, n, X, Y, N = labelled_run(table, icfg.labels, source, icfg.trim_s)

@@ -43,7 +43,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from pine.schema import FORCES, STD
+from pine.errors import ConfigError
+from pine.schema import EKF, FORCES, STD
 
 KINDS = ("variance", "none")
 
@@ -145,8 +146,6 @@ class VarianceHead:
         if not d:
             return None
         if d.get("on") != "state":
-            from pine.errors import ConfigError
-
             raise ConfigError(
                 "the model's variance head is of an earlier format (on the input features): retrain the model"
             )
@@ -181,8 +180,6 @@ def band_scale(residual: np.ndarray, std: np.ndarray, level: float = 0.95) -> np
 def label_std(table, lambda_d: float) -> np.ndarray:
     """(3,) RMS over ``table`` of the pseudo-labels' own standard deviation (columns X_ekf_std ... when the
     labelled table carries them, else 0): the labels' error the residuals cannot see."""
-    from pine.schema import EKF
-
     cols = [f + EKF + STD for f in FORCES]
     if lambda_d <= 0 or not all(c in table.columns for c in cols):
         return np.zeros(3)

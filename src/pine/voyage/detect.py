@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pine.errors import VoyageInputError
+from pine.schema import LOG_REQUIRED
+from pine.voyage.nmea import BadSentence, split_line
 
 SNIFF_LINES = 400
 
@@ -98,8 +100,6 @@ class HeaderMap:
 
     @property
     def complete(self) -> bool:
-        from pine.schema import LOG_REQUIRED
-
         return all(c in self.columns for c in LOG_REQUIRED)
 
 
@@ -162,8 +162,6 @@ def n2k_format(line: str) -> str | None:
 
 def detect_reader(path: str | Path, mmsi: int | None = None) -> Detection:
     """The reader for ``path`` (module docstring); :class:`pine.voyage.readers.VoyageInputError` when none fits."""
-    from pine.voyage.nmea import BadSentence, split_line
-
     path = Path(path)
     source = str(path)
     if not path.exists():
@@ -228,7 +226,6 @@ def detect_reader(path: str | Path, mmsi: int | None = None) -> Detection:
         hm = header_map(header)
         if hm.complete:
             return Detection("table", f"CSV with a header the header map covers ({sorted(hm.columns)})")
-        from pine.schema import LOG_REQUIRED
 
         missing = [c for c in LOG_REQUIRED if c not in hm.columns]
         raise VoyageInputError(

@@ -38,13 +38,18 @@ from pine.config.model import PhysicsConfig
 from pine.config.voyage import VoyageConfig, VoyageLog
 from pine.data import chronological_split, has_forces
 from pine.data.labels import with_labels
+from pine.ekf import run_ekf
+from pine.ekf.filter import EKFDivergedError
 from pine.ekf.smoothing import smooth_states, with_rts_states
+from pine.ekf.tune import auto_tune
 from pine.errors import VoyageInputError
 from pine.paths import resolve_path
 from pine.schema import FORCES, KNOT, RTS, TIMED_STATE_COLUMNS
 from pine.voyage import segments as seg
 from pine.voyage.frames import log_to_states
 from pine.voyage.readers import read_log
+from pine.voyage.scenario import synthetic_voyage, write_synthetic
+from pine.voyage.vessel import ship_from_log
 
 log = logging.getLogger("pine.voyage")
 
@@ -60,8 +65,6 @@ def load_ship(cfg):
 def ship_for_log(cfg, log_df: pd.DataFrame, report, vcfg: VoyageConfig, notes: list, info: dict):
     """The stage's ship, or (no ship config) the one :func:`pine.voyage.vessel.ship_from_log` derives from the
     log's AIS static data and speeds; its notes go to ``notes`` and its values to ``info['ship_from_log']``."""
-    from pine.voyage.vessel import ship_from_log
-
     ship = load_ship(cfg)
     if ship is not None:
         return ship
@@ -75,8 +78,6 @@ def ship_for_log(cfg, log_df: pd.DataFrame, report, vcfg: VoyageConfig, notes: l
 
 def _generate(cfg: DictConfig, scenario, ship, path, truth_path) -> float:
     """Sail ``scenario`` (``cfg.data.synthetic``) into ``path`` (and ``truth_path``); the wall time [s]."""
-    from pine.voyage.scenario import synthetic_voyage, write_synthetic
-
     if scenario is None:
         raise VoyageInputError(
             str(path), "no such file, and data.generate_if_missing has no scenario data.synthetic to sail"
@@ -141,8 +142,6 @@ def attach_truth(table: pd.DataFrame, truth: pd.DataFrame | None, tol_s: float =
 def label_piece(piece: pd.DataFrame, ship, ekf_cfg, dt: float, source: str) -> pd.DataFrame:
     """One contiguous piece with the EKF pseudo-labels X_ekf, ... (and, with ekf.smoother=rts, X_rts, ... and
     the RTS-smoothed states u_rts, v_rts, r_rts: one of the two smoothers voyage.smooth can average)."""
-    from pine.ekf import run_ekf
-
     res = run_ekf(
         piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True),
         ship,
@@ -303,8 +302,6 @@ def label_pieces(
 ):
     """The EKF labels of the training stretch and the test pieces (:func:`label_piece`); a test piece on which
     the filter diverges is dropped (``split/dropped/ekf_diverged``), a diverging training stretch is an error."""
-    from pine.ekf.filter import EKFDivergedError
-
     try:
         train_lab = label_piece(train_piece, ship, ekf_cfg, dt, f"{source} (train)")
     except EKFDivergedError as exc:
@@ -358,7 +355,6 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     test_pieces = fit_windows(cfg, ship, dt, train_piece, test_pieces, source, metrics, notes)
 
     t0 = time.perf_counter()
-    from pine.ekf.tune import auto_tune  # ekf.tune.mode=auto: tuned on the training stretch's innovations
 
     states_train = train_piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True)
     ekf_cfg, tune_metrics = auto_tune(states_train, ship, cfg.ekf, dt=dt)

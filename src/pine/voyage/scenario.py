@@ -18,6 +18,7 @@ import pandas as pd
 
 from pine.config import typed
 from pine.config.voyage import SyntheticConfig
+from pine.voyage.synthetic import KOREA_ROUTE, simulate_voyage
 
 
 def synthetic_voyage(
@@ -25,8 +26,6 @@ def synthetic_voyage(
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """Sail the synthetic ``scenario`` (the ``synthetic`` node, or a mapping of conf/synthetic/*.yaml: the keys it
     lacks take the schema's defaults, pine.config.voyage.SyntheticConfig) with ``ship``: (log, truth, info)."""
-    from pine.voyage.synthetic import KOREA_ROUTE, simulate_voyage
-
     sc = typed(SyntheticConfig, scenario)
     same = ("dt", "speed_kn", "leg_speed_factors", "autopilot", "current", "sensors", "gaps", "rps_rate")
     return simulate_voyage(

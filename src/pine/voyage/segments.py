@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pine.config import typed
+from pine.config.voyage import VoyageConfig
 from pine.errors import VoyageInputError
 
 log = logging.getLogger("pine.voyage")
@@ -104,9 +106,6 @@ def split_train_test(
     ``voyage_cfg``: the ``voyage`` node or a mapping (missing keys: pine.config.voyage.VoyageConfig).
     Returns (train, test, info) where info holds the ranges actually used.
     """
-    from pine.config import typed
-    from pine.config.voyage import VoyageConfig
-
     vc = typed(VoyageConfig, voyage_cfg)
     train_rng, test_rng = vc.train, vc.test
     if not any((train_rng.start, train_rng.end, test_rng.start, test_rng.end)):

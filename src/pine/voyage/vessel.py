@@ -29,6 +29,7 @@ import numpy as np
 
 from pine.errors import VoyageInputError
 from pine.schema import KNOT
+from pine.ship import Ship
 
 G = 9.81  # [m/s^2]
 ASSUMED_FROUDE = 0.25  # service Froude number assumed when nothing else is known about the ship
@@ -135,8 +136,6 @@ def ship_from_log(info: VesselInfo | None, sog_kn: np.ndarray, min_speed_kn: flo
     ``info``: the vessel's AIS static data or None; ``sog_kn``: the log's SOG, for the cruising speed (U0) and,
     when no length is known, the Froude-number guess of L.
     """
-    from pine.ship import Ship
-
     info = info or VesselInfo()
     form = hull_form(info.ship_type)
     u_kn = cruising_speed(sog_kn, min_speed_kn)
