@@ -1,5 +1,5 @@
 """End to end: a finished `pine simulation` run -> `pine export` (latest run of the stage) -> `mlflow models serve`
-on 127.0.0.1, started by the README's own command -> the README's curl requests and real HTTP requests in both
+on 127.0.0.1, started by docs/deployment.md's own command -> its curl requests and real HTTP requests in both
 input schemas, answered as the model answers; bad requests answered with HTTP 400 naming row, column, rule."""
 
 from __future__ import annotations
@@ -27,13 +27,14 @@ TINY = tiny_study(figures="false", **{"simulator.dt": 0.5})
 SERVE_STARTUP_S = (
     90.0  # bounded wait for the server (it answered after ~16-40 s on the loaded 2-core machine)
 )
-README = ROOT / "README.md"
+DEPLOYMENT = ROOT / "docs" / "deployment.md"  # the README's Deployment section, moved
 
 
 def deployment_commands() -> list[str]:
-    """The shell commands of the README's Deployment code block, continuation lines joined, comments left out."""
-    text = README.read_text()
-    section = text[text.index("## Deployment") :]
+    """The shell commands of docs/deployment.md's first code block, continuation lines joined, comments left
+    out."""
+    text = DEPLOYMENT.read_text()
+    section = text[text.index("# Deployment") :]
     begin = section.index("```bash") + len("```bash")
     block = section[begin : section.index("```", begin)]
     commands, current = [], ""
@@ -49,8 +50,8 @@ def deployment_commands() -> list[str]:
 
 
 def _readme_shell(command: str, cwd: Path, port: int, **popen) -> subprocess.Popen:
-    """A README command through bash in ``cwd`` (the project root of the README: .venv, mlruns), port 5001 of
-    the README moved to ``port`` (tests of several engineers run at once on one machine)."""
+    """A command of docs/deployment.md through bash in ``cwd`` (the project root the page assumes: .venv,
+    mlruns), the page's port 5001 moved to ``port`` (tests of several engineers run at once on one machine)."""
     env = {**os.environ, "PINE_HOME": str(cwd), "PINE_NUM_THREADS": "1"}
     return subprocess.Popen(
         ["bash", "-c", re.sub(r"\b5001\b", str(port), command)], cwd=cwd, env=env, **popen
@@ -58,7 +59,7 @@ def _readme_shell(command: str, cwd: Path, port: int, **popen) -> subprocess.Pop
 
 
 def _curl(command: str, cwd: Path, port: int) -> tuple[int, dict]:
-    """(HTTP status, JSON) of a README curl command, run as written (with curl's status code appended);
+    """(HTTP status, JSON) of a curl command of the page, run as written (with curl's status code appended);
     without curl on the machine, its -d payload is posted to its URL as curl would."""
     if shutil.which("curl"):
         proc = _readme_shell(command + " -w '\\n%{http_code}'", cwd, port, stdout=subprocess.PIPE, text=True)
@@ -96,9 +97,10 @@ SERVED_REFUSALS = [
 
 @pytest.mark.slow
 def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
-    """`pine simulation-study` -> `pine export` -> the README's own `mlflow models serve` line on 127.0.0.1 -> the
-    README's curl commands (HTTP 200, finite forces), the README's replay and stdin `pine estimate` commands; the
-    issue's bad requests get an HTTP 400 whose top-level message names the row, the column and the rule."""
+    """`pine simulation-study` -> `pine export` -> docs/deployment.md's own `mlflow models serve` line on
+    127.0.0.1 -> the page's curl commands (HTTP 200, finite forces), its replay and stdin `pine estimate`
+    commands; the issue's bad requests get an HTTP 400 whose top-level message names the row, the column and
+    the rule."""
     import mlflow
 
     from pine.deploy import registry
@@ -108,9 +110,7 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
     from pine.model import PineModel
     from pine.stages import export, simulation
 
-    uri = (
-        f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"  # the README's $PWD/mlruns/mlflow.db, PWD = tmp_path
-    )
+    uri = f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"  # the page's $PWD/mlruns/mlflow.db, PWD = tmp_path
     simulation.run(
         _compose("simulation", TINY + ["experiment=paper_sim", f"tracking.uri={uri}"]), tmp_path / "sim"
     )
@@ -141,7 +141,7 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
     )
     curls = [c for c in commands if c.startswith("curl ")]
     assert "mlflow models serve -m models:/pine-kass@champion" in serve and len(curls) == 2
-    (tmp_path / ".venv").symlink_to(Path(sys.prefix))  # the README runs from the project root: $PWD/.venv
+    (tmp_path / ".venv").symlink_to(Path(sys.prefix))  # the page runs from the project root: $PWD/.venv
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     proc = _readme_shell(
@@ -149,7 +149,7 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
     )
     try:
         wait_for_ping(url, proc, SERVE_STARTUP_S)
-        for command in curls:  # the README's requests, as written
+        for command in curls:  # the page's requests, as written
             code, answer = _curl(command, tmp_path, port)
             assert code == 200, answer
             assert list(_finite_predictions(answer)["row"]) == [0, 1, 2]
@@ -195,7 +195,7 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
     finally:
         stop(proc)
 
-    # the README's stream commands: a voyage log -> NMEA (replay), then stdin -> pine estimate -> stdout, with the
+    # the page's stream commands: a voyage log -> NMEA (replay), then stdin -> pine estimate -> stdout, with the
     # model they name registered (here the same small model, recorded at the log's 1 s)
     export.run(
         _compose(
