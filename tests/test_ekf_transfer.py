@@ -136,7 +136,7 @@ def test_ship_configs_for_the_benchmark_compose_and_simulate():
 def test_cross_ship_tiny_one_default_config(ship):
     """A tiny cross-ship benchmark: 400 s of the 10/10 zigzag, the one default EKF, no per-ship tuning.
     Measured (forward EKF R^2 X/Y/N): KVLCC2 L7 ideal 0.987/0.9995/0.971, Gunnerus-proxy realistic RTS
-    0.985/0.9993/0.994 (full 1200 s runs: README "Cross-ship benchmark")."""
+    0.985/0.9993/0.994 (full 1200 s runs: docs/cross_ship.md)."""
     bench = _bench()
     ideal = bench.ekf_case(ship, "zigzag_10_10", "ideal", ["maneuver.duration=400"])
     assert all(ideal[f"ekf/{f}/r2"] > 0.9 for f in "XYN"), ideal

@@ -49,7 +49,7 @@ def test_lag_study_scores_every_method_with_coverage(study):
         for f in FORCES:
             assert np.isfinite(m[f"{key}/{f}/r2"]) and np.isfinite(m[f"{key}/{f}/nrmse"]), key
             assert 0.0 < m[f"{key}/{f}/cov95"] <= 1.0, key
-    # floors on the headline figures of a 200 s training run (the full figures: README "Real-time PINE")
+    # floors on the headline figures of a 200 s training run (the full figures: docs/realtime.md)
     assert m["pine/lag_0/Y/r2"] > 0.95 and m["pine/lag_2/Y/r2"] > 0.95
     assert m["rts/Y/r2"] > 0.99 and m["fixed_lag/lag_2/Y/r2"] >= m["ekf/Y/r2"]
     text = (out / "tradeoff.md").read_text()
