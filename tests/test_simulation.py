@@ -111,8 +111,8 @@ def test_simulation_stage_writes_table3_products(compose, shared_store, tmp_path
 @pytest.mark.slow
 def test_sim_recommended_generalizes_to_the_20_20_zigzag(compose, shared_store, tmp_path):
     """The recommendation of docs/simulation.md on tiny runs: trained on 150 s of the 10/10 zigzag (0.5 s,
-    600 epochs), both PINEs estimate the forces of the unseen 150 s 20/20 zigzag. Floor R^2 > 0.95 on X, Y, N; measured
-    PINE(L_p+L_d) 0.9987 / 0.9994 / 0.9981 (the paper's inputs reach about 0.2-0.5 here)."""
+    600 epochs), both PINEs estimate the forces of the unseen 150 s 20/20 zigzag. Floor R^2 > 0.95 on X, Y,
+    N; measured PINE(L_p+L_d) 0.9987 / 0.9994 / 0.9981 (the paper's inputs reach about 0.2-0.5 here)."""
     from pine.stages.simulation import run
 
     cfg = compose(
