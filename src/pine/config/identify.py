@@ -45,6 +45,10 @@ class IdentifyConfig:
     # rudder products), propeller (t_P), added_masses (m_x, m_y, J_z; not identifiable from force labels, which
     # are m x acceleration: they share one scale with the force polynomial)
     free: list[str] = field(default_factory=lambda: ["hull", "rudder"])
+    # fitted: the rudder coefficients (group rudder) and its inflow regressed with the hull | semi_empirical: the
+    # rudder model fixed from the main particulars (the prior), only the hull identified (Alexandersson et al.
+    # 2024: a fitted rudder model splits the force between hull and rudder wrongly)
+    rudder: str = "fitted"
     # coefficients that enter the rudder inflow / wake nonlinearly, searched by variable projection in their
     # physical bounds (pine.identify.regression.INFLOW_BOUNDS); [] holds them all at the prior
     # (the wake w_P0, C2 and the flow straightening gamma_R, l_R, epsilon: the empirical ones leave a force

@@ -26,6 +26,7 @@ from pine.config import typed
 from pine.config.identify import IdentifyConfig
 from pine.errors import ConfigError, InputError
 from pine.identify.empirical import empirical_coefficients
+from pine.identify.identifiability import Identifiability, identifiability
 from pine.identify.predict import predict_history
 from pine.identify.regression import INFLOW_BOUNDS, NotIdentifiable, Problem, Solution, segments_of
 from pine.identify.regressors import (
@@ -49,7 +50,19 @@ log = logging.getLogger("pine.identify")
 
 LABELS = {"rts": RTS, "ekf": EKF, "pine": PINE, "truth": ""}  # label source -> force column suffix
 PRIORS = ("empirical", "zero", "config")
-SELECT = ("force", "prediction")  # how the regularisation strength is chosen (identify.select)
+SELECT = ("force", "prediction")
+RUDDER_MODELS = ("fitted", "semi_empirical")  # identify.rudder
+# the inflow coefficients of the rudder model (held with identify.rudder=semi_empirical); the wake stays free
+RUDDER_INFLOW = (
+    "gamma_R_minus",
+    "gamma_R_plus",
+    "l_R",
+    "kappa",
+    "epsilon",
+    "C1",
+    "C2_plus",
+    "C2_minus",
+)  # how the regularisation strength is chosen (identify.select)
 NUMERIC = tuple(f.name for f in dataclasses.fields(MMGCoefficients) if f.name != "wake_model")
 
 
@@ -57,7 +70,8 @@ NUMERIC = tuple(f.name for f in dataclasses.fields(MMGCoefficients) if f.name !=
 class Identified:
     """One identification: ``coefficients`` (every MMGCoefficients field), ``table`` (one row per coefficient:
     name, status identified|held, prior, identified, ci_low, ci_high, reference, rel_error_pct, source),
-    ``metrics``, ``vif`` {parameter: variance inflation}, ``lambda_errors`` {lam: validation error}."""
+    ``metrics``, ``vif`` {parameter: variance inflation}, ``lambda_errors`` {lam: validation error},
+    ``identifiability`` what the data decided (:mod:`.identifiability`)."""
 
     coefficients: dict
     table: pd.DataFrame
@@ -65,6 +79,7 @@ class Identified:
     vif: dict
     lambda_errors: dict
     ship: Ship
+    identifiability: Identifiability | None = None
 
     def identified_ship(self) -> Ship:
         """The ship with the identified MMG set (what the predictions simulate)."""
@@ -170,63 +185,174 @@ def _names_of(parameters) -> list[str]:
     return out
 
 
-def identify(
-    table: pd.DataFrame, ship: Ship, cfg: IdentifyConfig | None = None, source: str = "<run>"
-) -> Identified:
-    """Identify the MMG coefficients of ``ship`` from one labelled run (a contract table with delta, n and the
-    forces of ``cfg.labels``). ``ship.mmg``, when present, is only the reference the errors are measured
-    against (and the prior with ``prior=config``). Raises InputError for missing columns or a run that does not
-    excite a free coefficient."""
-    cfg = typed(IdentifyConfig, cfg)
+@dataclass
+class Runs:
+    """Several labelled runs side by side, each filtered and labelled on its own: ``arrays`` (t, u, v, r, delta,
+    n, X, Y, N) concatenated, (T,) each; ``bounds`` the [start, stop) sample range of each run in them;
+    ``psi`` each run's heading [rad] (for open-loop scores), ``sources`` their names. Every column the
+    regression uses is a pointwise function of one sample, so nothing crosses the seam between two runs."""
+
+    arrays: tuple[np.ndarray, ...]
+    bounds: list[tuple[int, int]]
+    psi: list[np.ndarray]
+    sources: list[str]
+
+    def run(self, i: int) -> tuple[np.ndarray, ...]:
+        """(t, u, v, r, psi, delta, n) of run ``i`` (the open-loop score's argument)."""
+        a, b = self.bounds[i]
+        t, u, v, r, delta, n = (x[a:b] for x in self.arrays[:6])
+        return t, u, v, r, self.psi[i], delta, n
+
+    def split(self, val_fraction: float) -> tuple[np.ndarray, np.ndarray]:
+        """(train rows, validation rows): the last ``val_fraction`` of every run is held out."""
+        train, val = [], []
+        for a, b in self.bounds:
+            cut = a + int(round((b - a) * (1.0 - val_fraction)))
+            train.append(np.arange(a, cut))
+            val.append(np.arange(cut, b))
+        return np.concatenate(train), np.concatenate(val)
+
+
+def as_runs(table_or_runs) -> list[tuple[pd.DataFrame, str]]:
+    """``[(table, source), ...]`` of one table, one ``(table, source)`` pair or a list of either."""
+    if isinstance(table_or_runs, pd.DataFrame):
+        return [(table_or_runs, "<run>")]
+    if (
+        isinstance(table_or_runs, tuple)
+        and len(table_or_runs) == 2
+        and isinstance(table_or_runs[0], pd.DataFrame)
+    ):
+        return [table_or_runs]
+    return [
+        (r, f"<run {i}>") if isinstance(r, pd.DataFrame) else tuple(r) for i, r in enumerate(table_or_runs)
+    ]
+
+
+def labelled_runs(runs: list[tuple[pd.DataFrame, str]], labels: str, trim_s: float) -> Runs:
+    """:func:`labelled_run` of each run (each checked on its own: columns, length, ahead revolutions), side by side."""
+    parts, psi, bounds, start = [], [], [], 0
+    for table, source in runs:
+        arrays = labelled_run(table, labels, source, trim_s)
+        t, n = arrays[0], arrays[5]
+        if len(t) < 50:
+            raise InputError(source, f"{len(t)} samples after trimming {trim_s:g} s at both ends: too short")
+        if not np.all(n > 0):
+            raise InputError(
+                source,
+                "propeller revolutions must be positive (ahead)",
+                column=PROPELLER,
+                row=int(np.argmin(n > 0)),
+            )
+        parts.append(arrays)
+        psi.append(heading_of(table, labels, trim_s))
+        bounds.append((start, start + len(t)))
+        start += len(t)
+    arrays = tuple(np.concatenate(cols) for cols in zip(*parts))
+    return Runs(arrays, bounds, psi, [s for _, s in runs])
+
+
+def rudder_held(cfg: IdentifyConfig) -> IdentifyConfig:
+    """``identify.rudder=semi_empirical``: the rudder's coefficients and its inflow held at the prior (from the
+    main particulars), only the hull (and what else ``free`` names) identified; ``fitted``: ``cfg`` itself."""
+    if cfg.rudder not in RUDDER_MODELS:
+        raise ConfigError(f"identify.rudder={cfg.rudder}: must be one of {', '.join(RUDDER_MODELS)}")
+    if cfg.rudder == "fitted":
+        return cfg
+    return dataclasses.replace(
+        cfg,
+        free=[g for g in cfg.free if g != "rudder"],
+        inflow=[k for k in cfg.inflow if k not in RUDDER_INFLOW],
+    )
+
+
+def identify(table, ship: Ship, cfg: IdentifyConfig | None = None, source: str = "<run>") -> Identified:
+    """Identify the MMG coefficients of ``ship`` from one labelled run or several (``table``: a contract table with
+    delta, n and the forces of ``cfg.labels``; or a list of tables or ``(table, source)`` pairs, each filtered on
+    its own). The regression, the choice of the regularisation (on the last ``val_fraction`` of every run) and the
+    bootstrap (segments of every run) use them all. ``ship.mmg``, when present, is only the reference the errors
+    are measured against (and the prior with ``prior=config``). Raises InputError for missing columns or runs
+    that do not excite a free coefficient."""
+    cfg = rudder_held(typed(IdentifyConfig, cfg))
+    runs = as_runs([(table, source)] if isinstance(table, pd.DataFrame) else table)
     prior, sources, zero_linear = prior_coefficients(ship, cfg.prior)
     free, inflow = free_parameters(cfg)
-    t, u, v, r, delta, n, X, Y, N = labelled_run(table, cfg.labels, source, cfg.trim_s)
-    if len(t) < 50:
-        raise InputError(source, f"{len(t)} samples after trimming {cfg.trim_s:g} s at both ends: too short")
-    if not np.all(n > 0):
-        raise InputError(
-            source,
-            "propeller revolutions must be positive (ahead)",
-            column=PROPELLER,
-            row=int(np.argmin(n > 0)),
-        )
-    R = regressors(ship, prior, t, u, v, r, delta, n, {"X": X, "Y": Y, "N": N})
-    linear = linear_parameters(free)
-    P = Problem(R, prior, linear, inflow)
+    data = labelled_runs(runs, cfg.labels, cfg.trim_s)
+    where = source if len(runs) == 1 else ", ".join(data.sources)
+    P = _problem(ship, prior, free, inflow, zero_linear, data, cfg, where)
+    sol, errors = _choose(P, ship, data, cfg)
+    vif = _excitation(P, sol, cfg, where)
+    coefficients = P.coefficients(sol)
+    identified = [*_names_of(P.linear), *inflow]
+    draws = _bootstrap_draws(P, sol, data, cfg)
+    intervals = _intervals(P, draws, identified)
+    out = _coefficient_table(ship, prior, sources, coefficients, identified, inflow, intervals, zero_linear)
+    metrics = {
+        "fit/lambda": sol.lam,
+        "fit/val_error": errors[sol.lam],
+        **{f"fit/val_error/{lam:g}": e for lam, e in errors.items()},  # the selection curve
+        "fit/samples": float(len(data.arrays[0])),
+        "fit/runs": float(len(runs)),
+        "fit/identified": float(len(identified)),
+        "fit/max_vif": max(vif.values()) if vif else 0.0,
+        **_force_fit(P, sol),
+    }
+    for row in out.itertuples():
+        if row.status == "identified" and math.isfinite(row.rel_error_pct):
+            metrics[f"coef/{row.name}/rel_error_pct"] = row.rel_error_pct
+    report = identifiability(P, sol, draws, vif)
+    metrics["fit/condition_number"] = report.condition_number
+    return Identified(coefficients, out, metrics, vif, errors, ship, report)
+
+
+def _problem(ship, prior, free, inflow, zero_linear, data: Runs, cfg: IdentifyConfig, where: str) -> Problem:
+    """The regression of the stacked runs toward the prior; InputError naming the parameters no run excites."""
+    R = regressors(ship, prior, *data.arrays[:6], dict(zip(FORCES, data.arrays[6:])))
+    P = Problem(R, prior, linear_parameters(free), inflow)
     if zero_linear:
         P.theta0 = np.zeros_like(P.theta0)
     quiet = _unexcited(P, cfg.min_excitation)
     if quiet:
         names = _names_of(quiet)
         raise InputError(
-            source,
+            where,
             f"the run does not excite {', '.join(names)} (a change of the prior's size moves the forces by less "
             f"than {cfg.min_excitation:g} of their RMS): hold them (identify.hold=[{','.join(names)}]) or use a "
             "maneuver that moves them",
         )
+    return P
+
+
+def _choose(P: Problem, ship: Ship, data: Runs, cfg: IdentifyConfig) -> tuple[Solution, dict[float, float]]:
+    """The regularisation strength chosen on the held-out end of every run (identify.select), then the fit on all."""
     if cfg.select not in SELECT:
         raise ConfigError(f"identify.select={cfg.select}: must be one of {', '.join(SELECT)}")
-    score = None
-    if cfg.select == "prediction":
-        psi = heading_of(table, cfg.labels, cfg.trim_s)
-        score = _open_loop_error(P, ship, (t, u, v, r, psi, delta, n))
-    sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride, score)
+    split = data.split(cfg.val_fraction)
+    score = _open_loop_error(P, ship, data) if cfg.select == "prediction" else None
+    sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride, score, split)
     if not math.isfinite(errors[sol.lam]):  # every strength's prediction diverged: the force error decides
         log.warning("identify.select=prediction: every held-out prediction diverged; choosing by force error")
-        sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride)
+        sol, errors = P.choose(cfg.lambdas, cfg.val_fraction, cfg.stride, None, split)
+    return sol, errors
+
+
+def _excitation(P: Problem, sol: Solution, cfg: IdentifyConfig, where: str) -> dict[str, float]:
+    """The variance inflation of every free parameter; InputError naming those above identify.max_vif."""
     try:
-        vif = P.excitation(sol, math.inf if cfg.max_vif is None else cfg.max_vif)
+        return P.excitation(sol, math.inf if cfg.max_vif is None else cfg.max_vif)
     except NotIdentifiable as exc:
         names = _names_of(exc.names)
         raise InputError(
-            source,
+            where,
             f"the run cannot separate {', '.join(names)} (variance inflation above {cfg.max_vif:.0e}, their "
             f"columns are linearly dependent): hold them (identify.hold=[{','.join(names)}]) or use a maneuver "
             "that moves them independently",
         ) from None
-    coefficients = P.coefficients(sol)
-    identified = [*_names_of(linear), *inflow]
-    intervals = _bootstrap(P, sol, delta, t, cfg, identified)
+
+
+def _coefficient_table(
+    ship, prior, sources, coefficients, identified, inflow, intervals, zero_linear
+) -> pd.DataFrame:
+    """One row per MMG coefficient: name, status, prior, identified, 95 % interval, reference, error, source."""
     rows = []
     reference = dataclasses.asdict(ship.mmg) if ship.mmg is not None else {}
     for name in NUMERIC:
@@ -248,20 +374,7 @@ def identify(
         "rel_error_pct",
         "source",
     ]
-    out = pd.DataFrame(rows, columns=columns)
-    metrics = {
-        "fit/lambda": sol.lam,
-        "fit/val_error": errors[sol.lam],
-        **{f"fit/val_error/{lam:g}": e for lam, e in errors.items()},  # the selection curve
-        "fit/samples": float(len(t)),
-        "fit/identified": float(len(identified)),
-        "fit/max_vif": max(vif.values()) if vif else 0.0,
-        **_force_fit(P, sol),
-    }
-    for row in out.itertuples():
-        if row.status == "identified" and math.isfinite(row.rel_error_pct):
-            metrics[f"coef/{row.name}/rel_error_pct"] = row.rel_error_pct
-    return Identified(coefficients, out, metrics, vif, errors, ship)
+    return pd.DataFrame(rows, columns=columns)
 
 
 def heading_of(table: pd.DataFrame, labels: str, trim_s: float) -> np.ndarray:
@@ -288,12 +401,19 @@ def open_loop_score(predict, run, rows) -> float:
     return float(e_psi + e_r)
 
 
-def _open_loop_error(P: Problem, ship: Ship, run, max_step: float = 0.2):
-    """score(solution, rows) for :meth:`Problem.choose`: :func:`open_loop_score` of the solution's MMG model."""
+def _open_loop_error(P: Problem, ship: Ship, data: Runs, max_step: float = 0.2):
+    """score(solution, rows) for :meth:`Problem.choose`: the mean over the runs of :func:`open_loop_score` of the
+    solution's MMG model on each run's part of ``rows`` (each predicted from its own first held-out state)."""
 
     def score(sol: Solution, rows) -> float:
         params = MMGModel(with_coefficients(ship, P.coefficients(sol))).params
-        return open_loop_score(lambda table, s0: predict_history(params, table, s0, max_step), run, rows)
+        scores = []
+        for i, (a, b) in enumerate(data.bounds):
+            local = rows[(rows >= a) & (rows < b)] - a
+            if len(local) > 1:
+                predict = lambda table, s0: predict_history(params, table, s0, max_step)  # noqa: E731
+                scores.append(open_loop_score(predict, data.run(i), local))
+        return float(np.mean(scores)) if scores else math.inf
 
     return score
 
@@ -321,15 +441,23 @@ def _force_fit(P: Problem, sol: Solution) -> dict[str, float]:
     return out
 
 
-def _bootstrap(
-    P: Problem, sol: Solution, delta, t, cfg: IdentifyConfig, names
-) -> dict[str, tuple[float, float]]:
-    """95 % percentile intervals of the identified coefficients over ``cfg.bootstrap`` segment resamples."""
+def _bootstrap_draws(P: Problem, sol: Solution, data: Runs, cfg: IdentifyConfig) -> np.ndarray | None:
+    """(refits, k + q) parameter vectors over ``cfg.bootstrap`` resamples of the maneuver segments of every run
+    (a segment never spans two runs); None without a bootstrap."""
     if cfg.bootstrap <= 0:
+        return None
+    segments = []
+    for a, b in data.bounds:
+        t, delta = data.arrays[0][a:b], data.arrays[4][a:b]
+        dt = float(np.median(np.diff(t)))
+        segments += [s + a for s in segments_of(delta, cfg.min_segments, max(1, round(cfg.block_s / dt)))]
+    return P.bootstrap(sol, segments, cfg.bootstrap, cfg.seed)
+
+
+def _intervals(P: Problem, draws: np.ndarray | None, names) -> dict[str, tuple[float, float]]:
+    """95 % percentile intervals of the coefficients ``names`` over the bootstrap draws."""
+    if draws is None:
         return {}
-    dt = float(np.median(np.diff(t)))
-    segments = segments_of(delta, cfg.min_segments, max(1, round(cfg.block_s / dt)))
-    draws = P.bootstrap(sol, segments, cfg.bootstrap, cfg.seed)
     values = [P.coefficients_of(p) for p in draws]
     return {k: tuple(np.percentile([d[k] for d in values], [2.5, 97.5]).tolist()) for k in names}
 

@@ -149,7 +149,9 @@ def maneuver_figures(table: pd.DataFrame, psi_check_deg: float | None = None) ->
     """IMO figures of a run (t, x, y, psi, delta): for each rudder reversal (a zero crossing of delta) the first
     heading extremum after it, as ``overshoot_k_deg`` (|psi - psi0| - the check angle, which is the heading
     change at the reversal when not given) and ``overshoot_k_time_s``; advance and tactical diameter [m]
-    (heading change 90 and 180 deg, in the initial heading's frame), each when the run reaches it."""
+    (heading change 90 and 180 deg, in the initial heading's frame), each when the run reaches it; for a run
+    that turns a full circle, the steady turning rate [deg/s] (mean |r| after 360 deg of heading change) and the
+    drift angle at its end [deg] (a model that spins up ends near 90)."""
     t = table[TIME].to_numpy(float)
     psi = table["psi"].to_numpy(float)
     delta = table[RUDDER].to_numpy(float)
@@ -176,6 +178,12 @@ def maneuver_figures(table: pd.DataFrame, psi_check_deg: float | None = None) ->
         hit = np.flatnonzero(np.abs(change) >= math.radians(angle))
         if hit.size:
             out[name] = float(abs(coord[hit[0]]))
+    full = np.flatnonzero(np.abs(change) >= 2.0 * math.pi)
+    if full.size and {"r", "u", "v"} <= set(table.columns):
+        r = table["r"].to_numpy(float)[ok]
+        u, v = table["u"].to_numpy(float)[ok], table["v"].to_numpy(float)[ok]
+        out["turn_rate_deg_s"] = math.degrees(float(np.mean(np.abs(r[full[0] :]))))
+        out["drift_end_deg"] = abs(math.degrees(math.atan2(-v[-1], u[-1])))
     return out
 
 
@@ -189,7 +197,7 @@ def compare(predicted: pd.DataFrame, reference: pd.DataFrame, psi_check_deg: flo
         out[k] = v
         if k in pred:
             out[f"{k}/predicted"] = pred[k]
-            if k.endswith("_m"):
+            if k.endswith(("_m", "_deg_s")):
                 out[f"{k}/error_pct"] = 100.0 * (pred[k] - v) / v
             else:
                 out[f"{k}/error"] = pred[k] - v

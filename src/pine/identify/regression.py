@@ -154,14 +154,17 @@ class Problem:
         return math.sqrt(float(np.mean(np.sum((y - A @ sol.theta) ** 2, axis=0))))
 
     def choose(
-        self, lambdas, val_fraction: float, stride: int, score=None
+        self, lambdas, val_fraction: float, stride: int, score=None, split=None
     ) -> tuple[Solution, dict[float, float]]:
-        """lam with the smallest error on the last ``val_fraction`` of the run when fitted on the rest; then the fit
-        with that lam on the whole run. The error is :meth:`error` (the force error), or ``score(solution,
-        val_rows)`` when given (``inf``: unusable). Returns (solution, {lam: validation error})."""
-        T = self.R.y.shape[1]
-        cut = int(round(T * (1.0 - val_fraction)))
-        train, val = np.arange(cut), np.arange(cut, T)
+        """lam with the smallest error on the held-out rows when fitted on the others; then the fit with that lam
+        on every row. ``split``: (train rows, validation rows), default the last ``val_fraction`` of the run held
+        out. The error is :meth:`error` (the force error), or ``score(solution, val_rows)`` when given (``inf``:
+        unusable). Returns (solution, {lam: validation error})."""
+        if split is None:
+            T = self.R.y.shape[1]
+            cut = int(round(T * (1.0 - val_fraction)))
+            split = (np.arange(cut), np.arange(cut, T))
+        train, val = split
         errors, eta = {}, None
         for lam in sorted(lambdas):
             sol = self.fit(lam, train, stride, eta)
