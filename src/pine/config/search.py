@@ -49,6 +49,9 @@ class SearchConfig:
     # trials trained together as one computation (pine.model.packed): a number, or auto (grid: 25 cells;
     # TPE / random: n_startup_trials); 1 trains each trial alone through `train`
     pack_size: Any = "auto"
+    # Python threads a pack trains on (every trial's trainer.pack_threads): auto = the cores of this process shared
+    # among $PINE_WORKERS workers (pine.machine.pack_threads) | a number; not part of the study's identity
+    pack_threads: Any = "auto"
     # (cfgs, data, names, callbacks) -> [FitResult or exception]; packs are used only with the default `train`
     train_pack: str | None = "pine.model.fit_pack.train_models"
     sampler: str = "grid"  # grid | tpe | random

@@ -213,6 +213,10 @@ class Objective:
             trial_cfg = compose_trial(str(self.scfg.base_config), overrides, self.conf_dir)
         OmegaConf.set_struct(trial_cfg, False)
         trial_cfg.tracking = OmegaConf.to_container(self.cfg.tracking, resolve=True)
+        if (
+            "trainer" in trial_cfg
+        ):  # the machine's share of a pack: the search's one knob, not part of the study
+            trial_cfg.trainer.pack_threads = self.scfg.pack_threads
         return trial_cfg
 
     def _override_base(self, overrides: Sequence[str]) -> DictConfig | None:
