@@ -37,7 +37,6 @@ def test_the_trainer_config_defaults_to_auto(compose):
 def test_a_search_hands_its_pack_threads_to_every_trial(compose, tmp_path):
     """search.pack_threads (auto by default) is every trial's trainer.pack_threads, whatever the base config says."""
     from conftest import CONF_DIR
-
     from pine.search.objective import Objective
     from pine.search.space import parse_space
 
