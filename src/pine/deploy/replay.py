@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.nmea:
         import pandas as pd
 
-        from pine.voyage.nmea import log_to_multiplexed, log_to_nmea
+        from pine.voyage.nmea.write import log_to_multiplexed, log_to_nmea
 
         log, _ = _read(src)
         if args.hours:

@@ -86,7 +86,8 @@ def run_soak(
     from pine.deploy.sources import udp_lines
     from pine.deploy.streaming import ModelCheck, StreamingEstimator
     from pine.deploy.writers import EstimateWriter
-    from pine.voyage.nmea import NmeaAssembler, log_to_nmea
+    from pine.voyage.nmea.assemble import NmeaAssembler
+    from pine.voyage.nmea.write import log_to_nmea
 
     work = Path(workdir or tempfile.mkdtemp(prefix="pine-soak-"))
     work.mkdir(parents=True, exist_ok=True)

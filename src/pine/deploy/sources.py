@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from pine.errors import ConfigError
-from pine.voyage.nmea import NmeaAssembler
+from pine.voyage.nmea.assemble import NmeaAssembler
 
 
 class Line(str):

@@ -59,7 +59,7 @@ from pine.deploy.frame import FrameSpec, StreamFrame
 from pine.deploy.validate import InvalidInput, check_fix
 from pine.errors import ConfigError
 from pine.schema import TIMED_STATE_COLUMNS
-from pine.voyage.nmea import NmeaAssembler
+from pine.voyage.nmea.assemble import NmeaAssembler
 
 log = logging.getLogger("pine.estimate")
 

@@ -162,7 +162,8 @@ def n2k_format(line: str) -> str | None:
 
 def detect_reader(path: str | Path, mmsi: int | None = None) -> Detection:
     """The reader for ``path`` (module docstring); :class:`pine.voyage.readers.VoyageInputError` when none fits."""
-    from pine.voyage.nmea import BadSentence, split_line
+    from pine.voyage.nmea.parse import split_line
+    from pine.voyage.nmea.records import BadSentence
 
     path = Path(path)
     source = str(path)

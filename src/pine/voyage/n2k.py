@@ -46,7 +46,9 @@ from collections.abc import Callable, Iterable, Iterator
 from datetime import datetime, timezone
 from pathlib import Path
 
-from pine.voyage.nmea import BadSentence, Ignored, NmeaAssembler, Reading, survey
+from pine.voyage.nmea.assemble import NmeaAssembler
+from pine.voyage.nmea.records import BadSentence, Ignored, Reading
+from pine.voyage.nmea.survey import survey
 
 log = logging.getLogger("pine.voyage")
 

@@ -65,7 +65,10 @@ from pine.schema import (
     LOG_UNITS,
     RPS_PER_RPM,
 )
-from pine.voyage.nmea import BAD_REASONS, BadSentence, NmeaAssembler, split_line, survey_lines
+from pine.voyage.nmea.assemble import NmeaAssembler
+from pine.voyage.nmea.parse import split_line
+from pine.voyage.nmea.records import BAD_REASONS, BadSentence
+from pine.voyage.nmea.survey import survey_lines
 from pine.voyage.vessel import VesselInfo, from_ais_message, ship_type_code, vessel_list
 
 log = logging.getLogger("pine.voyage")
