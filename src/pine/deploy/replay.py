@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _read(path: Path):
     """(voyage log, read report) of any log ``pine voyage`` reads, its format detected."""
-    from pine.voyage.readers import read_log
+    from pine.voyage.readers.dispatch import read_log
 
     return read_log({"path": str(path.resolve()), "reader": "auto"})
 

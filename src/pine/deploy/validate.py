@@ -148,7 +148,7 @@ def _show(value, limit: int = 60) -> str:
 
 
 def _sentinels() -> dict:
-    from pine.voyage.readers import AIS_SENTINELS  # the voyage readers' table: one home for the codes
+    from pine.voyage.readers.finish import AIS_SENTINELS  # the voyage readers' table: one home for the codes
 
     return AIS_SENTINELS
 

@@ -4,6 +4,7 @@
 ``project``, ``body_velocities`` (eq. 4-5); ``simulate_voyage`` (pine.voyage.synthetic) for a log with true forces.
 """
 
+from pine.errors import VoyageInputError
 from pine.voyage.frames import (
     LogToStates,
     body_velocities,
@@ -13,15 +14,11 @@ from pine.voyage.frames import (
     unproject,
     utm_crs,
 )
-from pine.voyage.readers import (
-    ReadReport,
-    VoyageInputError,
-    read_ais_nmea,
-    read_dma_ais,
-    read_log,
-    read_nmea,
-    read_table,
-)
+from pine.voyage.readers.ais import read_ais_nmea
+from pine.voyage.readers.dispatch import read_log
+from pine.voyage.readers.nmea import read_nmea
+from pine.voyage.readers.report import ReadReport
+from pine.voyage.readers.table import read_dma_ais, read_table
 
 __all__ = [
     "ReadReport",

@@ -44,7 +44,7 @@ from pine.paths import resolve_path
 from pine.schema import FORCES, KNOT, RTS, TIMED_STATE_COLUMNS
 from pine.voyage import segments as seg
 from pine.voyage.frames import log_to_states
-from pine.voyage.readers import read_log
+from pine.voyage.readers.dispatch import read_log
 
 log = logging.getLogger("pine.voyage")
 
