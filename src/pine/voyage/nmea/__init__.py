@@ -90,37 +90,14 @@ reports of another vessel (encoded by pyais) interleaved.
 from pine.voyage.nmea.assemble import NmeaAssembler
 from pine.voyage.nmea.decode import DECODERS, Limits, decode
 from pine.voyage.nmea.parse import THS, LogLine, checksum, parse_sentence, split_line, with_checksum
-from pine.voyage.nmea.records import (
-    BAD_REASONS,
-    CLOCK,
-    FIX_DROPS,
-    IGNORED,
-    OPTIONAL,
-    REPAIRS,
-    REQUIRED,
-    STILL_KN,
-    TIME_SOURCES,
-    BadSentence,
-    Fix,
-    Ignored,
-    Reading,
-    source_of,
-)
+from pine.voyage.nmea.records import BAD_REASONS, BadSentence, Fix, Ignored, Reading
 from pine.voyage.nmea.survey import survey, survey_lines
 from pine.voyage.nmea.write import log_to_multiplexed, log_to_nmea
 
 __all__ = [
     "BAD_REASONS",
-    "CLOCK",
     "DECODERS",
-    "FIX_DROPS",
-    "IGNORED",
-    "OPTIONAL",
-    "REPAIRS",
-    "REQUIRED",
-    "STILL_KN",
     "THS",
-    "TIME_SOURCES",
     "BadSentence",
     "Fix",
     "Ignored",
@@ -133,7 +110,6 @@ __all__ = [
     "log_to_multiplexed",
     "log_to_nmea",
     "parse_sentence",
-    "source_of",
     "split_line",
     "survey",
     "survey_lines",
