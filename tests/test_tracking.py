@@ -85,5 +85,5 @@ def test_the_headline_metric_is_the_first_a_job_run_holds(compose, mlflow_templa
 )
 def test_run_names_say_what_differs(monkeypatch, argv, task, name):
     monkeypatch.setattr("sys.argv", argv)
-    monkeypatch.setattr(tracking, "_job_overrides", lambda: task)
+    monkeypatch.setattr(tracking.runs, "_job_overrides", lambda: task)  # run_label looks it up there
     assert tracking.run_label("sim") == name

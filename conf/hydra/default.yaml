@@ -12,4 +12,4 @@ job:
 # parallel (hydra/launcher=joblib, ray, submitit_slurm) nest under one parent.
 callbacks:
   mlflow_sweep_parent:
-    _target_: pine.tracking.SweepParentCallback
+    _target_: pine.tracking.sweep.SweepParentCallback

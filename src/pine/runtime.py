@@ -18,10 +18,11 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.errors import HydraException
 from omegaconf.errors import OmegaConfBaseException
 
-from pine import config, tracking
+from pine import config
 from pine.config.stages import Stage
 from pine.errors import UserError
 from pine.machine import setup_threads
+from pine.tracking.runs import close_runs
 
 # "your input or config is wrong" (one line, exit 2) rather than a bug (traceback)
 INPUT_ERRORS: tuple[type[BaseException], ...] = (
@@ -46,7 +47,7 @@ def run_stage(stage: Stage, cfg, out: Path | None = None) -> dict:
         print(f"pine {stage.name}: {config.one_line(exc)}", file=sys.stderr)
         raise SystemExit(2) from None
     finally:
-        tracking.close_runs(status)
+        close_runs(status)
 
 
 def run_dir() -> Path:

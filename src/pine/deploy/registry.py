@@ -160,7 +160,7 @@ def _hydra_config(model_dir: Path) -> dict:
     """The flattened ``.hydra/config.yaml`` of the run dir above a saved model (``<run>/models/<name>``), or {}."""
     from omegaconf import OmegaConf
 
-    from pine.tracking import flatten
+    from pine.tracking.params import flatten
 
     for parent in list(Path(model_dir).resolve().parents)[:3]:
         hydra_cfg = parent / ".hydra" / "config.yaml"
@@ -178,7 +178,7 @@ def _config_artifact(run_id: str) -> dict:
     import mlflow
     from omegaconf import OmegaConf
 
-    from pine.tracking import canonical, flatten
+    from pine.tracking.params import canonical, flatten
 
     try:
         text = mlflow.artifacts.load_text(f"runs:/{run_id}/config.yaml")
@@ -407,7 +407,7 @@ def load_model(spec: str, cfg_tracking=None):
     """(PineModel, deploy dict, onnx path or None) from a models:/ URI, runs:/ URI or a model directory (a plain
     saved model gets the export's frame and dt from its run dir config): the model of ``pine estimate`` and the
     base model of ``pine finetune``."""
-    from pine import tracking
+    from pine.tracking.store import configure
 
     path = Path(str(spec)).expanduser()
     if path.is_dir():
@@ -428,7 +428,7 @@ def load_model(spec: str, cfg_tracking=None):
             }
         onnx = sorted(path.rglob("model.onnx")) or sorted(hits[0].parent.parent.glob("model.onnx"))
         return model, deploy, onnx[0] if onnx else None
-    tracking.configure(cfg_tracking, "pine-estimate")
+    configure(cfg_tracking, "pine-estimate")
     model, deploy, local = load_registered(str(spec))
     onnx = list(local.parents[1].rglob("model.onnx")) if len(local.parents) > 1 else []
     return model, deploy, onnx[0] if onnx else None

@@ -22,11 +22,12 @@ import optuna
 from omegaconf import DictConfig, OmegaConf
 from optuna.trial import TrialState
 
-from pine import tracking
 from pine.errors import ConfigError
 from pine.search import results as R
 from pine.search.space import Param, overrides_for
 from pine.search.study import cell, known_cell, safe_url, sqlite_lock
+from pine.tracking.params import config_params
+from pine.tracking.store import configure, resolve_tracking, retry_locked
 
 log = logging.getLogger("pine")
 
@@ -78,7 +79,7 @@ def load_callable(path: str | Callable) -> Callable:
 def _store_lock(tracking_cfg):
     """Serialise the first opening of a SQLite MLflow store between worker processes on one machine: two
     processes creating a fresh store at once race in MLflow's schema migration (alembic CommandError)."""
-    uri, _ = tracking.resolve_tracking(tracking_cfg)
+    uri, _ = resolve_tracking(tracking_cfg)
     with sqlite_lock(uri):
         yield
 
@@ -89,7 +90,7 @@ def parent_run(cfg: DictConfig, study: optuna.Study, storage_url: str) -> str:
 
     experiment = cfg.tracking.experiment or "pine-search"
     with _store_lock(cfg.tracking):
-        exp_id = tracking.configure(cfg.tracking, experiment)
+        exp_id = configure(cfg.tracking, experiment)
     key = f"{safe_url(storage_url)}#{study.study_name}"
     key_hash = hashlib.sha1(key.encode()).hexdigest()[:16]
     client = mlflow.MlflowClient()
@@ -107,7 +108,7 @@ def parent_run(cfg: DictConfig, study: optuna.Study, storage_url: str) -> str:
             "optuna.storage": safe_url(storage_url),
         },
     )
-    for k, v in tracking.config_params(cfg).items():
+    for k, v in config_params(cfg).items():
         client.log_param(run.info.run_id, k, v)
     again = client.search_runs(
         [exp_id],
@@ -266,7 +267,7 @@ class Objective:
         else:
             client = mlflow.MlflowClient()
             experiment_id = client.get_run(self.parent).info.experiment_id
-            run_id = tracking.retry_locked(
+            run_id = retry_locked(
                 client.create_run,
                 experiment_id,
                 run_name=name,
@@ -274,7 +275,7 @@ class Objective:
             ).info.run_id
         trial.set_user_attr("mlflow_run_id", run_id)
         run = TrialRun(trial, values, trial_cfg, run_id, fluent)
-        tracking.retry_locked(
+        retry_locked(
             mlflow.MlflowClient().log_batch,
             run_id,
             params=[RunParam(f"trial.{k}", str(v)) for k, v in values.items()],
@@ -312,14 +313,14 @@ class Objective:
         client = mlflow.MlflowClient()
         trial.set_user_attr(R.WALL_ATTR, run.wall)
         if run.reported:
-            tracking.retry_locked(client.log_metric, run.run_id, "search/value", min(run.reported.values()))
+            retry_locked(client.log_metric, run.run_id, "search/value", min(run.reported.values()))
         if isinstance(error, optuna.TrialPruned):
-            tracking.retry_locked(client.set_tag, run.run_id, "optuna.state", "PRUNED")
+            retry_locked(client.set_tag, run.run_id, "optuna.state", "PRUNED")
         if run.fluent:
             while mlflow.active_run() is not None:
                 mlflow.end_run(status=status)
         else:
-            tracking.retry_locked(client.set_terminated, run.run_id, status)
+            retry_locked(client.set_terminated, run.run_id, status)
         if isinstance(error, optuna.TrialPruned):
             raise error
         if error is not None:

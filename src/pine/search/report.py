@@ -14,10 +14,10 @@ import optuna
 from omegaconf import DictConfig, OmegaConf
 from optuna.trial import TrialState
 
-from pine import tracking
 from pine.search import results as R
 from pine.search.objective import compose_trial
 from pine.search.space import Param
+from pine.tracking.results import log_figure, write_metrics_json
 
 log = logging.getLogger("pine")
 
@@ -53,7 +53,7 @@ def summarize(
     }
     if df.empty:
         log.error("no results in study %r", study.study_name)
-        tracking.write_metrics_json(metrics, out, log_to_mlflow=False)
+        write_metrics_json(metrics, out, log_to_mlflow=False)
         return metrics
     best = R.best_row(df, str(scfg.direction))
     metrics.update(
@@ -92,13 +92,13 @@ def summarize(
     print(f"best configuration: {best_cfg}\n  {usage}", flush=True)
     metrics["search/best_config"] = str(best_cfg)
     with mlflow.start_run(run_id=parent):
-        tracking.write_metrics_json(metrics, out)
+        write_metrics_json(metrics, out)
         mlflow.log_artifact(str(csv))
         mlflow.log_artifact(str(out / "search_table.md"))
         mlflow.log_artifact(str(best_cfg), "experiment")
         for name, fig in search_figures(study, params) if scfg.plots else []:
             fig.savefig(out / name, dpi=110, bbox_inches="tight")
-            tracking.log_figure(fig, name)
+            log_figure(fig, name)
     log.info(
         "best: %s = %.4g  (%s); wrote %s, %s",
         label,
