@@ -84,7 +84,8 @@ def run_soak(
     fixes, estimates, the stream's counts, latency_ms_{median,p99,max}, rss_mb_{start,end},
     growth_mb_per_log_hour, and ``samples`` (log hours, RSS MB) pairs."""
     from pine.deploy.sources import udp_lines
-    from pine.deploy.streaming import ModelCheck, StreamingEstimator
+    from pine.deploy.streaming.checks import ModelCheck
+    from pine.deploy.streaming.estimator import StreamingEstimator
     from pine.deploy.writers import EstimateWriter
     from pine.voyage.nmea.assemble import NmeaAssembler
     from pine.voyage.nmea.write import log_to_nmea

@@ -4,9 +4,10 @@ Default store: SQLite inside the project's ``mlruns/`` (``sqlite:///<abs>/mlruns
 artifacts in ``mlruns/artifacts``; current MLflow refuses the plain ``./mlruns`` file store.
 ``tracking.uri=http://host:5000`` (or any MLflow URI) points at a server instead.
 
-Modules, one job each: :mod:`~pine.tracking.store` (the store and the experiment), :mod:`~pine.tracking.params`
-(a config as params), :mod:`~pine.tracking.runs` (a stage's run), :mod:`~pine.tracking.sweep` (a sweep's parent
-run and summary) and :mod:`~pine.tracking.results` (metrics and figures).
+Modules, one job each: :mod:`~pine.tracking.store` (the store and the experiment),
+:mod:`~pine.tracking.params` (a config as params), :mod:`~pine.tracking.runs` (a stage's run),
+:mod:`~pine.tracking.sweep` (a sweep's parent run and summary) and :mod:`~pine.tracking.results` (metrics and
+figures).
 """
 
 from pine.tracking.params import (

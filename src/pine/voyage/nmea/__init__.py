@@ -7,9 +7,9 @@ and collects the fixes, so a model trained by ``pine voyage`` sees, fix for fix,
 streams to it.
 
 Modules, one job each: :mod:`~pine.voyage.nmea.records` (the fix, the reading, the errors and count names),
-:mod:`~pine.voyage.nmea.parse` (a line and its sentence), :mod:`~pine.voyage.nmea.decode` (a sentence -> readings),
-:mod:`~pine.voyage.nmea.survey` (the talker per quantity), :mod:`~pine.voyage.nmea.assemble` (readings -> fixes)
-and :mod:`~pine.voyage.nmea.write` (a voyage log -> NMEA lines).
+:mod:`~pine.voyage.nmea.parse` (a line and its sentence), :mod:`~pine.voyage.nmea.decode` (a sentence ->
+readings), :mod:`~pine.voyage.nmea.survey` (the talker per quantity), :mod:`~pine.voyage.nmea.assemble`
+(readings -> fixes) and :mod:`~pine.voyage.nmea.write` (a voyage log -> NMEA lines).
 
 Layers (each usable alone):
 

@@ -37,10 +37,11 @@ counts. The static data of the chosen vessel (AIS types 5/24, the DMA columns) i
 
 Each reader returns ``(log, report)``; :class:`ReadReport` counts what was read, kept and dropped, per reason.
 
-Modules, one job each: :mod:`~pine.voyage.readers.report` (the read report), :mod:`~pine.voyage.readers.finish`
-(the last step of every reader), :mod:`~pine.voyage.readers.text` (a text log's lines and times),
-:mod:`~pine.voyage.readers.table`, :mod:`~pine.voyage.readers.nmea`, :mod:`~pine.voyage.readers.n2k`,
-:mod:`~pine.voyage.readers.ais` (one reader each) and :mod:`~pine.voyage.readers.dispatch` (:func:`read_log`).
+Modules, one job each: :mod:`~pine.voyage.readers.report` (the read report),
+:mod:`~pine.voyage.readers.finish` (the last step of every reader), :mod:`~pine.voyage.readers.text` (a text
+log's lines and times), :mod:`~pine.voyage.readers.table`, :mod:`~pine.voyage.readers.nmea`,
+:mod:`~pine.voyage.readers.n2k`, :mod:`~pine.voyage.readers.ais` (one reader each) and
+:mod:`~pine.voyage.readers.dispatch` (:func:`read_log`).
 """
 
 from pine.errors import VoyageInputError
