@@ -50,7 +50,7 @@ STATIC_ALIASES = {
     "beam": ("width", "beam"),
     "draught": ("draught", "draft"),
 }
-# unit words a header may carry -> the reader's unit names (pine.voyage.readers._UNITS)
+# unit words a header may carry -> the reader's unit names (pine.voyage.readers.table._UNITS)
 UNIT_WORDS = {
     "kn": "kn",
     "kt": "kn",
