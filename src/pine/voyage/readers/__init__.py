@@ -36,6 +36,7 @@ counts. The static data of the chosen vessel (AIS types 5/24, the DMA columns) i
 :attr:`ReadReport.vessel` for a ship derived from the log (:mod:`pine.voyage.vessel`).
 
 Each reader returns ``(log, report)``; :class:`ReadReport` counts what was read, kept and dropped, per reason.
+Bad input raises :class:`VoyageInputError`, whose message names the file and the cause.
 
 Modules, one job each: :mod:`~pine.voyage.readers.report` (the read report),
 :mod:`~pine.voyage.readers.finish` (the last step of every reader), :mod:`~pine.voyage.readers.text` (a text
