@@ -22,14 +22,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pine import tracking
 from pine.config import typed
 from pine.config.deploy import FrameConfig, ModelSource
 from pine.config.voyage import HeadingRate
 from pine.deploy.frame import FrameSpec
 from pine.deploy.pyfunc import ARTIFACT, load_deployed, signature_and_example
 from pine.errors import UserError
-from pine.tracking import canonical, flatten
+from pine.tracking.params import canonical, flatten
+from pine.tracking.store import configure
 
 log = logging.getLogger("pine.deploy")
 
@@ -423,7 +423,7 @@ def load_model(spec: str, cfg_tracking=None):
             }
         onnx = sorted(path.rglob("model.onnx")) or sorted(hits[0].parent.parent.glob("model.onnx"))
         return model, deploy, onnx[0] if onnx else None
-    tracking.configure(cfg_tracking, "pine-estimate")
+    configure(cfg_tracking, "pine-estimate")
     model, deploy, local = load_registered(str(spec))
     onnx = list(local.parents[1].rglob("model.onnx")) if len(local.parents) > 1 else []
     return model, deploy, onnx[0] if onnx else None

@@ -21,8 +21,8 @@ import sys
 from pathlib import Path
 
 from pine.deploy.sources import file_lines
-from pine.voyage.nmea import log_to_multiplexed, log_to_nmea
-from pine.voyage.readers import read_log
+from pine.voyage.nmea.write import log_to_multiplexed, log_to_nmea
+from pine.voyage.readers.dispatch import read_log
 
 
 def main(argv: list[str] | None = None) -> int:

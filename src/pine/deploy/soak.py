@@ -23,10 +23,12 @@ import pandas as pd
 
 from pine.deploy.serve import HOST
 from pine.deploy.sources import udp_lines
-from pine.deploy.streaming import ModelCheck, StreamingEstimator
+from pine.deploy.streaming.checks import ModelCheck
+from pine.deploy.streaming.estimator import StreamingEstimator
 from pine.deploy.writers import EstimateWriter
 from pine.voyage.frames import unproject
-from pine.voyage.nmea import NmeaAssembler, log_to_nmea
+from pine.voyage.nmea.assemble import NmeaAssembler
+from pine.voyage.nmea.write import log_to_nmea
 
 
 def synthetic_log(n: int, dt: float = 1.0, start: str = "2025-05-17T22:30:00Z") -> pd.DataFrame:

@@ -45,7 +45,7 @@ import pandas as pd
 
 from pine.errors import InputError
 from pine.schema import LOG_COLUMNS, LOG_REQUIRED, TIME
-from pine.voyage.readers import AIS_SENTINELS
+from pine.voyage.readers.finish import AIS_SENTINELS
 
 ON_INVALID = ("refuse", "skip")
 RULES = (

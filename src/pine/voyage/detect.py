@@ -26,7 +26,8 @@ from pathlib import Path
 
 from pine.errors import VoyageInputError
 from pine.schema import LOG_REQUIRED
-from pine.voyage.nmea import BadSentence, split_line
+from pine.voyage.nmea.parse import split_line
+from pine.voyage.nmea.records import BadSentence
 
 SNIFF_LINES = 400
 
@@ -52,7 +53,7 @@ STATIC_ALIASES = {
     "beam": ("width", "beam"),
     "draught": ("draught", "draft"),
 }
-# unit words a header may carry -> the reader's unit names (pine.voyage.readers._UNITS)
+# unit words a header may carry -> the reader's unit names (pine.voyage.readers.table._UNITS)
 UNIT_WORDS = {
     "kn": "kn",
     "kt": "kn",
