@@ -94,9 +94,64 @@ def simulate_voyage(
     ap, cur = typed(AutopilotConfig, autopilot), typed(TidalCurrent, current)
     sens = typed(VoyageSensors, sensors)
     model = MMGModel(ship)
+    route = _route(waypoints)
+    U_mean, U_leg, n_leg = _leg_speeds(model, route.legs, leg_speed_factors, speed_kn, duration_s)
+    n_steps = int(round(duration_s / dt))
+    rng = np.random.default_rng(sens.seed)
+    noise = rng.standard_normal((n_steps + 1, 2))  # the autopilot's gyro and ROT noise, drawn first
+    pilot, tide = _autopilot(ship, ap, sens, rps_rate), _tide(cur)
+    S, D, NN, C, LEG = _sail_route(model, route, U_leg, n_leg, pilot, tide, noise, float(dt), n_steps)
+    sim_wall = time.perf_counter() - t_wall
+
+    kin = _ground_truth(ship, model, S, D, NN, C)
+    epoch, times = _sample_times(start_time, n_steps + 1, dt)
+    logdf = _sensor_log(kin, sens, rng, route.crs, times)
+    truth = _truth_frame(times, kin)
+    keep, gap_info = _outside_gaps(times, gaps)
+    logdf, truth = logdf[keep].reset_index(drop=True), truth[keep].reset_index(drop=True)
+    info = _voyage_info(ship, route, kin, LEG, keep, gap_info, duration_s, dt, epoch, U_mean, sim_wall)
+    log.info(
+        "synthetic voyage: %.0f h, %d samples, route %.0f km at %.1f kn mean, %d legs reached, %.1f km short of the last waypoint, RK4 %.1f s",
+        duration_s / 3600,
+        info["samples"],
+        info["route_km"],
+        info["mean_speed_kn"],
+        info["legs_reached"],
+        info["distance_to_last_waypoint_km"],
+        sim_wall,
+    )
+    return logdf, truth, info
+
+
+class _Route(NamedTuple):
+    """The waypoints in the flat grid frame: X, Y (n_wp,) [m North, East], legs (n_wp - 1,) [m], the CRS."""
+
+    X: np.ndarray
+    Y: np.ndarray
+    legs: np.ndarray
+    crs: str
+
+
+def _route(waypoints: Sequence[Sequence[float]]) -> _Route:
+    """Waypoints (n_wp, 2) (lat, lon) [deg] projected into the UTM zone of the first one, with the leg lengths [m]."""
     wp = np.asarray(waypoints, float)
     X_wp, Y_wp, crs = project(wp[:, 0], wp[:, 1])  # grid frame of the first waypoint's zone
-    legs = np.hypot(np.diff(X_wp), np.diff(Y_wp))
+    return _Route(X_wp, Y_wp, np.hypot(np.diff(X_wp), np.diff(Y_wp)), crs)
+
+
+def _leg_speeds(
+    model: MMGModel,
+    legs: np.ndarray,
+    leg_speed_factors: Sequence[float],
+    speed_kn: float | str,
+    duration_s: float,
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """(U_mean [m/s], U_leg (n_legs,) [m/s through the water], n_leg (n_legs,) [rps, self-propulsion point]).
+
+    ``leg_speed_factors`` repeat over the legs; ``speed_kn='auto'``: the mean speed that sails the route in
+    ``duration_s`` [s] (current ignored, 1 % margin), refused above twice the ship's design speed.
+    """
+    ship = model.ship
     factors = np.resize(np.asarray(leg_speed_factors, float), len(legs))
     if speed_kn == "auto":
         # sail the route in the duration: sum(leg / (U f_leg)) = duration (current ignored)
@@ -111,49 +166,75 @@ def simulate_voyage(
         U_mean = float(speed_kn) * KNOT
     U_leg = U_mean * factors
     n_leg = np.array([model.self_propulsion_rps(U) for U in U_leg])
+    return U_mean, U_leg, n_leg
 
-    n_steps = int(round(duration_s / dt))
-    T = n_steps + 1
-    rate = ship.rudder_rate
-    max_rudder = math.radians(ap.max_rudder_deg)
-    rng = np.random.default_rng(sens.seed)
-    hdg_noise = math.radians(sens.heading_deg)
-    rot_noise = sens.rot_deg_min * DEG_PER_MIN
 
-    noise = rng.standard_normal((T, 2))
-    tide = Current(
+def _autopilot(ship: Ship, ap: AutopilotConfig, sens: VoyageSensors, rps_rate: float) -> Autopilot:
+    """The compiled loop's guidance and autopilot settings in SI (rad, m, s) from the config's deg, kn, m, s;
+    the sensor noise it steers on is that of the log (``sens``)."""
+    return Autopilot(
+        Kp=ap.Kp,
+        Kd=ap.Kd,
+        max_rudder=math.radians(ap.max_rudder_deg),
+        lookahead=ap.lookahead_m,
+        accept=ap.accept_m,
+        rate=ship.rudder_rate,
+        rps_rate=float(rps_rate),
+        hdg_noise=math.radians(sens.heading_deg),
+        rot_noise=sens.rot_deg_min * DEG_PER_MIN,
+        servo_s=ap.servo_s,
+        filter_s=ap.filter_s,
+    )
+
+
+def _tide(cur: TidalCurrent) -> Current:
+    """The current of the config (kn, deg, h) in SI: m/s, rad, s."""
+    return Current(
         amplitude=cur.amplitude_kn * KNOT,
         direction=math.radians(cur.direction_deg),
         period=cur.period_h * 3600.0,
         mean=cur.mean_kn * KNOT,
         mean_direction=math.radians(cur.mean_direction_deg),
     )
-    pilot = Autopilot(
-        Kp=ap.Kp,
-        Kd=ap.Kd,
-        max_rudder=max_rudder,
-        lookahead=ap.lookahead_m,
-        accept=ap.accept_m,
-        rate=rate,
-        rps_rate=float(rps_rate),
-        hdg_noise=hdg_noise,
-        rot_noise=rot_noise,
-        servo_s=ap.servo_s,
-        filter_s=ap.filter_s,
-    )
+
+
+def _sail_route(
+    model: MMGModel,
+    route: _Route,
+    U_leg: np.ndarray,
+    n_leg: np.ndarray,
+    pilot: Autopilot,
+    tide: Current,
+    noise: np.ndarray,
+    dt: float,
+    n_steps: int,
+) -> tuple[np.ndarray, ...]:
+    """The compiled loop :func:`_sail` from the first waypoint, on the first leg's course at its speed.
+
+    Returns S (T, 6) [u_w, v_w, r, x, y, psi] (m/s, rad/s, m, rad), delta (T,) [rad], n (T,) [rps],
+    current (T, 4) [m/s, m/s^2], leg (T,) with T = n_steps + 1; raises if the states diverge.
+    """
+    X_wp, Y_wp = route.X, route.Y
     alpha0 = math.atan2(Y_wp[1] - Y_wp[0], X_wp[1] - X_wp[0])
     s0 = np.array([U_leg[0], 0.0, 0.0, X_wp[0], Y_wp[0], alpha0])
     S, D, NN, C, LEG = _sail(
-        model.params, s0, float(n_leg[0]), X_wp, Y_wp, legs, n_leg, pilot, tide, noise, float(dt), n_steps
+        model.params, s0, float(n_leg[0]), X_wp, Y_wp, route.legs, n_leg, pilot, tide, noise, dt, n_steps
     )
     if not np.all(np.isfinite(S)):
         bad = int(np.flatnonzero(~np.isfinite(S).all(axis=1))[0])
         raise RuntimeError(f"synthetic voyage diverged at t={bad * dt:.0f} s")
-    leg = int(LEG[-1])
-    switches = (np.flatnonzero(np.diff(LEG) > 0) * dt + dt).tolist()
-    sim_wall = time.perf_counter() - t_wall
+    return S, D, NN, C, LEG
 
-    # exact over-ground kinematics and forces at the sample times
+
+def _ground_truth(
+    ship: Ship, model: MMGModel, S: np.ndarray, D: np.ndarray, NN: np.ndarray, C: np.ndarray
+) -> dict[str, np.ndarray]:
+    """Exact over-ground kinematics and eq. 1-3 forces at the sample times, arrays (T,).
+
+    From the water-relative states S (T, 6), the rudder D [rad], revolutions NN [rps] and current C (T, 4):
+    u_g, v_g [m/s over ground], u_w, v_w [m/s through the water], r [rad/s], x, y [m], psi [rad, grid],
+    X, Y [N], N [N m], delta [rad], n [rps].
+    """
     u_w, v_w, r, x, y, psi = S.T
     du_w, dv_w, dr = model.accelerations(u_w, v_w, r, D, NN)
     cN, cE, dcN, dcE = C.T
@@ -163,25 +244,45 @@ def simulate_voyage(
     du_g = du_w + r * cv + dcN * cp + dcE * sp  # d/dt of body-axis current: rotation + its own change
     dv_g = dv_w - r * cu - dcN * sp + dcE * cp
     X, Y, N = forces_from_motion(ship.m, ship.I_zz, ship.x_G, u_g, v_g, r, du_g, dv_g, dr)
-    t = np.arange(T) * dt
-    epoch = pd.Timestamp(start_time)
-    epoch = epoch.tz_localize("UTC") if epoch.tzinfo is None else epoch.tz_convert("UTC")
-    times = epoch + pd.to_timedelta(t, unit="s")
+    return dict(u_g=u_g, v_g=v_g, u_w=u_w, v_w=v_w, r=r, x=x, y=y, psi=psi, X=X, Y=Y, N=N, delta=D, n=NN)
 
-    # sensors -> voyage log in true angles
+
+def _utc(stamp: Any) -> pd.Timestamp:
+    """A time stamp in UTC (a naive one is taken as UTC)."""
+    ts = pd.Timestamp(stamp)
+    return ts.tz_localize("UTC") if ts.tzinfo is None else ts.tz_convert("UTC")
+
+
+def _sample_times(start_time: str, T: int, dt: float) -> tuple[pd.Timestamp, pd.DatetimeIndex]:
+    """(epoch, times (T,)): the UTC start and the UTC times of the T samples, ``dt`` [s] apart."""
+    epoch = _utc(start_time)
+    return epoch, epoch + pd.to_timedelta(np.arange(T) * dt, unit="s")
+
+
+def _sensor_log(
+    kin: Mapping[str, np.ndarray], sens: VoyageSensors, rng: np.random.Generator, crs: str, times
+) -> pd.DataFrame:
+    """The sensors' voyage log (T rows): the true states of ``kin`` with the sensor noise of ``sens`` drawn from
+    ``rng`` (position [m], velocity [kn], heading [deg], ROT [deg/min], in that order), as lat/lon [deg], sog [kn],
+    cog, hdg [deg true, grid angle minus the meridian convergence], rot [deg/min], rounded to ``sens.resolution``."""
+    T = len(times)
+    u_g, v_g, psi = kin["u_g"], kin["v_g"], kin["psi"]
+    cp, sp = np.cos(psi), np.sin(psi)
     lat, lon = unproject(
-        x + sens.position_m * rng.standard_normal(T), y + sens.position_m * rng.standard_normal(T), crs
+        kin["x"] + sens.position_m * rng.standard_normal(T),
+        kin["y"] + sens.position_m * rng.standard_normal(T),
+        crs,
     )
     gamma = grid_convergence(lat, lon, crs)
     VN = u_g * cp - v_g * sp + sens.velocity_kn * KNOT * rng.standard_normal(T)
     VE = u_g * sp + v_g * cp + sens.velocity_kn * KNOT * rng.standard_normal(T)
     sog = np.hypot(VN, VE) / KNOT
     cog = np.degrees(np.arctan2(VE, VN) - gamma) % 360.0
-    hdg = np.degrees(psi - gamma + hdg_noise * rng.standard_normal(T)) % 360.0
-    rot = r / DEG_PER_MIN + sens.rot_deg_min * rng.standard_normal(T)
+    hdg = np.degrees(psi - gamma + math.radians(sens.heading_deg) * rng.standard_normal(T)) % 360.0
+    rot = kin["r"] / DEG_PER_MIN + sens.rot_deg_min * rng.standard_normal(T)
     res = dict.fromkeys(LOG_COLUMNS[1:]) | dict(sens.resolution or {})  # None: that column is not rounded
     q = lambda a, step: np.round(a / step) * step if step else a  # noqa: E731
-    logdf = pd.DataFrame(
+    return pd.DataFrame(
         {
             "time": times,
             "lat": q(lat, res["lat"]),
@@ -192,65 +293,64 @@ def simulate_voyage(
             "rot": q(rot, res["rot"]),
         }
     )
-    truth = pd.DataFrame(
-        {
-            "time": times,
-            "X": X,
-            "Y": Y,
-            "N": N,
-            "u": u_g,
-            "v": v_g,
-            "r": r,
-            "x": x,
-            "y": y,
-            "psi": psi,
-            "delta": D,
-            "n": NN,
-            "u_water": u_w,
-            "v_water": v_w,
-        }
-    )
-    keep = np.ones(T, bool)
+
+
+def _truth_frame(times, kin: Mapping[str, np.ndarray]) -> pd.DataFrame:
+    """The truth table: time, X, Y [N], N [N m], u, v [m/s over ground], r [rad/s], x, y [m], psi [rad, grid],
+    delta [rad], n [rps], u_water, v_water [m/s]."""
+    names = {"X": "X", "Y": "Y", "N": "N", "u": "u_g", "v": "v_g", "r": "r", "x": "x", "y": "y", "psi": "psi"}
+    names |= {"delta": "delta", "n": "n", "u_water": "u_w", "v_water": "v_w"}
+    return pd.DataFrame({"time": times, **{col: kin[key] for col, key in names.items()}})
+
+
+def _outside_gaps(times, gaps: Sequence[Mapping[str, Any]]) -> tuple[np.ndarray, list[list[str]]]:
+    """(keep (T,) bool: the samples outside every gap, [[start, end] UTC] of each gap ({start: UTC, hours: h}))."""
+    keep = np.ones(len(times), bool)
     gap_info = []
     for g in gaps or ():
-        g0 = pd.Timestamp(str(g["start"]))
-        g0 = g0.tz_localize("UTC") if g0.tzinfo is None else g0.tz_convert("UTC")
+        g0 = _utc(str(g["start"]))
         g1 = g0 + pd.Timedelta(hours=float(g["hours"]))
         keep &= ~((times >= g0) & (times < g1))
         gap_info.append([str(g0), str(g1)])
-    logdf, truth = logdf[keep].reset_index(drop=True), truth[keep].reset_index(drop=True)
-    remaining = float(np.hypot(X_wp[-1] - x[-1], Y_wp[-1] - y[-1]))
-    switches = [float(w) for w in switches]
-    info = {
-        "crs": crs,
+    return keep, gap_info
+
+
+def _voyage_info(
+    ship: Ship,
+    route: _Route,
+    kin: Mapping[str, np.ndarray],
+    LEG: np.ndarray,
+    keep: np.ndarray,
+    gap_info: list,
+    duration_s: float,
+    dt: float,
+    epoch: pd.Timestamp,
+    U_mean: float,
+    sim_wall: float,
+) -> dict:
+    """The voyage's ``info``: samples kept, route [km], mean speed [kn], legs reached, waypoint switch times [s],
+    distance short of the last waypoint [km], largest rudder and drift angles [deg], RK4 wall time [s], the ship."""
+    switches = (np.flatnonzero(np.diff(LEG) > 0) * dt + dt).tolist()
+    remaining = float(np.hypot(route.X[-1] - kin["x"][-1], route.Y[-1] - kin["y"][-1]))
+    return {
+        "crs": route.crs,
         "samples": int(keep.sum()),
         "duration_s": float(duration_s),
         "dt": float(dt),
         "start": str(epoch),
         "gaps": gap_info,
-        "route_km": float(legs.sum() / 1000.0),
+        "route_km": float(route.legs.sum() / 1000.0),
         "mean_speed_kn": U_mean / KNOT,
-        "legs_reached": int(leg + 1),
-        "waypoint_switch_s": switches,
+        "legs_reached": int(int(LEG[-1]) + 1),
+        "waypoint_switch_s": [float(w) for w in switches],
         "distance_to_last_waypoint_km": remaining / 1000.0,
-        "max_rudder_used_deg": float(np.degrees(np.abs(D).max())),
-        "max_drift_deg": float(np.degrees(np.abs(np.arctan2(v_g, u_g)).max())),
+        "max_rudder_used_deg": float(np.degrees(np.abs(kin["delta"]).max())),
+        "max_drift_deg": float(np.degrees(np.abs(np.arctan2(kin["v_g"], kin["u_g"])).max())),
         "simulate_wall_s": sim_wall,
         "ship": ship.name,
         "ship_label": ship.label or ship.name,
         "mass_properties": ship.mass_properties(),
     }
-    log.info(
-        "synthetic voyage: %.0f h, %d samples, route %.0f km at %.1f kn mean, %d legs reached, %.1f km short of the last waypoint, RK4 %.1f s",
-        duration_s / 3600,
-        info["samples"],
-        info["route_km"],
-        info["mean_speed_kn"],
-        leg + 1,
-        remaining / 1000.0,
-        sim_wall,
-    )
-    return logdf, truth, info
 
 
 # --- compiled loop ----------------------------------------------------------------------------------
