@@ -253,86 +253,147 @@ def log_to_states(
         raise VoyageInputError(source, "the voyage log has no fix")
     log_df = seg.clean_times(log_df, counts, notes, source)
     vc = typed(VoyageConfig, voyage_cfg)
-    crs_cfg, max_gap, min_segment, min_speed = vc.crs, vc.max_gap, vc.min_segment, vc.min_speed_kn
-    dt = resolve_dt(vc.dt, log_df)
-    if isinstance(vc.dt, str):
-        notes.append(f"voyage.dt=auto: resampled at {dt:g} s (the median interval of the fixes, rounded)")
-    rot_mode = vc.rot
-    if rot_mode not in ("auto", "field", "heading"):
-        raise ValueError(f"voyage.rot must be auto, field or heading, got {rot_mode!r}")
+    dt = _sample_time(vc, log_df, notes)
 
     epoch = log_df["time"].iloc[0]
     t_raw = (log_df["time"] - epoch).dt.total_seconds().to_numpy()
-    x, y, crs = project(log_df["lat"].to_numpy(), log_df["lon"].to_numpy(), crs_cfg)
+    columns, crs = _fixes_in_frame(log_df, vc, notes)
+    optional = [name for name in columns if name in _OPTIONAL_NAMES]
+    pieces = _segments(t_raw, columns, vc, dt, counts, notes, source)
+    r_head = [_heading_rate(p["psi"].to_numpy(), p["t"].to_numpy(), vc.heading_rate, counts) for p in pieces]
+    r_source, why = _yaw_rate_source(pieces, r_head, vc.rot, notes, source)
+    states = _with_yaw_rate(pieces, r_head, r_source, counts)
+    _flag_low_speed(states, vc.min_speed_kn, counts, notes, source)
+    states["time"] = epoch + pd.to_timedelta(states["t"].to_numpy(), unit="s")
+    if r_source == "field" and counts.get("r_filled_from_heading"):
+        notes.append(f"{counts['r_filled_from_heading']} samples without ROT: r from the heading rate there")
+    states = states[
+        ["t", "time", "u", "v", "r", "x", "y", "psi", "sog", "r_field", *optional, "low_speed", "segment"]
+    ]
+    report = _report(states, counts, notes)
+    states.attrs.update(crs=crs, dt=dt, epoch=str(epoch), r_source=r_source, r_reason=why, report=report)
+    return states
+
+
+def _report(states: pd.DataFrame, counts: dict, notes: list[str]) -> dict:
+    """The transform's report: counts, notes, the length of each segment [s] and their number."""
+    lengths = states.groupby("segment")["t"].agg(lambda s: float(s.iloc[-1] - s.iloc[0]))
+    return {
+        "counts": counts,
+        "notes": notes,
+        "segment_seconds": [float(s) for s in lengths],
+        "segments": int(len(lengths)),
+    }
+
+
+_OPTIONAL_NAMES = {name for name, _ in OPTIONAL_STATES.values()}
+
+
+def _sample_time(vc: VoyageConfig, log_df: pd.DataFrame, notes: list[str]) -> float | None:
+    """The sample time [s] of ``vc.dt`` (:func:`resolve_dt`; ``auto`` noted); an unknown ``vc.rot`` raises here,
+    before any work."""
+    dt = resolve_dt(vc.dt, log_df)
+    if isinstance(vc.dt, str):
+        notes.append(f"voyage.dt=auto: resampled at {dt:g} s (the median interval of the fixes, rounded)")
+    if vc.rot not in ("auto", "field", "heading"):
+        raise ValueError(f"voyage.rot must be auto, field or heading, got {vc.rot!r}")
+    return dt
+
+
+def _fixes_in_frame(
+    log_df: pd.DataFrame, vc: VoyageConfig, notes: list[str]
+) -> tuple[dict[str, np.ndarray], str]:
+    """The fixes of the log in the voyage's one flat frame: (columns, crs).
+
+    ``columns``, arrays (n,) per fix: u, v [m/s] (eq. 4-5), x [m North], y [m East] in ``vc.crs`` (None: the
+    zone of the first fix), psi [rad, unwrapped; from grid north or true north per ``vc.heading``], sog [m/s],
+    r_field [rad/s, NaN where the log has no ROT], then the optional states the log has (:data:`OPTIONAL_STATES`).
+    """
+    lat, lon = log_df["lat"].to_numpy(float), log_df["lon"].to_numpy(float)
+    x, y, crs = project(lat, lon, vc.crs)
     sog = log_df["sog"].to_numpy(float) * KNOT
     u, v = body_velocities(
         sog, np.radians(log_df["cog"].to_numpy(float)), np.radians(log_df["hdg"].to_numpy(float))
     )
     psi = heading_to_psi(log_df["hdg"].to_numpy(float))
-    heading_ref = vc.heading
-    if heading_ref == "grid":
+    if vc.heading == "grid":
         # psi from grid north, so that dx/dt = u cos psi - v sin psi holds in the projected frame (eq. 4-5 unchanged:
         # COG and HDG are both true angles)
-        gamma = grid_convergence(log_df["lat"].to_numpy(float), log_df["lon"].to_numpy(float), crs)
+        gamma = grid_convergence(lat, lon, crs)
         psi = psi + gamma
         notes.append(
             f"voyage.heading=grid: psi = HDG + meridian convergence ({np.degrees(gamma.min()):.2f} .. {np.degrees(gamma.max()):.2f} deg)"
         )
-    elif heading_ref != "true_north":
-        raise ValueError(f"voyage.heading must be true_north or grid, got {heading_ref!r}")
-    r_field_raw = rot_to_r(log_df["rot"].to_numpy(float)) if "rot" in log_df else np.full(len(log_df), np.nan)
-    zone_of = {
-        utm_crs(float(a), float(b))
-        for a, b in zip(
-            log_df["lat"].to_numpy()[:: max(1, len(log_df) // 200)],
-            log_df["lon"].to_numpy()[:: max(1, len(log_df) // 200)],
-        )
-    }
-    if len(zone_of - {crs}) > 0:
-        notes.append(
-            f"the track crosses into {sorted(zone_of - {crs})}; all fixes are projected in {crs} (one frame)"
-        )
-
+    elif vc.heading != "true_north":
+        raise ValueError(f"voyage.heading must be true_north or grid, got {vc.heading!r}")
+    r_field = rot_to_r(log_df["rot"].to_numpy(float)) if "rot" in log_df else np.full(len(log_df), np.nan)
+    _note_zone_crossing(lat, lon, crs, notes)
     optional = {
         name: log_df[col].to_numpy(float) * factor
         for col, (name, factor) in OPTIONAL_STATES.items()
         if col in log_df and log_df[col].notna().any()
     }
+    columns = {"u": u, "v": v, "x": x, "y": y, "psi": psi, "sog": sog, "r_field": r_field}
+    return columns | optional, crs
+
+
+def _note_zone_crossing(lat: np.ndarray, lon: np.ndarray, crs: str, notes: list[str]) -> None:
+    """A note when the track (lat, lon (n,) [deg], about 200 fixes checked) leaves the UTM zone ``crs``."""
+    step = max(1, len(lat) // 200)
+    zone_of = {utm_crs(float(a), float(b)) for a, b in zip(lat[::step], lon[::step])}
+    if len(zone_of - {crs}) > 0:
+        notes.append(
+            f"the track crosses into {sorted(zone_of - {crs})}; all fixes are projected in {crs} (one frame)"
+        )
+
+
+def _segments(
+    t_raw: np.ndarray,
+    columns: Mapping[str, np.ndarray],
+    vc: VoyageConfig,
+    dt: float | None,
+    counts: dict,
+    notes: list[str],
+    source: str,
+) -> list[pd.DataFrame]:
+    """The runs between gaps > ``vc.max_gap`` [s] of the fix times ``t_raw`` (n,) [s], each at least
+    ``vc.min_segment`` [s] and 3 fixes long, resampled at ``dt`` [s] (None: the fixes' own times): one
+    DataFrame per segment with ``columns`` and ``t`` [s]. Shorter runs are dropped and counted; none left raises."""
     pieces = []
     dropped_short = 0
-    for a, b in seg.split_segments(t_raw, max_gap):
+    for a, b in seg.split_segments(t_raw, vc.max_gap):
         tk = t_raw[a:b]
-        if tk[-1] - tk[0] < max(min_segment, 0.0) or b - a < 3:
+        if tk[-1] - tk[0] < max(vc.min_segment, 0.0) or b - a < 3:
             dropped_short += b - a
             counts["short_segments"] = counts.get("short_segments", 0) + 1
             continue
-        cols = {
-            "u": u[a:b],
-            "v": v[a:b],
-            "x": x[a:b],
-            "y": y[a:b],
-            "psi": psi[a:b],
-            "sog": sog[a:b],
-            "r_field": r_field_raw[a:b],
-            **{name: values[a:b] for name, values in optional.items()},
-        }
+        cols = {name: values[a:b] for name, values in columns.items()}
         if dt:
             tk, cols = seg.resample(tk, cols, float(dt))
         cols["t"] = tk
         pieces.append(pd.DataFrame(cols))
     if dropped_short:
-        msg = f"{source}: {counts['short_segments']:.0f} segments shorter than voyage.min_segment={min_segment:g} s dropped ({dropped_short} fixes)"
+        msg = f"{source}: {counts['short_segments']:.0f} segments shorter than voyage.min_segment={vc.min_segment:g} s dropped ({dropped_short} fixes)"
         notes.append(msg)
         log.warning(msg)
     counts["short_segment_fixes"] = dropped_short
     if not pieces:
         raise VoyageInputError(
             source,
-            f"no segment is long enough: every run between gaps > voyage.max_gap={max_gap:g} s is shorter than voyage.min_segment={min_segment:g} s: the log is too short for the model",
+            f"no segment is long enough: every run between gaps > voyage.max_gap={vc.max_gap:g} s is shorter than voyage.min_segment={vc.min_segment:g} s: the log is too short for the model",
         )
+    return pieces
 
-    # Yaw rate: the ROT field (deg/min) or the heading rate, decided on the whole voyage.
-    r_head = [_heading_rate(p["psi"].to_numpy(), p["t"].to_numpy(), vc.heading_rate, counts) for p in pieces]
+
+def _yaw_rate_source(
+    pieces: list[pd.DataFrame], r_head: list[np.ndarray], rot_mode: str, notes: list[str], source: str
+) -> tuple[str, str]:
+    """Where r comes from, decided on the whole voyage: (``field`` | ``heading``, the reason in words).
+
+    ``rot_mode`` ``field`` / ``heading`` is obeyed (``field`` without any ROT value raises); ``auto`` takes the
+    ROT field [rad/s] when :func:`rot_field_is_informative` finds it follows the heading rates ``r_head``
+    (per segment, (n_k,) [rad/s]), both averaged over 60 s.
+    """
     rf_all = np.concatenate([p["r_field"].to_numpy() for p in pieces])
     rh_all = np.concatenate(r_head)
     # decide on 60 s averages: a heading rate differentiated from a noisy gyro at 1 Hz is mostly noise, and
@@ -346,18 +407,24 @@ def log_to_states(
                 "voyage.rot=field but the log has no ROT value; use voyage.rot=heading or auto",
                 column="rot",
             )
-        r_source = "field"
-    elif rot_mode == "heading":
-        r_source = "heading"
-    else:
-        r_source = "field" if informative else "heading"
-        notes.append(f"voyage.rot=auto: r from the {'ROT field' if informative else 'heading rate'} ({why})")
-        log.info(
-            "%s: voyage.rot=auto: r from the %s (%s)",
-            source,
-            "ROT field" if informative else "heading rate",
-            why,
-        )
+        return "field", why
+    if rot_mode == "heading":
+        return "heading", why
+    notes.append(f"voyage.rot=auto: r from the {'ROT field' if informative else 'heading rate'} ({why})")
+    log.info(
+        "%s: voyage.rot=auto: r from the %s (%s)",
+        source,
+        "ROT field" if informative else "heading rate",
+        why,
+    )
+    return ("field" if informative else "heading"), why
+
+
+def _with_yaw_rate(
+    pieces: list[pd.DataFrame], r_head: list[np.ndarray], r_source: str, counts: dict
+) -> pd.DataFrame:
+    """The segments concatenated with ``r`` [rad/s] (the ROT field, its gaps filled from the heading rate, or the
+    heading rate ``r_head``) and ``segment`` (0, 1, ...)."""
     out = []
     for k, (p, rh) in enumerate(zip(pieces, r_head)):
         p = p.copy()
@@ -370,39 +437,25 @@ def log_to_states(
             p["r"] = rh
         p["segment"] = k
         out.append(p)
-    states = pd.concat(out, ignore_index=True)
-    states["low_speed"] = states["sog"].to_numpy() < min_speed * KNOT
-    states["time"] = epoch + pd.to_timedelta(states["t"].to_numpy(), unit="s")
+    return pd.concat(out, ignore_index=True)
+
+
+def _flag_low_speed(
+    states: pd.DataFrame, min_speed_kn: float, counts: dict, notes: list[str], source: str
+) -> None:
+    """Add ``low_speed`` (bool: SOG < ``min_speed_kn`` [kn]) to ``states``, count and note those samples; raise
+    when every sample is one."""
+    states["low_speed"] = states["sog"].to_numpy() < min_speed_kn * KNOT
     counts["low_speed_samples"] = int(states["low_speed"].sum())
     if counts["low_speed_samples"]:
         notes.append(
-            f"{counts['low_speed_samples']} samples below voyage.min_speed_kn={min_speed:g} kn flagged low_speed (COG undefined): kept out of training"
+            f"{counts['low_speed_samples']} samples below voyage.min_speed_kn={min_speed_kn:g} kn flagged low_speed (COG undefined): kept out of training"
         )
     if states["low_speed"].all():
         raise VoyageInputError(
             source,
-            f"every sample is below the speed threshold voyage.min_speed_kn={min_speed:g} kn (max SOG {states['sog'].max() / KNOT:.2f} kn): nothing to learn from",
+            f"every sample is below the speed threshold voyage.min_speed_kn={min_speed_kn:g} kn (max SOG {states['sog'].max() / KNOT:.2f} kn): nothing to learn from",
         )
-    if r_source == "field" and counts.get("r_filled_from_heading"):
-        notes.append(f"{counts['r_filled_from_heading']} samples without ROT: r from the heading rate there")
-    states = states[
-        ["t", "time", "u", "v", "r", "x", "y", "psi", "sog", "r_field", *optional, "low_speed", "segment"]
-    ]
-    lengths = states.groupby("segment")["t"].agg(lambda s: float(s.iloc[-1] - s.iloc[0]))
-    states.attrs.update(
-        crs=crs,
-        dt=dt,
-        epoch=str(epoch),
-        r_source=r_source,
-        r_reason=why,
-        report={
-            "counts": counts,
-            "notes": notes,
-            "segment_seconds": [float(s) for s in lengths],
-            "segments": int(len(lengths)),
-        },
-    )
-    return states
 
 
 class LogToStates:
