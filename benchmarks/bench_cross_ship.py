@@ -67,7 +67,7 @@ def ekf_case(ship: str, maneuver: str, kind: str, extra: list[str] = ()) -> dict
     table, meta, ship_obj, _ = load_dataset(cfg)
     sigmas = meta.get("sensor_sigmas")
     ekf_cfg, _ = auto_tune(table, ship_obj, cfg.ekf, sigmas)
-    res = run_ekf(table, ship_obj, ekf_cfg, sensor_sigmas=sigmas)
+    res = run_ekf(table, ekf_cfg)
     truth = truth_of(table)
     return {**force_metrics(truth, res.forces, "ekf"), **force_metrics(truth, res.smoothed_forces, "rts")}
 

@@ -102,12 +102,12 @@ def load_run(cfg: DictConfig, ship, which: str) -> tuple[pd.DataFrame, dict, flo
     return table, {**meta, "source": source}, time.perf_counter() - t0
 
 
-def label_with_ekf(ekf_cfg, ship, table: pd.DataFrame, meta: dict):
-    """Run the EKF (pine.ekf.run_ekf) with the ``ekf`` config ``ekf_cfg`` and return (labelled table with X_ekf,
-    Y_ekf, N_ekf, EKF result)."""
+def label_with_ekf(ekf, table: pd.DataFrame, meta: dict):
+    """Run the EKF (pine.ekf.run_ekf) with the settings ``ekf`` (:class:`pine.ekf.model.EKFSettings`) for the
+    sensors of ``meta`` and return (labelled table with X_ekf, Y_ekf, N_ekf, EKF result)."""
     from pine.ekf import run_ekf
 
-    res = run_ekf(table, ship, ekf_cfg, sensor_sigmas=meta.get("sensor_sigmas"))
+    res = run_ekf(table, ekf.for_sensors(meta.get("sensor_sigmas")))
     return res.label(table), res
 
 
@@ -120,20 +120,20 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
     pseudo-labels X_ekf... are the RTS-smoothed forces (``ekf/*`` metrics stay the forward filter).
     ``ekf.tune.mode=auto``: the noise is tuned on the training run's innovations (no truth) and both runs are
     filtered with the result (``ekf/tune/*`` metrics)."""
+    from pine.ekf.model import resolve
     from pine.ekf.tune import auto_tune
 
     ship = instantiate(cfg.ship)
     metrics: dict[str, float] = {}
     tables, metas, ekf_res = {}, {}, {}
-    ekf_cfg = cfg.ekf
     for which in ("train", "test"):
         table, meta, wall = load_run(cfg, ship, which)
         metrics[f"time/load_{which}_s"] = wall
         t0 = time.perf_counter()
-        if which == "train":
-            ekf_cfg, tune_metrics = auto_tune(table, ship, cfg.ekf, meta.get("sensor_sigmas"))
+        if which == "train":  # the config read once, for the ship and the training run's sensors
+            ekf, tune_metrics = auto_tune(table, resolve(cfg.ekf, ship, meta.get("sensor_sigmas")))
             metrics.update(tune_metrics)
-        labelled, res = label_with_ekf(ekf_cfg, ship, table, meta)
+        labelled, res = label_with_ekf(ekf, table, meta)
         metrics[f"time/ekf_{which}_s"] = time.perf_counter() - t0
         truth = truth_of(labelled)
         if truth is not None:

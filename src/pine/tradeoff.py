@@ -32,23 +32,16 @@ def lag_key(lag_s: float) -> str:
     return f"lag_{float(lag_s):g}"
 
 
-def classical_estimates(
-    piece: pd.DataFrame,
-    ship: Any,
-    ekf_cfg,
-    sensor_sigmas: Mapping | None,
-    lags_s: Sequence[float],
-    dt: float,
-) -> dict:
+def classical_estimates(piece: pd.DataFrame, ekf, lags_s: Sequence[float], dt: float) -> dict:
     """{"ekf": forward filter, "rts": batch RTS smoother, "fixed_lag": {lag_s: fixed-lag smoother}} of one
-    contiguous ``piece`` (its measured states: ``u_raw`` ... where the table was smoothed), each an Estimate."""
+    contiguous ``piece`` (its measured states: ``u_raw`` ... where the table was smoothed), each an Estimate.
+    ``ekf``: the EKF settings for the piece's ship and sensors (:class:`pine.ekf.model.EKFSettings`, e.g.
+    :attr:`Prepared.ekf`); ``lags_s`` [s], multiples of the sample time ``dt`` [s]."""
     from pine.ekf import run_ekf
     from pine.ekf.fixed_lag import fixed_lag_smooth
-    from pine.ekf.model import settings
 
     z = pd.DataFrame({c: measured(piece, c) for c in TIMED_STATE_COLUMNS})
-    cfg = {**settings(ekf_cfg), "smoother": "rts"}
-    res = run_ekf(z, ship, cfg, sensor_sigmas=sensor_sigmas, keep_filtered=True, source="test piece")
+    res = run_ekf(z, ekf.with_options(smoother="rts"), keep_filtered=True, source="test piece")
     lags = [lag_samples(float(lag), dt, "lags_s") for lag in lags_s]
     fl = fixed_lag_smooth(res, lags)
     std, std_s = res.force_std(), res.force_std(smoothed=True)
@@ -172,7 +165,9 @@ def table(metrics: Mapping[str, float], lags_s: Sequence[float], what: str = "r2
 class Prepared:
     """A stage's data for the trade-off: ``data`` (what train_model reads: SimulationData or VoyageData), the
     contiguous test ``pieces``, the test run's sensor sigmas (None: R from the config), the sample time and a
-    name for titles."""
+    name for titles; ``ekf`` / ``train_ekf``: the ``ekf`` config resolved once for the ship and the test /
+    training run's sensors (:func:`pine.ekf.model.resolve`), what the classical estimators and the window
+    models' in-model filter take."""
 
     data: Any
     pieces: list
@@ -181,6 +176,8 @@ class Prepared:
     name: str
     train_piece: Any = None  # the whole contiguous training run (the Kalman calibration's data)
     train_sigmas: Mapping | None = None  # its sensor sigmas (None: R from the config or the data)
+    ekf: Any = None  # EKFSettings for the test pieces
+    train_ekf: Any = None  # EKFSettings for the training run
 
 
 def prepare(cfg) -> Prepared:
@@ -221,6 +218,11 @@ def prepare(cfg) -> Prepared:
         raise ConfigError(
             "the lag study scores against the true forces: the test data have no X, Y, N columns"
         )
+    from pine.ekf.model import resolve
+
+    ekf = resolve(cfg.ekf, data.ship)  # the config read once; each run's sensors below
+    prepared.ekf = ekf.for_sensors(prepared.sensor_sigmas)
+    prepared.train_ekf = ekf.for_sensors(prepared.train_sigmas)
     return prepared
 
 

@@ -109,8 +109,8 @@ def _measurements(table: pd.DataFrame, source: str) -> tuple[np.ndarray, np.ndar
 
 def run_ekf(
     table: pd.DataFrame,
-    ship: Any,
-    cfg: Any,
+    ekf: Any,
+    cfg: Any = None,
     dt: float | None = None,
     sensor_sigmas: Mapping | None = None,
     source: str = "<table>",
@@ -122,21 +122,22 @@ def run_ekf(
     Args:
         table: contract DataFrame, columns t [s], u, v [m/s], r [rad/s], x, y [m], psi [rad] (T rows);
             NaN in a state column = missing measurement (update skipped and counted).
-        ship: a :class:`pine.ship.Ship`, or a mapping {"m" [kg], "I_zz" [kg m^2], "x_G" [m]} (with "L", "d" [m],
-            "rho" [kg/m^3] and "U0" [m/s] for ``ekf.units=prime``, whose noise is converted at that scale).
-        cfg: the ``ekf`` config node (dict or DictConfig), see ``conf/ekf/default.yaml``. ``ekf.tune`` is not
-            applied here: a stage tunes first (:func:`pine.ekf.tune.auto_tune`) and passes the tuned config.
+        ekf: the EKF's settings resolved for its ship and sensors (:func:`pine.ekf.model.resolve`), as the
+            library passes them. For scripts and tests also a :class:`pine.ship.Ship`, or a mapping {"m" [kg],
+            "I_zz" [kg m^2], "x_G" [m]} (with "L", "d" [m], "rho" [kg/m^3] and "U0" [m/s] for
+            ``ekf.units=prime``), with ``cfg`` and ``sensor_sigmas``: resolved here, once.
+        cfg: only with a ship: the ``ekf`` config node (dict or DictConfig), see ``conf/ekf/default.yaml``.
+            ``ekf.tune`` is not applied here: a stage tunes first (:func:`pine.ekf.tune.auto_tune`).
         dt: constant step [s]; None = the steps of ``t``.
-        sensor_sigmas: dataset metadata ``sensor_sigmas`` (per channel, SI) for ``R.source=auto|sensors``.
+        sensor_sigmas: only with a ship: dataset metadata ``sensor_sigmas`` (per channel, SI) for
+            ``R.source=auto|sensors``.
         keep_filtered: keep the whole forward pass (P_k|k, F_k, x_k|k-1: two (T, n, n) arrays) in the result's
             ``filtered`` for :func:`pine.ekf.fixed_lag.fixed_lag_smooth`.
         progress: a progress line on stderr for each pass (fast engine) over more than ``PROGRESS_STEPS``
             samples: "auto" (when stderr is a terminal, as :class:`pine.progress.Progress`), True or False.
     """
-    c = model.settings(cfg)
-    (m, I_zz, x_G), scale = model.ship_numbers(ship, c["units"])
-    order = model.get_order(c)
-    n = model.n_states(order)
+    s = _settings_of(ekf, cfg, sensor_sigmas)
+    order, n = s.order, s.n
     t, z, n_missing = _measurements(table, source)
     T = len(t)
     if dt is None:
@@ -144,24 +145,25 @@ def run_ekf(
     else:
         dt = model._positive(dt, "dt")
         dts = np.full(T, dt)
-    q = model.q_density(c, scale)
-    rs, r_source = model.r_sigma(c, sensor_sigmas, z, scale)
-    x0 = model.initial_state(z, t, (m, I_zz, x_G), c)
-    P0 = np.diag(model.p0_sigma(c, rs, scale) ** 2)
-    smooth = c["smoother"] == "rts"
-    check_pd = bool(c["check_pd"])
+    q = s.q
+    rs, r_source = s.r_for(z)
+    x0 = s.x0(z, t)
+    P0 = np.diag(s.p0(rs) ** 2)
+    smooth = s.smoother == "rts"
+    check_pd = bool(s["check_pd"])
+    mass, scale = s.mass, s.scale
 
     out = filter_arrays(T, n, store_full=smooth or keep_filtered)
     show = progress if T > PROGRESS_STEPS else False
-    if c["engine"] == "fast":
+    if s.engine == "fast":
         with _progress(f"EKF ({T} samples)", T, show) as report:
             status, step = ekf_chunked(
-                z, dts, x0, P0, q, rs, (m, I_zz, x_G), order, check_pd, smooth, out, CHUNK_STEPS, report
+                z, dts, x0, P0, q, rs, mass, order, check_pd, smooth, out, CHUNK_STEPS, report
             )
     else:
         from pine.ekf.reference import filterpy_filter  # imports filterpy
 
-        status, step = filterpy_filter(z, dts, x0, P0, q, rs, (m, I_zz, x_G), order, check_pd, smooth, out)
+        status, step = filterpy_filter(z, dts, x0, P0, q, rs, mass, order, check_pd, smooth, out)
     _raise_on(status, step, t, "EKF")
 
     x_sm = Pd_sm = None
@@ -194,15 +196,29 @@ def run_ekf(
         q_density=q,
         info={
             "R_source": r_source,
-            "units": c["units"],
+            "units": s.units,
             "prime_scale": None if scale is None else vars(scale),
-            "engine": c["engine"],
+            "engine": s.engine,
             "order": order,
             "x0": x0,
         },
         filtered=out if keep_filtered else None,
         dts=dts,
     )
+
+
+def _settings_of(ekf: Any, cfg: Any, sensor_sigmas: Mapping | None) -> model.EKFSettings:
+    """``ekf`` when it is resolved settings (then without ``cfg``, ``sensor_sigmas``), else the ``ekf`` config
+    ``cfg`` resolved for the ship ``ekf`` and ``sensor_sigmas``."""
+    if isinstance(ekf, model.EKFSettings):
+        if cfg is not None or sensor_sigmas is not None:
+            raise TypeError(
+                "run_ekf: resolved EKFSettings carry the config and the sensor sigmas: pass neither"
+            )
+        return ekf
+    if cfg is None:
+        raise TypeError("run_ekf: give resolved EKFSettings, or a ship with the ekf config")
+    return model.resolve(cfg, ekf, sensor_sigmas)
 
 
 @contextmanager

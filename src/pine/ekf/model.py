@@ -13,13 +13,18 @@ Config node ``ekf`` (``conf/ekf/default.yaml``, schema :class:`pine.config.ekf.E
 Every default is the schema's: :func:`settings` reads a config node or a mapping through it, and the other
 functions here take what it returns (a plain dict with every key). :class:`PrimeScale` converts prime values
 to SI for one ship; the filter itself works in SI.
+
+:func:`resolve` does all of that once, where a stage or a data preparation first has the config: the
+:class:`EKFSettings` it returns (the checked config, the ship's mass properties and prime scale, the SI Q and,
+when the data need not be seen, the SI R) is what the filter, the tuner, the fixed-lag smoother and the window
+model's in-model filter take, so none of them reads the raw config again.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -234,10 +239,10 @@ def r_sigma(
     source, sigma_cfg = R["source"], R["sigma"]
     if source not in R_SOURCES:
         raise EKFConfigError(f"ekf.R.source must be one of {', '.join(R_SOURCES)}, got {source!r}")
-    given = {k: v for k, v in (sensor_sigmas or {}).items() if k in STATE_COLUMNS and v is not None}
+    given = _given_sigmas(sensor_sigmas)
     base: dict = dict(sigma_cfg)
     origin = dict.fromkeys(STATE_COLUMNS, "ekf.R.sigma")
-    if source == "data" or (source == "auto" and len(given) < 6):
+    if _needs_measurements(source, given):
         if z is None:
             raise EKFConfigError(f"ekf.R.source={source} needs the measurements")
         base = estimate_sigmas(z)
@@ -263,6 +268,17 @@ def r_sigma(
             )
         out[i] = max(b, fl)
     return out, source
+
+
+def _given_sigmas(sensor_sigmas: Mapping | None) -> dict:
+    """The dataset's sensor sigmas [SI] of the measured channels it gives (None values dropped)."""
+    return {k: v for k, v in (sensor_sigmas or {}).items() if k in STATE_COLUMNS and v is not None}
+
+
+def _needs_measurements(source: str, given: Mapping) -> bool:
+    """Whether ``R.source`` estimates some sigma from the measurements: ``data``, or ``auto`` without a sigma of
+    the dataset for every channel."""
+    return source == "data" or (source == "auto" and len(given) < 6)
 
 
 def check_mass(mass: Mapping) -> tuple[float, float, float]:
@@ -340,18 +356,153 @@ def initial_state(z: np.ndarray, t: np.ndarray, mass: tuple[float, float, float]
     return x0
 
 
+def _check_switches(c: Mapping) -> None:
+    if c["engine"] not in ("fast", "filterpy"):
+        raise EKFConfigError(f"ekf.engine must be 'fast' or 'filterpy', got {c['engine']!r}")
+    if c["smoother"] not in ("none", "rts"):
+        raise EKFConfigError(f"ekf.smoother must be 'none' or 'rts', got {c['smoother']!r}")
+
+
 def settings(cfg: Any) -> dict:
     """The ``ekf`` config (a node, a mapping, or an earlier result of this function) as a plain dict with every
     key: the keys it lacks take the schema's defaults (pine.config.ekf.EKFConfig); an unknown key or a value of
     the wrong type raises OmegaConf's error naming it; engine, smoother and order are checked."""
     c = plain(typed(EKFConfig, cfg))
-    if c["engine"] not in ("fast", "filterpy"):
-        raise EKFConfigError(f"ekf.engine must be 'fast' or 'filterpy', got {c['engine']!r}")
-    if c["smoother"] not in ("none", "rts"):
-        raise EKFConfigError(f"ekf.smoother must be 'none' or 'rts', got {c['smoother']!r}")
+    _check_switches(c)
     if c["units"] not in UNITS:
         raise EKFConfigError(f"ekf.units must be 'prime' or 'si', got {c['units']!r}")
     if c["tune"]["mode"] not in ("off", "auto"):
         raise EKFConfigError(f"ekf.tune.mode must be 'off' or 'auto', got {c['tune']['mode']!r}")
     get_order(c)
     return c
+
+
+@dataclass(frozen=True, eq=False)
+class EKFSettings:
+    """The ``ekf`` config resolved once for one ship and one dataset's sensors (made by :func:`resolve`).
+
+    ``values``: the plain config with every key, checked (:func:`settings`): read it (``settings["Q"]`` reads
+    ``values["Q"]``), never change it in place (:meth:`with_values` derives new settings); ``mass``: (m [kg],
+    I_zz [kg m^2], x_G [m]); ``scale``: the ship's prime system (None for ``units=si``); ``order``: the force
+    chains' Gauss-Markov order; ``q``: (n,) SI process-noise densities, Q_k = diag(q^2) dt_k;
+    ``sensor_sigmas``: the dataset's sigmas per channel [SI] or None; ``r``: ((6,) SI measurement sigmas, the
+    source they came from) when they do not depend on the measurements (or were resolved on a table), else None:
+    each run then resolves them on its own measurements (:meth:`r_for`).
+    """
+
+    values: Mapping
+    mass: tuple[float, float, float]
+    scale: PrimeScale | None
+    order: int
+    q: np.ndarray
+    sensor_sigmas: Mapping | None = None
+    r: tuple[np.ndarray, str] | None = None
+
+    def __getitem__(self, key: str) -> Any:
+        return self.values[key]
+
+    def __eq__(self, other: object) -> bool:
+        """Equal settings: the same config, ship numbers, sensors, Q and R (arrays compared by value)."""
+        if not isinstance(other, EKFSettings):
+            return NotImplemented
+        same_r = (self.r is None) == (other.r is None) and (
+            self.r is None or (np.array_equal(self.r[0], other.r[0]) and self.r[1] == other.r[1])
+        )
+        plain_fields = ("values", "mass", "scale", "order", "sensor_sigmas")
+        return (
+            all(getattr(self, f) == getattr(other, f) for f in plain_fields)
+            and np.array_equal(self.q, other.q)
+            and same_r
+        )
+
+    __hash__ = None  # mutable contents (a dict, arrays): not hashable
+
+    @property
+    def n(self) -> int:
+        """Number of states, 6 + 3 order."""
+        return n_states(self.order)
+
+    @property
+    def engine(self) -> str:
+        return self.values["engine"]
+
+    @property
+    def smoother(self) -> str:
+        return self.values["smoother"]
+
+    @property
+    def units(self) -> str:
+        return self.values["units"]
+
+    def r_for(self, z: np.ndarray | None = None) -> tuple[np.ndarray, str]:
+        """((6,) SI measurement sigmas, their source) for the measurements ``z`` (T, 6) of a run: the resolved
+        ones, or those of ``R.source`` on ``z`` (:func:`r_sigma`)."""
+        if self.r is not None:
+            return self.r
+        return r_sigma(self.values, self.sensor_sigmas, z, self.scale)
+
+    def p0(self, rs: np.ndarray) -> np.ndarray:
+        """(n,) SI prior sigmas for the R sigmas ``rs`` (6,) [SI] (:func:`p0_sigma`)."""
+        return p0_sigma(self.values, rs, self.scale)
+
+    def x0(self, z: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(n,) initial state from the measurements z (T, 6) at times t (T,) [s] (:func:`initial_state`)."""
+        return initial_state(z, t, self.mass, self.values)
+
+    def on_table(self, table) -> EKFSettings:
+        """These settings with R resolved on the measured states of ``table`` (the contract columns u ... psi):
+        for repeated runs on that table (a tuning study), which would each resolve the same R."""
+        z = table[list(STATE_COLUMNS)].to_numpy(dtype=float)
+        return replace(self, r=r_sigma(self.values, self.sensor_sigmas, z, self.scale))
+
+    def for_sensors(self, sensor_sigmas: Mapping | None) -> EKFSettings:
+        """These settings for a dataset with other ``sensor_sigmas`` [SI] (another run of the same ship)."""
+        return replace(
+            self, sensor_sigmas=sensor_sigmas, r=_r_without_data(self.values, sensor_sigmas, self.scale)
+        )
+
+    def with_options(self, **options: Any) -> EKFSettings:
+        """These settings with top-level switches changed that Q and R do not depend on: ``smoother``,
+        ``engine``, ``check_pd`` (a tuning pass runs without the smoother, the lag study with it)."""
+        unknown = set(options) - {"smoother", "engine", "check_pd"}
+        if unknown:
+            raise TypeError(f"with_options: {sorted(unknown)} change Q or R: use with_values")
+        values = {**self.values, **options}
+        _check_switches(values)
+        return replace(self, values=values)
+
+    def with_values(self, values: Mapping) -> EKFSettings:
+        """Settings of the same ship and sensors for another complete, plain config ``values`` (a tuned copy of
+        :attr:`values`): Q re-derived, R kept unless ``values["R"]`` differs."""
+        order = get_order(values)
+        same_r = values["R"] == self.values["R"]
+        r = self.r if same_r else _r_without_data(values, self.sensor_sigmas, self.scale)
+        return EKFSettings(
+            values, self.mass, self.scale, order, q_density(values, self.scale), self.sensor_sigmas, r
+        )
+
+
+def _r_without_data(values: Mapping, sensor_sigmas: Mapping | None, scale: PrimeScale | None):
+    """(rs, source) of ``R.source`` when it needs no measurements, else None."""
+    if _needs_measurements(values["R"]["source"], _given_sigmas(sensor_sigmas)):
+        return None
+    return r_sigma(values, sensor_sigmas, None, scale)
+
+
+def resolve(ekf_cfg: Any, ship: Any, sensor_sigmas: Mapping | None = None, table=None) -> EKFSettings:
+    """The ``ekf`` config (a node or a mapping: the keys it lacks take the schema's defaults) resolved once for
+    ``ship`` (a :class:`pine.ship.Ship`, or a mapping with m, I_zz, x_G and, for ``units=prime``, L, d, rho,
+    U0 [m/s]) and a dataset's ``sensor_sigmas`` [SI]: checked (:func:`settings`), mass properties and prime
+    scale, SI Q, and the SI R where it needs no measurements, or on ``table``'s measured states when given."""
+    values = settings(ekf_cfg)
+    mass, scale = ship_numbers(ship, values["units"])
+    out = EKFSettings(
+        values,
+        mass,
+        scale,
+        get_order(values),
+        q_density(values, scale),
+        sensor_sigmas,
+        _r_without_data(values, sensor_sigmas, scale),
+    )
+    return out if table is None else out.on_table(table)

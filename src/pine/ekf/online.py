@@ -20,17 +20,16 @@ from pine.ekf.kernel import ekf_filter, filter_arrays
 
 
 class OnlineEKF:
-    """``settings``: an ``ekf`` config (R from ``R.source=config`` or ``data``-free: the resolved sigmas);
-    ``mass``: m [kg], I_zz [kg m^2], x_G [m] (and L, d, rho, U0 [m/s] for ``ekf.units=prime``)."""
+    """``settings``: resolved :class:`pine.ekf.model.EKFSettings` whose R needs no data (``R.source=config``,
+    or sensors for every channel); or an ``ekf`` config with ``mass``: m [kg], I_zz [kg m^2], x_G [m] (and L,
+    d, rho, U0 [m/s] for ``ekf.units=prime``), resolved here once."""
 
-    def __init__(self, settings: Mapping, mass: Mapping):
-        self.c = model.settings(settings)
-        self.mass, self.scale = model.ship_numbers(mass, self.c["units"])
-        self.order = model.get_order(self.c)
-        self.n = model.n_states(self.order)
-        self.q = model.q_density(self.c, self.scale)
-        self.rs, _ = model.r_sigma(self.c, None, scale=self.scale)
-        self.k_init = int(self.c["init"]["samples"]) + 1
+    def __init__(self, settings: model.EKFSettings | Mapping, mass: Mapping | None = None):
+        s = settings if isinstance(settings, model.EKFSettings) else model.resolve(settings, mass)
+        self.settings = s
+        self.mass, self.scale, self.order, self.n, self.q = s.mass, s.scale, s.order, s.n, s.q
+        self.rs, _ = s.r_for(None)
+        self.k_init = int(s["init"]["samples"]) + 1
         self.reset()
 
     def reset(self) -> None:
@@ -45,7 +44,7 @@ class OnlineEKF:
         dts = np.concatenate([[0.0], np.diff(t)])
         out = filter_arrays(len(t), self.n, store_full=True)
         status, step = ekf_filter(
-            z, dts, x0, P0, self.q, self.rs, self.mass, self.order, bool(self.c["check_pd"]), True, out
+            z, dts, x0, P0, self.q, self.rs, self.mass, self.order, bool(self.settings["check_pd"]), True, out
         )
         _raise_on(status, step, t, "EKF (stream)")
         self.x, self.P = out.xs[-1].copy(), out.Ps[-1].copy()
@@ -61,8 +60,8 @@ class OnlineEKF:
             if len(self._t) < self.k_init:
                 return np.empty((0, self.n))
             tt, zz = np.asarray(self._t), np.vstack(self._z)
-            x0 = model.initial_state(zz, tt, self.mass, self.c)
-            P0 = np.diag(model.p0_sigma(self.c, self.rs, self.scale) ** 2)
+            x0 = self.settings.x0(zz, tt)
+            P0 = np.diag(self.settings.p0(self.rs) ** 2)
             self.t_last = float(tt[-1])
             return self._run(tt, zz, x0, P0)
         tt = np.array([self.t_last, float(t)])

@@ -4,8 +4,9 @@ The objective is the mean negative log-likelihood of the innovations,
 ``0.5 (y^T S^-1 y + log det S + 6 log 2 pi)`` per update, on the training data only: it needs no ground
 truth, so it runs on voyage data as well. Parameter names address the ``ekf`` config: ``Q.u`` ...
 ``Q.psi``, ``Q.X.2`` (level 2 of X, i.e. X''), ``R.u`` ... ``R.psi`` (measurement sigma). Q values are in the
-config's ``ekf.units`` (prime by default), R sigmas in SI. Each function takes the ``ekf`` config as a node or a
-mapping and reads it through :func:`pine.ekf.model.settings` (the schema's defaults).
+config's ``ekf.units`` (prime by default), R sigmas in SI. The library's functions take the EKF's settings
+resolved once (:func:`pine.ekf.model.resolve`); :func:`optimize`, :func:`resolved_r_sigma` and :func:`auto_tune`
+also take the raw ``ekf`` config with the ship (``pine ekf-tune``, tests) and resolve it there, once.
 
 Two users: ``pine ekf-tune`` (a stage with a persistent, resumable study) and :func:`auto_tune`, the
 ``ekf.tune.mode=auto`` option of every stage that runs the EKF (an in-memory study bounded in trials and time).
@@ -41,8 +42,9 @@ def default_params(order: int, tune_R: bool = False) -> list[str]:
 
 
 def base_values(cfg: Mapping, params: Sequence[str], r_sigma: np.ndarray) -> dict[str, float]:
-    """The current value of each parameter: Q from the config, R from the resolved sigmas."""
-    cfg = model.settings(cfg)
+    """The current value of each parameter: Q from the config, R from the resolved sigmas. ``cfg``: the plain
+    settings (:func:`pine.ekf.model.settings`) or resolved :class:`pine.ekf.model.EKFSettings`."""
+    order = model.get_order(cfg)
     out = {}
     for p in params:
         parts = p.split(".")
@@ -50,10 +52,8 @@ def base_values(cfg: Mapping, params: Sequence[str], r_sigma: np.ndarray) -> dic
             out[p] = float(cfg["Q"][parts[1]])
         elif parts[0] == "Q" and len(parts) == 3 and parts[1] in FORCES:
             j = int(parts[2])
-            if not 0 <= j < model.get_order(cfg):
-                raise EKFConfigError(
-                    f"tune parameter {p!r}: level {j} does not exist for ekf.order={model.get_order(cfg)}"
-                )
+            if not 0 <= j < order:
+                raise EKFConfigError(f"tune parameter {p!r}: level {j} does not exist for ekf.order={order}")
             out[p] = float(cfg["Q"][parts[1]][j])
         elif parts[0] == "R" and len(parts) == 2 and parts[1] in STATE_COLUMNS:
             out[p] = float(r_sigma[STATE_COLUMNS.index(parts[1])])
@@ -67,10 +67,11 @@ def base_values(cfg: Mapping, params: Sequence[str], r_sigma: np.ndarray) -> dic
 def apply_params(
     cfg: Mapping, values: Mapping[str, float], r_sigma: np.ndarray, scale: model.PrimeScale | None = None
 ) -> dict:
-    """A copy of the ``ekf`` config with the parameters set. Tuning any R entry switches R.source to
-    ``config`` with the resolved sigmas [SI] (the tuned ones replaced) so the result is self-contained; a
-    tuned sigma below the floor lowers the floor (``R.floor`` is in ``ekf.units``: ``scale`` converts)."""
-    out = copy.deepcopy(model.settings(cfg))
+    """A copy of the plain ``ekf`` settings ``cfg`` (:func:`pine.ekf.model.settings`: every key) with the
+    parameters set. Tuning any R entry switches R.source to ``config`` with the resolved sigmas [SI] (the tuned
+    ones replaced) so the result is self-contained; a tuned sigma below the floor lowers the floor (``R.floor``
+    is in ``ekf.units``: ``scale`` converts)."""
+    out = copy.deepcopy(dict(cfg))
     units = np.ones(6) if scale is None or out["units"] == "si" else scale.measured()
     if any(k.startswith("R.") for k in values):
         out["R"]["source"] = "config"
@@ -90,19 +91,18 @@ def apply_params(
     return out
 
 
-def innovation_nll(
-    table: pd.DataFrame,
-    ship: Any,
-    cfg: Mapping,
-    sensor_sigmas: Mapping | None = None,
-    dt: float | None = None,
-) -> float:
-    """Mean innovation negative log-likelihood of the EKF with ``cfg`` on ``table`` (inf if it diverges);
-    ``ship`` as :func:`pine.ekf.run_ekf` takes it."""
-    c = {**model.settings(cfg), "smoother": "none"}
+def tuned(ekf: model.EKFSettings, values: Mapping[str, float], r_sigma: np.ndarray) -> model.EKFSettings:
+    """The settings ``ekf`` with the parameters ``values`` set (:func:`apply_params`), Q (and a tuned R)
+    re-derived for the same ship."""
+    return ekf.with_values(apply_params(ekf.values, values, r_sigma, ekf.scale))
+
+
+def innovation_nll(table: pd.DataFrame, ekf: model.EKFSettings, dt: float | None = None) -> float:
+    """Mean innovation negative log-likelihood of the EKF with the settings ``ekf`` on ``table`` (inf if it
+    diverges); the forward filter only."""
     try:
         # no progress line per trial: a study runs many passes and Optuna logs each trial
-        res = run_ekf(table, ship, c, dt=dt, sensor_sigmas=sensor_sigmas, progress=False)
+        res = run_ekf(table, ekf.with_options(smoother="none"), dt=dt, progress=False)
     except EKFDivergedError:
         return math.inf
     v = res.metrics["ekf/innovation/nll"]
@@ -122,6 +122,23 @@ def optimize(
     timeout_s: float | None = None,
     dt: float | None = None,
 ) -> dict:
+    """:func:`search` for ``pine ekf-tune``, which has the ``ekf`` config ``cfg``, the ship and the dataset's
+    ``sensor_sigmas``: resolved here, once."""
+    ekf = model.resolve(cfg, ship, sensor_sigmas)
+    return search(study, table, ekf, params, n_trials, decades, callbacks, timeout_s, dt)
+
+
+def search(
+    study,
+    table: pd.DataFrame,
+    ekf: model.EKFSettings,
+    params: Sequence[str],
+    n_trials: int,
+    decades: float,
+    callbacks: Sequence = (),
+    timeout_s: float | None = None,
+    dt: float | None = None,
+) -> dict:
     """Run the study until it holds ``n_trials`` finished trials (resumable: finished ones count), or for at
     most ``timeout_s`` seconds.
 
@@ -131,11 +148,10 @@ def optimize(
     """
     import optuna
 
-    cfg = model.settings(cfg)
-    _, r_sig = _resolved_r(table, cfg, sensor_sigmas, ship)
-    _, scale = model.ship_numbers(ship, cfg["units"])
-    base = base_values(cfg, params, r_sig)
-    floors = cfg["R"]["floor"]
+    ekf = ekf.on_table(table)  # every trial filters this table: its R once
+    r_sig = ekf.r[0]
+    base = base_values(ekf, params, r_sig)
+    floors = ekf["R"]["floor"]
     space = {}
     for p, b in base.items():
         lo, hi = b * 10.0 ** (-decades), b * 10.0**decades
@@ -153,7 +169,7 @@ def optimize(
 
     def objective(trial):
         values = {p: trial.suggest_float(p, lo, hi, log=True) for p, (lo, hi) in space.items()}
-        nll = innovation_nll(table, ship, apply_params(cfg, values, r_sig, scale), sensor_sigmas, dt)
+        nll = innovation_nll(table, tuned(ekf, values, r_sig), dt)
         if not math.isfinite(nll):
             raise optuna.TrialPruned("EKF diverged")
         return nll
@@ -166,19 +182,11 @@ def optimize(
     return dict(study.best_params)
 
 
-def _resolved_r(table: pd.DataFrame, cfg: Mapping, sensor_sigmas: Mapping | None, ship: Any):
-    z = table[list(STATE_COLUMNS)].to_numpy(dtype=float)
-    c = model.settings(cfg)
-    _, scale = model.ship_numbers(ship, c["units"])
-    rs, src = model.r_sigma(c, sensor_sigmas, z, scale)
-    return src, rs
-
-
 def resolved_r_sigma(
     table: pd.DataFrame, cfg: Mapping, ship: Any, sensor_sigmas: Mapping | None = None
 ) -> np.ndarray:
-    """The R sigmas (6,) [SI] run_ekf would use on ``table``."""
-    return _resolved_r(table, cfg, sensor_sigmas, ship)[1]
+    """The R sigmas (6,) [SI] run_ekf would use on ``table`` (``pine ekf-tune``, which has the raw config)."""
+    return model.resolve(cfg, ship, sensor_sigmas, table).r[0]
 
 
 def auto_params(order: int) -> list[str]:
@@ -190,47 +198,47 @@ def auto_params(order: int) -> list[str]:
 
 def auto_tune(
     table: pd.DataFrame,
-    ship: Any,
-    cfg: Any,
+    ekf: Any,
+    cfg: Any = None,
     sensor_sigmas: Mapping | None = None,
     dt: float | None = None,
-) -> tuple[dict, dict[str, float]]:
-    """``ekf.tune``: the ``ekf`` config to filter with, and the tuning's metrics.
+) -> tuple[model.EKFSettings, dict[str, float]]:
+    """``ekf.tune``: the EKF settings to filter with, and the tuning's metrics.
 
-    ``mode: off``: the config as it is, no metrics. ``mode: auto``: an in-memory Optuna TPE study (seeded)
+    ``ekf``: resolved settings (:func:`pine.ekf.model.resolve`); for scripts and tests also a ship with the
+    ``ekf`` config ``cfg`` and ``sensor_sigmas``, resolved here once (as :func:`pine.ekf.run_ekf` takes them).
+    ``mode: off``: the settings as they are, no metrics. ``mode: auto``: an in-memory Optuna TPE study (seeded)
     over ``ekf.tune.params`` (default :func:`auto_params`) within +-``decades`` of the config, minimising the
     innovation NLL of the EKF on ``table`` (the stage's training data; no ground truth), for ``n_trials``
-    trials or ``timeout_s`` seconds, whichever comes first; the result has the best Q and ``tune.mode: off``.
+    trials or ``timeout_s`` seconds, whichever comes first; the result has the best Q and ``tune.mode: off``
+    (its R, unless tuned, is still resolved on each run's own measurements).
     Metrics: ``ekf/tune/{trials, base_nll, best_nll, wall_s, timed_out}``.
     """
     import optuna
 
-    c = model.settings(cfg)
-    tc = c["tune"]
+    ekf = ekf if isinstance(ekf, model.EKFSettings) else model.resolve(cfg, ekf, sensor_sigmas)
+    tc = ekf["tune"]
     if tc["mode"] == "off":
-        return c, {}
-    params = list(tc["params"]) if tc["params"] else auto_params(model.get_order(c))
+        return ekf, {}
+    params = list(tc["params"]) if tc["params"] else auto_params(ekf.order)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(
         direction="minimize", sampler=optuna.samplers.TPESampler(seed=int(tc["seed"]), multivariate=True)
     )
     t0 = time.perf_counter()
-    best = optimize(
+    best = search(
         study,
         table,
-        ship,
-        c,
+        ekf,
         params,
         int(tc["n_trials"]),
         float(tc["decades"]),
-        sensor_sigmas,
         timeout_s=float(tc["timeout_s"]),
         dt=dt,
     )
     wall = time.perf_counter() - t0
-    _, scale = model.ship_numbers(ship, c["units"])
-    tuned = apply_params(c, best, resolved_r_sigma(table, c, ship, sensor_sigmas), scale)
-    tuned["tune"] = {**tuned["tune"], "mode": "off"}
+    values = apply_params(ekf.values, best, ekf.on_table(table).r[0], ekf.scale)
+    values["tune"] = {**values["tune"], "mode": "off"}
     finished = [t for t in study.trials if t.value is not None]
     metrics = {
         "ekf/tune/trials": float(len(finished)),
@@ -239,7 +247,7 @@ def auto_tune(
         "ekf/tune/wall_s": wall,
         "ekf/tune/timed_out": float(len(study.trials) < int(tc["n_trials"])),
     }
-    return tuned, metrics
+    return ekf.with_values(values), metrics
 
 
 def storage_url(tracking_cfg: Mapping | None, explicit: str | None = None) -> str:

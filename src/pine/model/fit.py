@@ -23,7 +23,7 @@ from pine.model.module import PineLightning, fit_lightning
 from pine.model.pine_model import PineModel, network_for
 from pine.model.uncertainty import KINDS as UNCERTAINTY
 from pine.model.uncertainty import label_std
-from pine.model.window import EKF_CHANNEL, EKF_RATES, ekf_settings, filter_ship, is_window, window_spec
+from pine.model.window import EKF_CHANNEL, EKF_RATES, filter_ship, is_window, window_spec
 from pine.schema import EKF_COLUMNS, FORCES, RAW, VELOCITIES
 
 log = logging.getLogger("pine.model")
@@ -216,7 +216,8 @@ def fit_pine(
     state at epoch e of a long run is the state of an e-epoch run). With ``log_to_mlflow`` and an active
     MLflow run, the per-epoch history and the final metrics are logged to it. The configs are config nodes or
     mappings; a key they lack takes its schema's default (pine.config.model). A window model (``model.lag_s``
-    set, pine.model.window) keeps its own causal EKF: ``ekf_cfg`` and the training run's ``sensor_sigmas``.
+    set, pine.model.window) keeps its own causal EKF: ``ekf_cfg``, resolved settings or the raw config with
+    the training run's ``sensor_sigmas`` (:func:`model_spec`).
     """
     st = fit_setup(train, val, ship, model_cfg, loss_cfg, trainer_cfg, physics_cfg, ekf_cfg, sensor_sigmas)
     mc, lc, tc, spec, norm, sd, tr, va = st.mc, st.lc, st.tc, st.spec, st.norm, st.sd, st.tr, st.va
@@ -295,7 +296,11 @@ def cross_fitted_residuals(
 
 def model_spec(mc: ModelConfig, ship, train: pd.DataFrame, ekf_cfg=None, sensor_sigmas=None):
     """The input representation of a ``model`` config: a FeatureSpec (pointwise), or a WindowSpec when
-    ``model.lag_s`` is set (its in-model EKF from ``ekf_cfg`` with R resolved on the training table)."""
+    ``model.lag_s`` is set (its in-model EKF from ``ekf_cfg`` with R resolved on the training table).
+
+    ``ekf_cfg``: the EKF settings resolved for ``ship`` and the training run's sensors
+    (:func:`pine.ekf.model.resolve`); or the raw ``ekf`` config (None: the schema's), resolved here with
+    ``sensor_sigmas`` when the window model runs the filter."""
     if mc.uncertainty not in UNCERTAINTY:
         raise ConfigError(f"model.uncertainty={mc.uncertainty!r}: choose one of {list(UNCERTAINTY)}")
     sd = ship_dict(ship)
@@ -312,11 +317,10 @@ def model_spec(mc: ModelConfig, ship, train: pd.DataFrame, ekf_cfg=None, sensor_
     uses_ekf = any(c in (EKF_CHANNEL, EKF_RATES) for c in mc.window_inputs)
     if not uses_ekf:
         return window_spec(mc, filter_ship(ship, "si"), sample_time(train, "train table"), None)
-    from pine.ekf.model import settings as ekf_config
+    from pine.ekf.model import EKFSettings, resolve
 
-    mass = filter_ship(ship, ekf_config(ekf_cfg)["units"])
-    settings = ekf_settings(ekf_cfg, sensor_sigmas, train, mass)
-    return window_spec(mc, mass, sample_time(train, "train table"), settings)
+    ekf = ekf_cfg if isinstance(ekf_cfg, EKFSettings) else resolve(ekf_cfg, ship, sensor_sigmas)
+    return window_spec(mc, filter_ship(ship, ekf.units), sample_time(train, "train table"), ekf, train)
 
 
 def split_features(
@@ -406,11 +410,15 @@ def fit_result(net, net_cfg, spec, norm, sd, module, wall: float, info: dict) ->
     return FitResult(model, module.history, metrics, wall, info)
 
 
-def train_model(cfg, data, name: str = "pine", callbacks=(), log_to_mlflow: bool = True) -> FitResult:
+def train_model(
+    cfg, data, name: str = "pine", callbacks=(), log_to_mlflow: bool = True, ekf=None
+) -> FitResult:
     """:func:`fit_pine` on a stage's prepared ``data`` (anything with ``train``, ``val``, ``ship``: a
     SimulationData or VoyageData) with ``cfg.model``, ``cfg.loss``, ``cfg.trainer``, ``cfg.physics`` and
     ``cfg.seed``: the training of ``pine simulation``, ``pine voyage`` and every ``pine search`` trial. ``name``
-    labels the training for a caller (the search's trial name); it does not change the result."""
+    labels the training for a caller (the search's trial name); it does not change the result. ``ekf``: the
+    window model's EKF settings when the caller has resolved ``cfg.ekf`` (:func:`pine.ekf.model.resolve`, the
+    training run's sensors); None: ``cfg.ekf``, resolved when the model needs it."""
     return fit_pine(
         data.train,
         data.val,
@@ -422,7 +430,7 @@ def train_model(cfg, data, name: str = "pine", callbacks=(), log_to_mlflow: bool
         seed=cfg.seed,
         callbacks=callbacks,
         log_to_mlflow=log_to_mlflow,
-        ekf_cfg=cfg.ekf,
+        ekf_cfg=cfg.ekf if ekf is None else ekf,
         sensor_sigmas=(getattr(data, "meta", None) or {}).get("train", {}).get("sensor_sigmas"),
     )
 

@@ -29,6 +29,7 @@ prime system needs the speed at t - lag, which the window does not carry.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import deque
 from collections.abc import Mapping
@@ -115,6 +116,17 @@ class WindowSpec:
         self.channels = chans
         # the base values each sample contributes (the filter's whole state, the data columns) before the rates
         self.base = [*(("ekf",) if self.uses_ekf else ()), *self.data_columns]
+        self._filter = None  # the in-model filter's settings, resolved from ekf and mass on first use
+
+    @property
+    def filter_settings(self):
+        """The in-model filter's :class:`pine.ekf.model.EKFSettings`: ``ekf`` and ``mass`` resolved once per
+        spec (a spec read from a model file resolves its stored settings here)."""
+        if self._filter is None:
+            from pine.ekf.model import resolve
+
+            self._filter = resolve(self.ekf, self.mass)
+        return self._filter
 
     @property
     def uses_ekf(self) -> bool:
@@ -196,7 +208,7 @@ class WindowSpec:
         from pine.ekf import run_ekf
 
         z = pd.DataFrame({c: measured(table, c) for c in TIMED_STATE_COLUMNS})
-        return run_ekf(z, self.mass, self.ekf, source=source).x
+        return run_ekf(z, self.filter_settings, source=source).x
 
     def derive(self, now: np.ndarray, back: np.ndarray) -> np.ndarray:
         """(m, C) channel values from the base values (m, B) of samples i (``now``) and i - step (``back``)."""
@@ -313,23 +325,29 @@ def is_window(spec) -> bool:
     return isinstance(spec, WindowSpec)
 
 
-def window_spec(mc, mass: Mapping, dt: float, ekf_settings: Mapping | None) -> WindowSpec:
+def window_spec(mc, mass: Mapping, dt: float, ekf=None, train: pd.DataFrame | None = None) -> WindowSpec:
     """The WindowSpec of a ``model`` config with ``lag_s`` set, for data sampled every ``dt`` s; ``mass``: the
-    ship as the in-model filter needs it (:func:`filter_ship`)."""
+    ship as the in-model filter needs it (:func:`filter_ship`); ``ekf``: the EKF settings of the training
+    run (:class:`pine.ekf.model.EKFSettings`; None: no in-model filter), kept with R resolved on the
+    ``train`` table (:func:`ekf_settings`)."""
     if mc.outputs != "standard":
         raise ConfigError(
             "model.lag_s is set (a window model): model.outputs must be standard (the prime system needs the "
             "speed at t - lag, which the causal window does not carry)"
         )
-    return WindowSpec(
+    stored = ekf_settings(ekf, train) if ekf is not None else None
+    spec = WindowSpec(
         lag_s=float(mc.lag_s),
         window_s=float(mc.window_s),
         step_s=float(mc.window_step_s),
         inputs=list(mc.window_inputs),
         dt=float(dt),
-        ekf=dict(ekf_settings) if ekf_settings is not None else None,
+        ekf=stored,
         mass={k: float(v) for k, v in mass.items()},
     )
+    if ekf is not None:
+        spec._filter = ekf.with_values(stored)  # what resolving the stored settings would give, without it
+    return spec
 
 
 def filter_ship(ship, units: str) -> dict:
@@ -343,16 +361,14 @@ def filter_ship(ship, units: str) -> dict:
     return out
 
 
-def ekf_settings(ekf_cfg, sensor_sigmas: Mapping | None, table: pd.DataFrame, mass: Mapping) -> dict:
-    """The ``ekf`` config as the in-model filter keeps it: plain settings, forward filter only, R resolved from
-    the sensors (or the data) of the training ``table`` and stored as ``R.source=config`` (SI sigmas), so the
-    deployed model filters every stream with the noise it was trained with. ``mass``: :func:`filter_ship`."""
-    from pine.ekf import model as ekf_model
-
-    c = ekf_model.settings(ekf_cfg)
-    _, scale = ekf_model.ship_numbers(mass, c["units"])
+def ekf_settings(ekf, table: pd.DataFrame) -> dict:
+    """The EKF settings ``ekf`` (:class:`pine.ekf.model.EKFSettings`, the training run's sensors) as the in-model
+    filter keeps them: the plain config, forward filter only, R resolved from the sensors (or the data) of the
+    training ``table`` and stored as ``R.source=config`` (SI sigmas), so the deployed model filters every
+    stream with the noise it was trained with."""
+    c = copy.deepcopy(dict(ekf.values))
     z = np.column_stack([measured(table, ch) for ch in STATE_COLUMNS])
-    rs, _ = ekf_model.r_sigma(c, sensor_sigmas, z, scale)
+    rs, _ = ekf.r_for(z)
     c["R"] = {**c["R"], "source": "config", "sigma": dict(zip(STATE_COLUMNS, (float(v) for v in rs)))}
     c["smoother"] = "none"
     c["engine"] = "fast"
@@ -373,7 +389,7 @@ class WindowStream:
         if spec.uses_ekf:
             from pine.ekf.online import OnlineEKF
 
-            self.ekf = OnlineEKF(spec.ekf, spec.mass)
+            self.ekf = OnlineEKF(spec.filter_settings)
         self.size = max(spec.history_samples, spec.k_lag + 1)
         self.reset()
 

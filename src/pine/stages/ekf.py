@@ -24,11 +24,10 @@ def run(cfg: DictConfig, out: Path) -> dict:
     out = Path(out)
     table, meta, ship, label = load_dataset(cfg)
     # a ship the noise cannot be scaled to is one line before any run
-    model.ship_numbers(ship, model.settings(cfg.ekf)["units"])
+    ekf = model.resolve(cfg.ekf, ship, meta.get("sensor_sigmas"))
     with tracking.stage_run(cfg, "ekf", run_name=f"{ship.name}-{label}-{cfg.ekf.engine}"):
-        sigmas = meta.get("sensor_sigmas")
-        ekf_cfg, tune_metrics = auto_tune(table, ship, cfg.ekf, sigmas)  # ekf.tune.mode=auto: on this run
-        res = run_ekf(table, ship, ekf_cfg, sensor_sigmas=sigmas, source=data_path(cfg) or label)
+        ekf_cfg, tune_metrics = auto_tune(table, ekf)  # ekf.tune.mode=auto: on this run
+        res = run_ekf(table, ekf_cfg, source=data_path(cfg) or label)
         metrics = {**res.metrics, **tune_metrics}
         truth = truth_of(table)
         estimates = {"EKF": res.forces}

@@ -185,7 +185,7 @@ def _ekf_labels(cfg, ship, table: pd.DataFrame, meta: dict, source: str, metrics
     sigmas = meta.get("sensor_sigmas")
     ekf_cfg, tune_metrics = auto_tune(table, ship, cfg.ekf, sigmas)  # ekf.tune.mode=auto: on this run
     metrics.update(tune_metrics)
-    res = run_ekf(table, ship, ekf_cfg, sensor_sigmas=sigmas, source=source)
+    res = run_ekf(table, ekf_cfg, source=source)
     metrics["time/ekf_s"] = time.perf_counter() - t0
     labelled = with_rts_states(res.label(table), res)
     for c in VELOCITIES:  # the forward filter's own states go with its forces

@@ -56,15 +56,11 @@ def run(cfg: DictConfig, out: Path) -> dict:
         t0 = time.perf_counter()
         # the Kalman bands calibrated on the training run against its RTS smoother (training may use the future)
         calibration = tradeoff.KalmanCalibration.fit(
-            tradeoff.classical_estimates(
-                prepared.train_piece, data.ship, cfg.ekf, prepared.train_sigmas, lags, prepared.dt
-            )
+            tradeoff.classical_estimates(prepared.train_piece, prepared.train_ekf, lags, prepared.dt)
         )
         metrics.update(calibration.metrics())
         classical = [
-            calibration.apply(
-                tradeoff.classical_estimates(p, data.ship, cfg.ekf, prepared.sensor_sigmas, lags, prepared.dt)
-            )
+            calibration.apply(tradeoff.classical_estimates(p, prepared.ekf, lags, prepared.dt))
             for p in pieces
         ]
         metrics["time/classical_s"] = time.perf_counter() - t0
@@ -85,7 +81,7 @@ def run(cfg: DictConfig, out: Path) -> dict:
                 nested=True,
                 tags={"pine.stage": "lag_study", "pine.role": "training", "pine.lag_s": f"{lag:g}"},
             ):
-                fit = train_model(run_cfg, data, name)
+                fit = train_model(run_cfg, data, name, ekf=prepared.train_ekf)
                 metrics.update(
                     {f"{name}/{k}": v for k, v in fit.metrics.items() if k.startswith("calibration/")}
                 )

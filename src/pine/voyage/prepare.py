@@ -138,19 +138,12 @@ def attach_truth(table: pd.DataFrame, truth: pd.DataFrame | None, tol_s: float =
     return out
 
 
-def label_piece(piece: pd.DataFrame, ship, ekf_cfg, dt: float, source: str) -> pd.DataFrame:
+def label_piece(piece: pd.DataFrame, ekf, dt: float, source: str) -> pd.DataFrame:
     """One contiguous piece with the EKF pseudo-labels X_ekf, ... (and, with ekf.smoother=rts, X_rts, ... and
     the RTS-smoothed states u_rts, v_rts, r_rts: one of the two smoothers voyage.smooth can average)."""
     from pine.ekf import run_ekf
 
-    res = run_ekf(
-        piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True),
-        ship,
-        ekf_cfg,
-        dt=dt,
-        sensor_sigmas=None,
-        source=source,
-    )
+    res = run_ekf(piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True), ekf, dt=dt, source=source)
     return with_rts_states(res.label(piece.reset_index(drop=True)), res)
 
 
@@ -298,15 +291,13 @@ def fit_windows(
     return kept
 
 
-def label_pieces(
-    train_piece, test_pieces: list, ship, ekf_cfg, dt: float, source: str, metrics: dict, notes: list
-):
+def label_pieces(train_piece, test_pieces: list, ekf, dt: float, source: str, metrics: dict, notes: list):
     """The EKF labels of the training stretch and the test pieces (:func:`label_piece`); a test piece on which
     the filter diverges is dropped (``split/dropped/ekf_diverged``), a diverging training stretch is an error."""
     from pine.ekf.filter import EKFDivergedError
 
     try:
-        train_lab = label_piece(train_piece, ship, ekf_cfg, dt, f"{source} (train)")
+        train_lab = label_piece(train_piece, ekf, dt, f"{source} (train)")
     except EKFDivergedError as exc:
         raise VoyageInputError(
             source,
@@ -316,7 +307,7 @@ def label_pieces(
     test_lab = []
     for i, p in enumerate(test_pieces):
         try:
-            test_lab.append(label_piece(p, ship, ekf_cfg, dt, f"{source} (test piece {i})"))
+            test_lab.append(label_piece(p, ekf, dt, f"{source} (test piece {i})"))
         except EKFDivergedError as exc:
             metrics["split/dropped/ekf_diverged"] = metrics.get("split/dropped/ekf_diverged", 0.0) + 1.0
             notes.append(f"test piece {i} ({len(p)} samples) dropped: the EKF diverged there ({exc})")
@@ -358,12 +349,13 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     test_pieces = fit_windows(cfg, ship, dt, train_piece, test_pieces, source, metrics, notes)
 
     t0 = time.perf_counter()
+    from pine.ekf.model import resolve
     from pine.ekf.tune import auto_tune  # ekf.tune.mode=auto: tuned on the training stretch's innovations
 
     states_train = train_piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True)
-    ekf_cfg, tune_metrics = auto_tune(states_train, ship, cfg.ekf, dt=dt)
+    ekf, tune_metrics = auto_tune(states_train, resolve(cfg.ekf, ship), dt=dt)  # the config read once
     metrics.update(tune_metrics)
-    train_lab, test_lab = label_pieces(train_piece, test_pieces, ship, ekf_cfg, dt, source, metrics, notes)
+    train_lab, test_lab = label_pieces(train_piece, test_pieces, ekf, dt, source, metrics, notes)
     metrics["time/ekf_s"] = time.perf_counter() - t0
     metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
     train_lab, test_lab, train, val = training_tables(train_lab, test_lab, vcfg, notes)
