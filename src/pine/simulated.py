@@ -34,7 +34,9 @@ class SimulationData:
     """Everything the trainings need, computed once per process.
 
     ship: pine.ship.Ship; train_full: the whole training run with EKF labels; train/val: its chronological
-    split; test: the test run with EKF labels; metrics: EKF metrics and wall times; meta: dataset metadata.
+    split; test: the test run with EKF labels; metrics: EKF metrics and wall times; meta: dataset metadata;
+    ekf_settings: the ``ekf`` config resolved for the ship and the training run's sensors, before ``ekf.tune``
+    (:func:`pine.ekf.model.resolve`).
     """
 
     ship: Any
@@ -45,6 +47,7 @@ class SimulationData:
     metrics: dict[str, float] = field(default_factory=dict)
     meta: dict[str, dict] = field(default_factory=dict)
     ekf: dict[str, Any] = field(default_factory=dict)
+    ekf_settings: Any = None
 
 
 def truth_of(table: pd.DataFrame) -> dict | None:
@@ -131,7 +134,8 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
         metrics[f"time/load_{which}_s"] = wall
         t0 = time.perf_counter()
         if which == "train":  # the config read once, for the ship and the training run's sensors
-            ekf, tune_metrics = auto_tune(table, resolve(cfg.ekf, ship, meta.get("sensor_sigmas")))
+            base = resolve(cfg.ekf, ship, meta.get("sensor_sigmas"))
+            ekf, tune_metrics = auto_tune(table, base)
             metrics.update(tune_metrics)
         labelled, res = label_with_ekf(ekf, table, meta)
         metrics[f"time/ekf_{which}_s"] = time.perf_counter() - t0
@@ -158,4 +162,4 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
     # only the pseudo-labels PINE fits change with labels=rts; ekf/* metrics and Fig. 4 stay the forward filter
     fit_table = with_labels(tables["train"], cfg.labels)
     train, val = chronological_split(fit_table, cfg.data.train_fraction)
-    return SimulationData(ship, tables["train"], train, val, tables["test"], metrics, metas, ekf_res)
+    return SimulationData(ship, tables["train"], train, val, tables["test"], metrics, metas, ekf_res, base)

@@ -218,9 +218,7 @@ def prepare(cfg) -> Prepared:
         raise ConfigError(
             "the lag study scores against the true forces: the test data have no X, Y, N columns"
         )
-    from pine.ekf.model import resolve
-
-    ekf = resolve(cfg.ekf, data.ship)  # the config read once; each run's sensors below
+    ekf = data.ekf_settings  # cfg.ekf as the data preparation resolved it; each run's sensors below
     prepared.ekf = ekf.for_sensors(prepared.sensor_sigmas)
     prepared.train_ekf = ekf.for_sensors(prepared.train_sigmas)
     return prepared

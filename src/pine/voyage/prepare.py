@@ -169,6 +169,7 @@ class VoyageData:
     metrics: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     info: dict = field(default_factory=dict)  # sources used per quantity; ship_from_log parameters
+    ekf_settings: Any = None  # the ekf config resolved for the ship, before ekf.tune (pine.ekf.model.resolve)
 
 
 def _states(cfg: DictConfig, vcfg: VoyageConfig, ship) -> tuple[pd.DataFrame, Any, str, dict, list]:
@@ -353,7 +354,8 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     from pine.ekf.tune import auto_tune  # ekf.tune.mode=auto: tuned on the training stretch's innovations
 
     states_train = train_piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True)
-    ekf, tune_metrics = auto_tune(states_train, resolve(cfg.ekf, ship), dt=dt)  # the config read once
+    base = resolve(cfg.ekf, ship)  # the config read once
+    ekf, tune_metrics = auto_tune(states_train, base, dt=dt)
     metrics.update(tune_metrics)
     train_lab, test_lab = label_pieces(train_piece, test_pieces, ekf, dt, source, metrics, notes)
     metrics["time/ekf_s"] = time.perf_counter() - t0
@@ -375,4 +377,5 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
         metrics=metrics,
         notes=notes,
         info=info,
+        ekf_settings=base,
     )
