@@ -123,12 +123,17 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
     pseudo-labels X_ekf... are the RTS-smoothed forces (``ekf/*`` metrics stay the forward filter).
     ``ekf.tune.mode=auto``: the noise is tuned on the training run's innovations (no truth) and both runs are
     filtered with the result (``ekf/tune/*`` metrics)."""
+    from pine.config import typed
+    from pine.config.model import PhysicsConfig
     from pine.ekf.model import resolve
+    from pine.ekf.smoothing import sample_interval, smooth_config, smooth_states, with_rts_states
     from pine.ekf.tune import auto_tune
 
     ship = instantiate(cfg.ship)
     metrics: dict[str, float] = {}
     tables, metas, ekf_res = {}, {}, {}
+    physics_cfg = typed(PhysicsConfig, cfg.physics)  # both read once, for both runs
+    smooth = smooth_config(cfg.smooth) if cfg.smooth else None
     for which in ("train", "test"):
         table, meta, wall = load_run(cfg, ship, which)
         metrics[f"time/load_{which}_s"] = wall
@@ -144,17 +149,15 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
             metrics.update(force_metrics(truth, forces_of(labelled, EKF), f"ekf/{which}"))
             if has_forces(labelled, RTS):
                 metrics.update(force_metrics(truth, forces_of(labelled, RTS), f"rts/{which}"))
-        if cfg.smooth:  # the EKF saw the measured states; PINE's inputs and L_p targets are smoothed
-            from pine.ekf.smoothing import sample_interval, smooth_states, with_rts_states
-
+        if smooth:  # the EKF saw the measured states; PINE's inputs and L_p targets are smoothed
             dt = sample_interval(labelled)
-            labelled = smooth_states(with_rts_states(labelled, res), cfg.smooth, dt, key="smooth")
+            labelled = smooth_states(with_rts_states(labelled, res), smooth, dt, key="smooth")
         if (
             truth is not None
         ):  # reference: eq. 1-3 by finite differences of this run's own states (what L_p fits)
             from pine.model import physics_forces
 
-            F = physics_forces(labelled, ship, cfg.physics)
+            F = physics_forces(labelled, ship, physics_cfg)
             metrics.update(
                 force_metrics(truth, {f: F[:, i] for i, f in enumerate(FORCES)}, f"physics/{which}")
             )

@@ -37,8 +37,21 @@ def sample_interval(table: pd.DataFrame) -> float:
     return float(pd.Series(table[TIME]).diff().median())
 
 
+def smooth_config(smooth: SmoothConfig | Mapping[str, Any] | float) -> SmoothConfig:
+    """The ``smooth`` option (a node, a mapping, or one sigma [s]) read once through its schema, for the
+    pieces of one run (:func:`smooth_states` takes the result as it is)."""
+    return (
+        typed(SmoothConfig, smooth)
+        if isinstance(smooth, (Mapping, SmoothConfig))
+        else SmoothConfig(sigma_s=smooth)
+    )
+
+
 def smooth_states(
-    piece: pd.DataFrame, smooth: Mapping[str, Any] | float | None, dt: float = 1.0, key: str = "voyage.smooth"
+    piece: pd.DataFrame,
+    smooth: SmoothConfig | Mapping[str, Any] | float | None,
+    dt: float = 1.0,
+    key: str = "voyage.smooth",
 ) -> pd.DataFrame:
     """Copy of one contiguous ``piece`` with u, v, r replaced by smoothed values (zero phase, so non-causal: an
     offline step); the measured values stay in u_raw, v_raw, r_raw. ``smooth`` = the stage's config ``key``
@@ -56,7 +69,7 @@ def smooth_states(
         return piece
     from scipy.ndimage import gaussian_filter1d
 
-    sc = typed(SmoothConfig, smooth) if isinstance(smooth, Mapping) else SmoothConfig(sigma_s=smooth)
+    sc = smooth_config(smooth)
     sig, w_all = sc.sigma_s, sc.rts_weight
     per_state = (
         {**dict.fromkeys(STATES, 0.0), **w_all}

@@ -38,7 +38,7 @@ from pine.config.model import PhysicsConfig
 from pine.config.voyage import VoyageConfig, VoyageLog
 from pine.data import chronological_split, has_forces
 from pine.data.labels import with_labels
-from pine.ekf.smoothing import smooth_states, with_rts_states
+from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
 from pine.errors import VoyageInputError
 from pine.paths import resolve_path
 from pine.schema import FORCES, KNOT, RTS, TIMED_STATE_COLUMNS
@@ -326,8 +326,9 @@ def training_tables(
     notes = [] if notes is None else notes
     smooth, dt = vcfg.smooth, float(vcfg.dt)
     if smooth:  # the EKF ran on the measured states; PINE sees (and its L_p targets come from) smoothed ones
-        train_lab = smooth_states(train_lab, smooth, dt)
-        test_lab = [smooth_states(p, smooth, dt) for p in test_lab]
+        sc = smooth_config(smooth)  # read once for every piece
+        train_lab = smooth_states(train_lab, sc, dt)
+        test_lab = [smooth_states(p, sc, dt) for p in test_lab]
         notes.append(
             f"voyage.smooth: PINE inputs u, v, r Gaussian-smoothed per contiguous piece ({smooth}); the EKF saw the measured states"
         )
