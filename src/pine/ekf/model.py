@@ -16,8 +16,9 @@ to SI for one ship; the filter itself works in SI.
 
 :func:`resolve` does all of that once, where a stage or a data preparation first has the config: the
 :class:`EKFSettings` it returns (the checked config, the ship's mass properties and prime scale, the SI Q and,
-when the data need not be seen, the SI R) is what the filter, the tuner, the fixed-lag smoother and the window
-model's in-model filter take, so none of them reads the raw config again.
+when the data need not be seen, the SI R) is what the filter, the online filter, the tuner, the window model's
+in-model filter and the lag study's classical estimators take (the fixed-lag smoother works on the filter's
+result), so none of them reads the raw config again.
 """
 
 from __future__ import annotations
