@@ -21,10 +21,13 @@ import pandas as pd
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from pine.config import typed
+from pine.config.model import PhysicsConfig
 from pine.data.dataset import chronological_split, forces_of, has_forces, read_dataset
 from pine.data.labels import with_labels
 from pine.ekf import run_ekf
-from pine.ekf.smoothing import sample_interval, smooth_states, with_rts_states
+from pine.ekf.model import resolve
+from pine.ekf.smoothing import sample_interval, smooth_config, smooth_states, with_rts_states
 from pine.ekf.tune import auto_tune
 from pine.metrics import force_metrics
 from pine.model import physics_forces
@@ -39,7 +42,9 @@ class SimulationData:
     """Everything the trainings need, computed once per process.
 
     ship: pine.ship.Ship; train_full: the whole training run with EKF labels; train/val: its chronological
-    split; test: the test run with EKF labels; metrics: EKF metrics and wall times; meta: dataset metadata.
+    split; test: the test run with EKF labels; metrics: EKF metrics and wall times; meta: dataset metadata;
+    ekf_settings: the ``ekf`` config resolved for the ship and the training run's sensors, before ``ekf.tune``
+    (:func:`pine.ekf.model.resolve`).
     """
 
     ship: Any
@@ -50,6 +55,7 @@ class SimulationData:
     metrics: dict[str, float] = field(default_factory=dict)
     meta: dict[str, dict] = field(default_factory=dict)
     ekf: dict[str, Any] = field(default_factory=dict)
+    ekf_settings: Any = None
 
 
 def truth_of(table: pd.DataFrame) -> dict | None:
@@ -106,10 +112,11 @@ def load_run(cfg: DictConfig, ship, which: str) -> tuple[pd.DataFrame, dict, flo
     return table, {**meta, "source": source}, time.perf_counter() - t0
 
 
-def label_with_ekf(ekf_cfg, ship, table: pd.DataFrame, meta: dict):
-    """Run the EKF (pine.ekf.run_ekf) with the ``ekf`` config ``ekf_cfg`` and return (labelled table with X_ekf,
-    Y_ekf, N_ekf, EKF result)."""
-    res = run_ekf(table, ship, ekf_cfg, sensor_sigmas=meta.get("sensor_sigmas"))
+def label_with_ekf(ekf, table: pd.DataFrame, meta: dict):
+    """Run the EKF (pine.ekf.run_ekf) with the settings ``ekf`` (:class:`pine.ekf.model.EKFSettings`) for the
+    sensors of ``meta`` and return (labelled table with X_ekf, Y_ekf, N_ekf, EKF result)."""
+
+    res = run_ekf(table, ekf.for_sensors(meta.get("sensor_sigmas")))
     return res.label(table), res
 
 
@@ -122,31 +129,34 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
     pseudo-labels X_ekf... are the RTS-smoothed forces (``ekf/*`` metrics stay the forward filter).
     ``ekf.tune.mode=auto``: the noise is tuned on the training run's innovations (no truth) and both runs are
     filtered with the result (``ekf/tune/*`` metrics)."""
+
     ship = instantiate(cfg.ship)
     metrics: dict[str, float] = {}
     tables, metas, ekf_res = {}, {}, {}
-    ekf_cfg = cfg.ekf
+    physics_cfg = typed(PhysicsConfig, cfg.physics)  # both read once, for both runs
+    smooth = smooth_config(cfg.smooth) if cfg.smooth else None
     for which in ("train", "test"):
         table, meta, wall = load_run(cfg, ship, which)
         metrics[f"time/load_{which}_s"] = wall
         t0 = time.perf_counter()
-        if which == "train":
-            ekf_cfg, tune_metrics = auto_tune(table, ship, cfg.ekf, meta.get("sensor_sigmas"))
+        if which == "train":  # the config read once, for the ship and the training run's sensors
+            base = resolve(cfg.ekf, ship, meta.get("sensor_sigmas"))
+            ekf, tune_metrics = auto_tune(table, base)
             metrics.update(tune_metrics)
-        labelled, res = label_with_ekf(ekf_cfg, ship, table, meta)
+        labelled, res = label_with_ekf(ekf, table, meta)
         metrics[f"time/ekf_{which}_s"] = time.perf_counter() - t0
         truth = truth_of(labelled)
         if truth is not None:
             metrics.update(force_metrics(truth, forces_of(labelled, EKF), f"ekf/{which}"))
             if has_forces(labelled, RTS):
                 metrics.update(force_metrics(truth, forces_of(labelled, RTS), f"rts/{which}"))
-        if cfg.smooth:  # the EKF saw the measured states; PINE's inputs and L_p targets are smoothed
+        if smooth:  # the EKF saw the measured states; PINE's inputs and L_p targets are smoothed
             dt = sample_interval(labelled)
-            labelled = smooth_states(with_rts_states(labelled, res), cfg.smooth, dt, key="smooth")
+            labelled = smooth_states(with_rts_states(labelled, res), smooth, dt, key="smooth")
         if (
             truth is not None
         ):  # reference: eq. 1-3 by finite differences of this run's own states (what L_p fits)
-            F = physics_forces(labelled, ship, cfg.physics)
+            F = physics_forces(labelled, ship, physics_cfg)
             metrics.update(
                 force_metrics(truth, {f: F[:, i] for i, f in enumerate(FORCES)}, f"physics/{which}")
             )
@@ -154,4 +164,4 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
     # only the pseudo-labels PINE fits change with labels=rts; ekf/* metrics and Fig. 4 stay the forward filter
     fit_table = with_labels(tables["train"], cfg.labels)
     train, val = chronological_split(fit_table, cfg.data.train_fraction)
-    return SimulationData(ship, tables["train"], train, val, tables["test"], metrics, metas, ekf_res)
+    return SimulationData(ship, tables["train"], train, val, tables["test"], metrics, metas, ekf_res, base)

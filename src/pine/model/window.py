@@ -29,6 +29,7 @@ prime system needs the speed at t - lag, which the window does not carry.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import deque
 from collections.abc import Mapping
@@ -38,7 +39,11 @@ import numpy as np
 import pandas as pd
 from torch import nn
 
-from pine.errors import ConfigError
+from pine.ekf import run_ekf
+from pine.ekf.model import PrimeScale, resolve, state_names
+from pine.ekf.online import OnlineEKF
+from pine.errors import ConfigError, InputError
+from pine.model.features import FeatureError
 from pine.model.network import ACTIVATIONS, build_network
 from pine.schema import RAW, STATE_COLUMNS, TIME, TIMED_STATE_COLUMNS, VELOCITIES
 
@@ -103,8 +108,6 @@ class WindowSpec:
         chans: list[str] = []
         for c in self.inputs:
             if c == EKF_CHANNEL:
-                from pine.ekf.model import state_names
-
                 chans += [f"{EKF_CHANNEL}:{s}" for s in state_names(int(self.ekf["order"]))[6:]]
             elif c == EKF_RATES:
                 chans += [f"{EKF_CHANNEL}:d({q})" for q in KINEMATICS]
@@ -115,6 +118,15 @@ class WindowSpec:
         self.channels = chans
         # the base values each sample contributes (the filter's whole state, the data columns) before the rates
         self.base = [*(("ekf",) if self.uses_ekf else ()), *self.data_columns]
+        self._filter = None  # the in-model filter's settings, resolved from ekf and mass on first use
+
+    @property
+    def filter_settings(self):
+        """The in-model filter's :class:`pine.ekf.model.EKFSettings`: ``ekf`` and ``mass`` resolved once per
+        spec (a spec read from a model file resolves its stored settings here)."""
+        if self._filter is None:
+            self._filter = resolve(self.ekf, self.mass)
+        return self._filter
 
     @property
     def uses_ekf(self) -> bool:
@@ -170,8 +182,6 @@ class WindowSpec:
         if len(t) > 1:
             dt = float(np.median(np.diff(t)))
             if abs(dt - self.dt) > 1e-6 * self.dt:
-                from pine.errors import InputError
-
                 raise InputError(
                     f"{source}: column 't' steps {dt:g} s, the window model was trained at {self.dt:g} s "
                     "(its window and lag are counted in samples): resample the data to the model's dt"
@@ -179,8 +189,6 @@ class WindowSpec:
 
     def base_values(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
         """(T, B) what each sample contributes: the in-model EKF's whole state (causal), then the data columns."""
-        from pine.model.features import FeatureError
-
         missing = [c for c in self.columns if c not in table.columns]
         if missing:
             raise FeatureError(
@@ -193,10 +201,8 @@ class WindowSpec:
 
     def filter_states(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
         """(T, n) the in-model EKF's state x_k|k at each sample (causal)."""
-        from pine.ekf import run_ekf
-
         z = pd.DataFrame({c: measured(table, c) for c in TIMED_STATE_COLUMNS})
-        return run_ekf(z, self.mass, self.ekf, source=source).x
+        return run_ekf(z, self.filter_settings, source=source).x
 
     def derive(self, now: np.ndarray, back: np.ndarray) -> np.ndarray:
         """(m, C) channel values from the base values (m, B) of samples i (``now``) and i - step (``back``)."""
@@ -313,23 +319,29 @@ def is_window(spec) -> bool:
     return isinstance(spec, WindowSpec)
 
 
-def window_spec(mc, mass: Mapping, dt: float, ekf_settings: Mapping | None) -> WindowSpec:
+def window_spec(mc, mass: Mapping, dt: float, ekf=None, train: pd.DataFrame | None = None) -> WindowSpec:
     """The WindowSpec of a ``model`` config with ``lag_s`` set, for data sampled every ``dt`` s; ``mass``: the
-    ship as the in-model filter needs it (:func:`filter_ship`)."""
+    ship as the in-model filter needs it (:func:`filter_ship`); ``ekf``: the EKF settings of the training
+    run (:class:`pine.ekf.model.EKFSettings`; None: no in-model filter), kept with R resolved on the
+    ``train`` table (:func:`ekf_settings`)."""
     if mc.outputs != "standard":
         raise ConfigError(
             "model.lag_s is set (a window model): model.outputs must be standard (the prime system needs the "
             "speed at t - lag, which the causal window does not carry)"
         )
-    return WindowSpec(
+    stored = ekf_settings(ekf, train) if ekf is not None else None
+    spec = WindowSpec(
         lag_s=float(mc.lag_s),
         window_s=float(mc.window_s),
         step_s=float(mc.window_step_s),
         inputs=list(mc.window_inputs),
         dt=float(dt),
-        ekf=dict(ekf_settings) if ekf_settings is not None else None,
+        ekf=stored,
         mass={k: float(v) for k, v in mass.items()},
     )
+    if ekf is not None:
+        spec._filter = ekf.with_values(stored)  # what resolving the stored settings would give, without it
+    return spec
 
 
 def filter_ship(ship, units: str) -> dict:
@@ -337,22 +349,18 @@ def filter_ship(ship, units: str) -> dict:
     (the filter's noise is written in the prime system of the ship at U0): what the in-model filter keeps."""
     out = {k: float(ship.mass_properties()[k]) for k in ("m", "I_zz", "x_G")}
     if units == "prime":
-        from pine.ekf.model import PrimeScale
-
         out.update(vars(PrimeScale.of(ship)))
     return out
 
 
-def ekf_settings(ekf_cfg, sensor_sigmas: Mapping | None, table: pd.DataFrame, mass: Mapping) -> dict:
-    """The ``ekf`` config as the in-model filter keeps it: plain settings, forward filter only, R resolved from
-    the sensors (or the data) of the training ``table`` and stored as ``R.source=config`` (SI sigmas), so the
-    deployed model filters every stream with the noise it was trained with. ``mass``: :func:`filter_ship`."""
-    from pine.ekf import model as ekf_model
-
-    c = ekf_model.settings(ekf_cfg)
-    _, scale = ekf_model.ship_numbers(mass, c["units"])
+def ekf_settings(ekf, table: pd.DataFrame) -> dict:
+    """The EKF settings ``ekf`` (:class:`pine.ekf.model.EKFSettings`, the training run's sensors) as the in-model
+    filter keeps them: the plain config, forward filter only, R resolved from the sensors (or the data) of the
+    training ``table`` and stored as ``R.source=config`` (SI sigmas), so the deployed model filters every
+    stream with the noise it was trained with."""
+    c = copy.deepcopy(dict(ekf.values))
     z = np.column_stack([measured(table, ch) for ch in STATE_COLUMNS])
-    rs, _ = ekf_model.r_sigma(c, sensor_sigmas, z, scale)
+    rs, _ = ekf.r_for(z)
     c["R"] = {**c["R"], "source": "config", "sigma": dict(zip(STATE_COLUMNS, (float(v) for v in rs)))}
     c["smoother"] = "none"
     c["engine"] = "fast"
@@ -371,9 +379,7 @@ class WindowStream:
         self.spec = spec
         self.ekf = None
         if spec.uses_ekf:
-            from pine.ekf.online import OnlineEKF
-
-            self.ekf = OnlineEKF(spec.ekf, spec.mass)
+            self.ekf = OnlineEKF(spec.filter_settings)
         self.size = max(spec.history_samples, spec.k_lag + 1)
         self.reset()
 

@@ -27,6 +27,7 @@ import pandas as pd
 from pine.config import typed
 from pine.config.voyage import HeadingRate, VoyageConfig
 from pine.errors import ConfigError, VoyageInputError
+from pine.physics import time_derivative
 from pine.schema import DEG, DEG_PER_MIN, KNOT, PROPELLER, RPS_PER_RPM, RUDDER, STW
 from pine.voyage import segments as seg
 
@@ -127,8 +128,6 @@ def _heading_rate(
 ) -> np.ndarray:
     """d psi / dt of one segment; a Savitzky-Golay window longer than the segment is shortened to it (counted
     ``heading_rate_window_shortened``), a segment too short for any window gets central differences."""
-    from pine.physics import time_derivative
-
     counts = {} if counts is None else counts
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     uniform = len(t) > 2 and np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-9)

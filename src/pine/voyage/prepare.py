@@ -40,7 +40,8 @@ from pine.data import chronological_split, has_forces
 from pine.data.labels import with_labels
 from pine.ekf import run_ekf
 from pine.ekf.filter import EKFDivergedError
-from pine.ekf.smoothing import smooth_states, with_rts_states
+from pine.ekf.model import resolve
+from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
 from pine.ekf.tune import auto_tune
 from pine.errors import VoyageInputError
 from pine.paths import resolve_path
@@ -139,17 +140,11 @@ def attach_truth(table: pd.DataFrame, truth: pd.DataFrame | None, tol_s: float =
     return out
 
 
-def label_piece(piece: pd.DataFrame, ship, ekf_cfg, dt: float, source: str) -> pd.DataFrame:
+def label_piece(piece: pd.DataFrame, ekf, dt: float, source: str) -> pd.DataFrame:
     """One contiguous piece with the EKF pseudo-labels X_ekf, ... (and, with ekf.smoother=rts, X_rts, ... and
     the RTS-smoothed states u_rts, v_rts, r_rts: one of the two smoothers voyage.smooth can average)."""
-    res = run_ekf(
-        piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True),
-        ship,
-        ekf_cfg,
-        dt=dt,
-        sensor_sigmas=None,
-        source=source,
-    )
+
+    res = run_ekf(piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True), ekf, dt=dt, source=source)
     return with_rts_states(res.label(piece.reset_index(drop=True)), res)
 
 
@@ -175,6 +170,7 @@ class VoyageData:
     metrics: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     info: dict = field(default_factory=dict)  # sources used per quantity; ship_from_log parameters
+    ekf_settings: Any = None  # the ekf config resolved for the ship, before ekf.tune (pine.ekf.model.resolve)
 
 
 def _states(cfg: DictConfig, vcfg: VoyageConfig, ship) -> tuple[pd.DataFrame, Any, str, dict, list]:
@@ -297,13 +293,11 @@ def fit_windows(
     return kept
 
 
-def label_pieces(
-    train_piece, test_pieces: list, ship, ekf_cfg, dt: float, source: str, metrics: dict, notes: list
-):
+def label_pieces(train_piece, test_pieces: list, ekf, dt: float, source: str, metrics: dict, notes: list):
     """The EKF labels of the training stretch and the test pieces (:func:`label_piece`); a test piece on which
     the filter diverges is dropped (``split/dropped/ekf_diverged``), a diverging training stretch is an error."""
     try:
-        train_lab = label_piece(train_piece, ship, ekf_cfg, dt, f"{source} (train)")
+        train_lab = label_piece(train_piece, ekf, dt, f"{source} (train)")
     except EKFDivergedError as exc:
         raise VoyageInputError(
             source,
@@ -313,7 +307,7 @@ def label_pieces(
     test_lab = []
     for i, p in enumerate(test_pieces):
         try:
-            test_lab.append(label_piece(p, ship, ekf_cfg, dt, f"{source} (test piece {i})"))
+            test_lab.append(label_piece(p, ekf, dt, f"{source} (test piece {i})"))
         except EKFDivergedError as exc:
             metrics["split/dropped/ekf_diverged"] = metrics.get("split/dropped/ekf_diverged", 0.0) + 1.0
             notes.append(f"test piece {i} ({len(p)} samples) dropped: the EKF diverged there ({exc})")
@@ -331,8 +325,9 @@ def training_tables(
     notes = [] if notes is None else notes
     smooth, dt = vcfg.smooth, float(vcfg.dt)
     if smooth:  # the EKF ran on the measured states; PINE sees (and its L_p targets come from) smoothed ones
-        train_lab = smooth_states(train_lab, smooth, dt)
-        test_lab = [smooth_states(p, smooth, dt) for p in test_lab]
+        sc = smooth_config(smooth)  # read once for every piece
+        train_lab = smooth_states(train_lab, sc, dt)
+        test_lab = [smooth_states(p, sc, dt) for p in test_lab]
         notes.append(
             f"voyage.smooth: PINE inputs u, v, r Gaussian-smoothed per contiguous piece ({smooth}); the EKF saw the measured states"
         )
@@ -357,9 +352,10 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     t0 = time.perf_counter()
 
     states_train = train_piece[list(TIMED_STATE_COLUMNS)].reset_index(drop=True)
-    ekf_cfg, tune_metrics = auto_tune(states_train, ship, cfg.ekf, dt=dt)
+    base = resolve(cfg.ekf, ship)  # the config read once
+    ekf, tune_metrics = auto_tune(states_train, base, dt=dt)
     metrics.update(tune_metrics)
-    train_lab, test_lab = label_pieces(train_piece, test_pieces, ship, ekf_cfg, dt, source, metrics, notes)
+    train_lab, test_lab = label_pieces(train_piece, test_pieces, ekf, dt, source, metrics, notes)
     metrics["time/ekf_s"] = time.perf_counter() - t0
     metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
     train_lab, test_lab, train, val = training_tables(train_lab, test_lab, vcfg, notes)
@@ -379,4 +375,5 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
         metrics=metrics,
         notes=notes,
         info=info,
+        ekf_settings=base,
     )

@@ -11,6 +11,7 @@ import numpy as np
 from pine.deploy.frame import FrameSpec
 from pine.deploy.validate import InvalidInput
 from pine.errors import ConfigError
+from pine.voyage.frames import utm_crs
 
 log = logging.getLogger("pine.estimate")
 
@@ -74,8 +75,6 @@ class ModelCheck:
         if self.on_mismatch == "off":
             return
         if not self._times and self.uses_position and self.frame is not None and self.frame.crs:
-            from pine.voyage.frames import utm_crs
-
             zone = utm_crs(fix.lat, fix.lon)
             if zone != self.frame.crs:
                 self._mismatch(

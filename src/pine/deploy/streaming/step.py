@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pine.errors import ConfigError
+from pine.model.window import WindowStream, is_window
 from pine.schema import TIMED_STATE_COLUMNS
 
 
@@ -41,7 +42,7 @@ class ForceStep:
     def __init__(self, model, backend: str = "torch", onnx_path: str | None = None):
         self.backend = backend
         if backend == "onnx":
-            from pine.deploy.onnx_export import OnnxForces, export_onnx
+            from pine.deploy.onnx_export import OnnxForces, export_onnx  # onnxruntime: only for backend=onnx
 
             if onnx_path is None:
                 import tempfile
@@ -68,8 +69,6 @@ class ForceStep:
 def window_stream(spec, dt: float | None):
     """A WindowStream for a window model's ``spec`` (None for a pointwise model); the grid step must be the
     sample time the model was trained at."""
-    from pine.model.window import WindowStream, is_window
-
     if not is_window(spec):
         return None
     if dt is None or abs(dt - spec.dt) > 1e-6 * spec.dt:
