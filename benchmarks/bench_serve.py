@@ -37,6 +37,9 @@ def main() -> None:
     from pine.config import compose
     from pine.deploy.serve import ServedModel, invocation, load, post
     from pine.stages.export import run as export
+    from pine.stages.report import reported
+
+    export = reported(export)
 
     model, _ = build_model()
     with tempfile.TemporaryDirectory(prefix="pine-bench-serve-") as tmp:

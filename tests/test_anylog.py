@@ -398,7 +398,10 @@ def test_replay_writes_a_multiplexed_log(tmp_path):
 )
 def test_pine_voyage_on_any_log(name, extra, reader, compose, tracking_overrides, tmp_path, mux, request):
     from pine.cli import _expand_path_shorthand
+    from pine.stages.report import reported
     from pine.stages.voyage import run_voyage
+
+    run_voyage = reported(run_voyage)
 
     path = mux[0] if name == "mux" else request.getfixturevalue("shared_voyage") / name
     args = _expand_path_shorthand("voyage", [f"data.path={path}", *extra])

@@ -146,6 +146,9 @@ def test_stream_equals_batch_pyfunc_and_writes_lines(trained, voyage_log, tmp_pa
     from pine.deploy.frame import FrameSpec
     from pine.deploy.pyfunc import predict_frame
     from pine.stages.estimate import run
+    from pine.stages.report import reported
+
+    run = reported(run)
 
     model = trained["model"]
     nmea = tmp_path / "voyage.nmea"
@@ -198,7 +201,10 @@ def test_voyage_reader_and_estimate_stream_give_identical_states(trained, tmp_pa
     fixes its StreamingEstimator receives): identical time, lat, lon, sog, cog, hdg, rot."""
     from pine.deploy.streaming import StreamingEstimator
     from pine.stages.estimate import run
+    from pine.stages.report import reported
     from pine.voyage import read_log
+
+    run = reported(run)
 
     path = tmp_path / "issue10.nmea"
     path.write_text("\n".join(issue10_lines(clock)) + "\n")
@@ -308,6 +314,9 @@ def test_onnx_equals_torch(trained, tmp_path):
 def exported(trained, tmp_path_factory):
     """pine export of the trained model into a fresh MLflow store (registry, alias champion)."""
     from pine.stages.export import run
+    from pine.stages.report import reported
+
+    run = reported(run)
 
     root = tmp_path_factory.mktemp("export")
     uri = f"sqlite:///{root / 'mlruns' / 'mlflow.db'}"
@@ -361,6 +370,9 @@ def test_export_registers_pyfunc_and_round_trips_both_schemas(trained, exported,
 
 def test_estimate_from_registered_model(exported, voyage_log, tmp_path, capsys):
     from pine.stages.estimate import run
+    from pine.stages.report import reported
+
+    run = reported(run)
 
     nmea = tmp_path / "v.nmea"
     nmea.write_text("\n".join(log_to_nmea(voyage_log.iloc[:60])) + "\n$GPRMC,junk*00\n")
@@ -394,6 +406,9 @@ def test_finetune_beats_equal_budget_scratch(exported, tmp_path):
     import mlflow
 
     from pine.stages.finetune import run
+    from pine.stages.report import reported
+
+    run = reported(run)
 
     cfg = _compose(
         "finetune",

@@ -107,14 +107,15 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
     from pine.deploy.soak import synthetic_log
     from pine.model import PineModel
     from pine.stages import export, simulation
+    from pine.stages.report import reported
 
     uri = (
         f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"  # the README's $PWD/mlruns/mlflow.db, PWD = tmp_path
     )
-    simulation.run(
+    reported(simulation.run)(
         _compose("simulation", TINY + ["experiment=paper_sim", f"tracking.uri={uri}"]), tmp_path / "sim"
     )
-    result = export.run(
+    result = reported(export.run)(
         _compose("export", ["source.stage=simulation", f"tracking.uri={uri}"]), tmp_path / "export"
     )
     assert result["model_uri"] == "models:/pine-kass@champion"
@@ -197,7 +198,7 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
 
     # the README's stream commands: a voyage log -> NMEA (replay), then stdin -> pine estimate -> stdout, with the
     # model they name registered (here the same small model, recorded at the log's 1 s)
-    export.run(
+    reported(export.run)(
         _compose(
             "export",
             [
@@ -235,7 +236,10 @@ def test_voyage_run_to_stream_reproduces_batch(tmp_path, shared_voyage):
     """`pine voyage` on the real Seapath NMEA log -> `pine export` -> `pine estimate` on the same file: the stream
     (heading rate centred as the voyage stage's Savitzky-Golay, 5 fixes late) gives the batch predictions again."""
     from pine.stages import estimate, export
+    from pine.stages.report import reported
     from pine.stages.voyage import run_voyage
+
+    run_voyage = reported(run_voyage)
 
     uri = f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"
     run_voyage(
@@ -244,7 +248,7 @@ def test_voyage_run_to_stream_reproduces_batch(tmp_path, shared_voyage):
         ),
         tmp_path / "voy",
     )
-    export.run(
+    reported(export.run)(
         _compose("export", ["source.stage=voyage", f"tracking.uri={uri}", "onnx.enabled=false"]),
         tmp_path / "exp",
     )
@@ -256,7 +260,7 @@ def test_voyage_run_to_stream_reproduces_batch(tmp_path, shared_voyage):
     assert info["frame"]["heading"] == voyage_cfg.heading  # true_north or grid, as the run transformed it
     assert info["dt"] == 1.0 and info["frame"]["rate_at"] == "center"
     nmea = shared_voyage / "openrvdas_NBP1406_s330-2014-08-01.nmea"
-    metrics = estimate.run(
+    metrics = reported(estimate.run)(
         _compose(
             "estimate",
             [

@@ -25,6 +25,9 @@ SEAPATH = "openrvdas_NBP1406_s330-2014-08-01.nmea"
 def _estimate(model_dir, lines, tmp_path, *overrides, name="est"):
     """``pine estimate`` (the stage function) on ``lines`` from a file; (metrics, estimates table)."""
     from pine.stages.estimate import run
+    from pine.stages.report import reported
+
+    run = reported(run)
 
     src = tmp_path / f"{name}.nmea"
     src.write_text("\n".join(lines) + "\n")

@@ -16,10 +16,11 @@ SHORT = ["maneuver.duration=200"]
 @pytest.mark.slow
 def test_pine_ekf_on_simulated_and_on_a_file(compose, tracking_overrides, mlflow_uri, tmp_path):
     from pine.stages import ekf as stage
+    from pine.stages.report import reported
 
     cfg = compose("ekf", [*SHORT, "ekf.smoother=rts", "sensors=realistic", *tracking_overrides])
     out1 = tmp_path / "sim"
-    metrics = stage.run(cfg, out1)
+    metrics = reported(stage.run)(cfg, out1)
     for key in (
         "ekf/X/r2",
         "ekf/N/nrmse",
@@ -43,7 +44,7 @@ def test_pine_ekf_on_simulated_and_on_a_file(compose, tracking_overrides, mlflow
     src = tmp_path / "states.csv"
     write_dataset(table[["t", "u", "v", "r", "x", "y", "psi"]], src, {"sensor_sigmas": meta["sensor_sigmas"]})
     cfg = compose("ekf", [f"data.path={src}", "output=labelled.csv", "figure=false", *tracking_overrides])
-    metrics = stage.run(cfg, tmp_path / "file")
+    metrics = reported(stage.run)(cfg, tmp_path / "file")
     assert "ekf/X/r2" not in metrics and "ekf/innovation/nll" in metrics
     labelled, _ = read_dataset(tmp_path / "file" / "labelled.csv")
     assert {"X_ekf", "Y_ekf", "N_ekf"} <= set(labelled.columns) and "X_rts" not in labelled.columns
@@ -61,12 +62,13 @@ def test_pine_ekf_on_simulated_and_on_a_file(compose, tracking_overrides, mlflow
 def test_pine_ekf_bad_dataset_is_a_contract_error(compose, tracking_overrides, tmp_path):
     from pine.data import DatasetError
     from pine.stages import ekf as stage
+    from pine.stages.report import reported
 
     bad = tmp_path / "bad.csv"
     bad.write_text("t,u,v,r,x,y\n0,1,0,0,0,0\n1,1,0,0,1,0\n2,1,0,0,2,0\n")
     cfg = compose("ekf", [f"data.path={bad}", *tracking_overrides])
     with pytest.raises(DatasetError, match="column 'psi'"):
-        stage.run(cfg, tmp_path / "out")
+        reported(stage.run)(cfg, tmp_path / "out")
 
 
 @pytest.mark.slow
@@ -75,11 +77,12 @@ def test_pine_ekf_tune_resumes_and_writes_a_usable_config(compose, tracking_over
 
     from pine.stages import ekf as ekf_stage
     from pine.stages import ekf_tune as stage
+    from pine.stages.report import reported
 
     over = [*SHORT, "tune.n_trials=4", "tune.params=[Q.u,Q.X.2,Q.Y.2,Q.N.2]", *tracking_overrides]
-    m1 = stage.run(compose("ekf_tune", over), tmp_path / "t1")
+    m1 = reported(stage.run)(compose("ekf_tune", over), tmp_path / "t1")
     assert m1["tune/trials"] == 4 and m1["tune/new_trials"] == 4
-    m2 = stage.run(compose("ekf_tune", [*over, "tune.n_trials=7"]), tmp_path / "t2")
+    m2 = reported(stage.run)(compose("ekf_tune", [*over, "tune.n_trials=7"]), tmp_path / "t2")
     assert m2["tune/trials"] == 7 and m2["tune/new_trials"] == 3  # resumed, not restarted
     storage = f"sqlite:///{tmp_path / 'mlruns' / 'optuna.db'}"  # next to the tracking DB
     study = optuna.load_study(study_name="ekf-tune-kass-zigzag_10_10-ideal", storage=storage)
@@ -98,5 +101,5 @@ def test_pine_ekf_tune_resumes_and_writes_a_usable_config(compose, tracking_over
         "ekf", [*SHORT, f"hydra.searchpath=[file://{tmp_path / 't2'}]", "ekf=tuned", *tracking_overrides]
     )
     assert cfg.ekf.Q.X[2] == pytest.approx(study.best_params["Q.X.2"])
-    metrics = ekf_stage.run(cfg, tmp_path / "e")
+    metrics = reported(ekf_stage.run)(cfg, tmp_path / "e")
     assert np.isfinite(metrics["ekf/innovation/nll"])

@@ -82,6 +82,7 @@ def test_kvlcc2_csv_without_metadata_with_defaults(kvlcc2, tmp_path, mlflow_temp
     forward-EKF R^2 X/Y/N 0.926/0.958/0.10 here; measured now 0.9832/0.9999/0.9951."""
     from conftest import compose_config
     from pine.stages import ekf as stage
+    from pine.stages.report import reported
 
     table, _ = _simulate(kvlcc2, "zigzag_20_20")
     path = tmp_path / "kvlcc2_2020.csv"
@@ -90,7 +91,7 @@ def test_kvlcc2_csv_without_metadata_with_defaults(kvlcc2, tmp_path, mlflow_temp
     assert read_dataset(path)[1] == {}
     uri = fresh_mlflow(mlflow_template, tmp_path)
     cfg = compose_config("ekf", [f"data.path={path}", "ship=kvlcc2", "figure=false", f"tracking.uri={uri}"])
-    metrics = stage.run(cfg, tmp_path / "run")
+    metrics = reported(stage.run)(cfg, tmp_path / "run")
     r2 = {f: metrics[f"ekf/{f}/r2"] for f in "XYN"}
     assert all(v > 0.97 for v in r2.values()), r2
     assert metrics["ekf/R/source/data"] == 1.0 and "ekf/tune/trials" not in metrics

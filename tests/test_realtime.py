@@ -23,7 +23,10 @@ pytestmark = pytest.mark.slow  # the module's lag study trains two window models
 def study(tmp_path_factory):
     from pine.model import PineModel
     from pine.stages.lag_study import run
+    from pine.stages.report import reported
     from pine.tradeoff import prepare
+
+    run = reported(run)
 
     tmp = tmp_path_factory.mktemp("lag_study")
     uri = f"sqlite:///{tmp / 'mlruns' / 'mlflow.db'}"
@@ -93,6 +96,7 @@ def test_band_scale_makes_the_nominal_band_cover_95_percent_of_the_calibration_r
 def test_a_window_model_exports_with_its_window_and_lag(study, tmp_path):
     from pine.deploy.registry import load_model
     from pine.stages import export
+    from pine.stages.report import reported
 
     spec = study["models"][2.0].spec
     cfg = compose_config(
@@ -105,7 +109,7 @@ def test_a_window_model_exports_with_its_window_and_lag(study, tmp_path):
             "verify=false",
         ],
     )
-    export.run(cfg, tmp_path / "exp")
+    reported(export.run)(cfg, tmp_path / "exp")
     info = json.loads((tmp_path / "exp" / "export.json").read_text())
     model, deploy, _ = load_model(info["alias_uri"], cfg.tracking)
     assert deploy["trained_on"]["history_window"] == spec.history_samples - 1 > spec.k_lag

@@ -44,7 +44,10 @@ def test_simulation_stage_writes_table3_products(compose, shared_store, tmp_path
 
     from pine.data import read_dataset
     from pine.model import PineModel
+    from pine.stages.report import reported
     from pine.stages.simulation import run
+
+    run = reported(run)
 
     mlflow_uri, tracking_overrides = shared_store
     cfg = compose("simulation", TINY + PAPER + tracking_overrides)
@@ -113,7 +116,10 @@ def test_sim_recommended_generalizes_to_the_20_20_zigzag(compose, shared_store, 
     """The README's recommendation on tiny runs: trained on 150 s of the 10/10 zigzag (0.5 s, 600 epochs), both
     PINEs estimate the forces of the unseen 150 s 20/20 zigzag. Floor R^2 > 0.95 on X, Y, N; measured
     PINE(L_p+L_d) 0.9987 / 0.9994 / 0.9981 (the paper's inputs reach about 0.2-0.5 here)."""
+    from pine.stages.report import reported
     from pine.stages.simulation import run
+
+    run = reported(run)
 
     cfg = compose(
         "simulation",
@@ -132,7 +138,10 @@ def test_simulation_from_contract_files_physics_only(compose, shared_store, tmp_
     """data.train/test=PATH replaces the simulation; the ablation trains one model and reuses it."""
     from pine.data import write_dataset
     from pine.simulator import SensorModel, Zigzag, simulate_dataset
+    from pine.stages.report import reported
     from pine.stages.simulation import run
+
+    run = reported(run)
 
     paths = {}
     for name, deg in (("train", 10), ("test", 20)):
@@ -170,7 +179,10 @@ def test_the_default_tells_the_story_in_one_command(compose, shared_store, tmp_p
     import mlflow
 
     from pine.model import PineModel
+    from pine.stages.report import reported
     from pine.stages.simulation import run
+
+    run = reported(run)
 
     cfg = compose(
         "simulation",

@@ -37,7 +37,10 @@ TURNING_ROUTE = [
 
 
 def _short_synthetic(compose, tracking_overrides, tmp_path):
+    from pine.stages.report import reported
     from pine.stages.simulate_voyage import run as simulate
+
+    simulate = reported(simulate)
 
     cfg = compose(
         "simulate_voyage",
@@ -80,7 +83,10 @@ def test_synthetic_voyage_end_to_end(compose, tracking_overrides, mlflow_uri, tm
     """pine simulate-voyage, then pine voyage with the shipped 1 Hz recipe (300 epochs) on 45 min of turns.
     Floors on the test stretch against the truth: PINE R^2 X > 0.8, Y > 0.9, N > 0.75 (measured 0.934 / 0.987 /
     0.911), above the forward EKF on Y and N (measured 0.77, -0.31)."""
+    from pine.stages.report import reported
     from pine.stages.voyage import run_voyage as run
+
+    run = reported(run)
 
     log_path, truth_path = _short_synthetic(compose, tracking_overrides, tmp_path)
     cfg = compose(
@@ -144,7 +150,10 @@ def test_synthetic_voyage_end_to_end(compose, tracking_overrides, mlflow_uri, tm
 def test_real_logs_run_with_shipped_configs(
     compose, tracking_overrides, tmp_path, shared_voyage, data, reader_kept
 ):
+    from pine.stages.report import reported
     from pine.stages.voyage import run_voyage as run
+
+    run = reported(run)
 
     cfg = compose(
         "voyage",
@@ -161,7 +170,10 @@ def test_real_logs_run_with_shipped_configs(
 
 
 def test_train_range_too_short_for_the_model(compose, tracking_overrides, tmp_path, mlflow_uri, short_log):
+    from pine.stages.report import reported
     from pine.stages.voyage import run_voyage as run
+
+    run = reported(run)
 
     log_path, truth_path = short_log
     cfg = compose(
@@ -186,7 +198,10 @@ def test_train_range_too_short_for_the_model(compose, tracking_overrides, tmp_pa
 
 
 def test_missing_synthetic_file_says_how_to_make_it(compose, tracking_overrides, tmp_path):
+    from pine.stages.report import reported
     from pine.stages.voyage import run_voyage as run
+
+    run = reported(run)
 
     cfg = compose(
         "voyage",

@@ -2,11 +2,13 @@
 refusal of a known input error as one line.
 
 Every stage is a library function ``run(cfg, out) -> metrics`` (its record: :data:`pine.config.stages.STAGES`)
-and is called through :func:`run_stage` (from ``pipelines/<config>.py``, which ``pine <stage>`` runs): it
+(or a :class:`pine.stages.report.StageResult`, which :func:`pine.stages.report.report` writes, logs and
+prints) and is called through :func:`run_stage` (from ``pipelines/<config>.py``, which ``pine <stage>`` runs): it
 checks the composed config against its schema, sets the thread count, calls the stage in its run dir, and turns
 a known input error (any :class:`pine.errors.UserError`: a bad file, column or row; a config key or value) into
-one line on stderr and exit code 2, with no traceback. The stage itself opens its MLflow run
-(:func:`pine.tracking.stage_run`, named after what it works on); the wrapper closes any run left open.
+one line on stderr and exit code 2, with no traceback. The reporter (or a stage whose computing needs it)
+opens the MLflow run (:func:`pine.tracking.stage_run`, named after what the stage works on); the wrapper closes
+any run left open.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pine import config, tracking
 from pine.config.stages import Stage
 from pine.errors import UserError
 from pine.machine import setup_threads
+from pine.stages.report import StageResult, report
 
 # "your input or config is wrong" (one line, exit 2) rather than a bug (traceback)
 INPUT_ERRORS: tuple[type[BaseException], ...] = (
@@ -39,7 +42,10 @@ def run_stage(stage: Stage, cfg, out: Path | None = None) -> dict:
     try:
         config.check(cfg)
         setup_threads()
-        metrics = stage.load()(cfg, Path(out) if out is not None else run_dir())
+        out = Path(out) if out is not None else run_dir()
+        metrics = stage.load()(cfg, out)
+        if isinstance(metrics, StageResult):  # computed: now written, logged and printed by the one reporter
+            metrics = report(metrics, cfg, out)
         status = "FINISHED"
         return metrics
     except INPUT_ERRORS as exc:
