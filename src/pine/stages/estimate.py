@@ -15,9 +15,9 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from pine import tracking
 from pine.config import plain
 from pine.deploy.registry import load_model
+from pine.stages.report import StageResult
 
 log = logging.getLogger("pine.estimate")
 
@@ -30,30 +30,74 @@ def _logs_to_stderr() -> None:
                 h.setStream(sys.stderr)
 
 
-def run(cfg: DictConfig, out: Path) -> dict:
-    from pine.deploy.frame import FrameSpec
-    from pine.deploy.sources import open_source
-    from pine.deploy.streaming import ModelCheck, StreamingEstimator, StreamMismatch
-    from pine.deploy.writers import EstimateWriter
-    from pine.voyage.nmea import NmeaAssembler
+def run(cfg: DictConfig, out: Path) -> StageResult:
+    """The stage on a composed config: the stream's estimates written as they come; returns the result (a
+    refused stream's counts are reported, then its refusal raised)."""
+    from pine.deploy.streaming import StreamingEstimator, StreamMismatch
 
     out = Path(out)
-    oc = cfg.output
-    to_stdout = oc.path in (None, "", "-")
+    to_stdout = cfg.output.path in (None, "", "-")
     if to_stdout:
         _logs_to_stderr()
     t0 = time.perf_counter()
     model, deploy, onnx_path = load_model(cfg.model_uri, cfg.tracking)
-    frame = FrameSpec.from_dict(
-        {
-            **(deploy.get("frame") or {}),
-            **{k: v for k, v in OmegaConf.to_container(cfg.frame, resolve=True).items() if v is not None},
-        }
+    frame, dt = _frame(cfg, deploy)
+    assembler, lines, writer, check = _stream_parts(cfg, out, model, deploy, frame, to_stdout)
+    try:
+        est = StreamingEstimator(
+            model,
+            frame,
+            dt=dt,
+            max_gap_s=cfg.max_gap_s,
+            backend=str(cfg.backend),
+            onnx_path=str(onnx_path) if onnx_path else None,
+            on_estimate=writer.write,
+            check=check,
+        )
+    except StreamMismatch:
+        writer.close()
+        raise
+    t_load = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    refused = _stream(est, lines, assembler, writer)
+    wall = time.perf_counter() - t1
+    metrics = {
+        **{f"nmea/{k}": v for k, v in assembler.report().items()},
+        **{f"stream/{k}": v for k, v in est.stats.summary().items()},
+        **check.metrics(),
+        "time/load_s": t_load,
+        "time/stream_s": wall,
+        "stream/backend": str(cfg.backend),
+        "stream/dt": dt if dt else 0.0,
+    }
+    return StageResult(
+        "estimate",
+        metrics,
+        run_name=f"estimate-{model.ship.get('name', '')}",
+        tracked=bool(cfg.log_run),
+        err_lines=_summary(metrics, assembler, est, str(cfg.backend)),
+        error=refused,
     )
+
+
+def _frame(cfg: DictConfig, deploy: dict):
+    """(frame, resampling step or None): the model's deployment record, overridden by the stage's ``frame``."""
+    from pine.deploy.frame import FrameSpec
+
+    given = {k: v for k, v in OmegaConf.to_container(cfg.frame, resolve=True).items() if v is not None}
+    frame = FrameSpec.from_dict({**(deploy.get("frame") or {}), **given})
     dt = cfg.dt if cfg.dt is not None else deploy.get("dt")
-    if not cfg.resample:
-        dt = None
-    backend = str(cfg.backend)
+    return frame, (dt if cfg.resample else None)
+
+
+def _stream_parts(cfg: DictConfig, out: Path, model, deploy: dict, frame, to_stdout: bool):
+    """(NMEA assembler, the source's lines, the estimate writer, the model check) of the stream."""
+    from pine.deploy.sources import open_source
+    from pine.deploy.streaming import ModelCheck
+    from pine.deploy.writers import EstimateWriter
+    from pine.voyage.nmea import NmeaAssembler
+
+    oc = cfg.output
     assembler = NmeaAssembler(
         require_checksum=bool(cfg.nmea.require_checksum),
         max_sog_kn=float(cfg.nmea.max_sog_kn),
@@ -78,48 +122,34 @@ def run(cfg: DictConfig, out: Path) -> dict:
         rate_tolerance=float(cfg.check.rate_tolerance),
         fixes=int(cfg.check.fixes),
     )
-    refused = None
-    try:
-        est = StreamingEstimator(
-            model,
-            frame,
-            dt=dt,
-            max_gap_s=cfg.max_gap_s,
-            backend=backend,
-            onnx_path=str(onnx_path) if onnx_path else None,
-            on_estimate=writer.write,
-            check=check,
-        )
-    except StreamMismatch:
-        writer.close()
-        raise
-    t_load = time.perf_counter() - t0
-    t1 = time.perf_counter()
+    return assembler, lines, writer, check
+
+
+def _stream(est, lines, assembler, writer):
+    """Run the stream to its end (or the user's stop); the refusal of a mismatched stream, or None."""
+    from pine.deploy.streaming import StreamMismatch
+
     try:
         for _ in est.estimates(lines, assembler):
             pass  # the writer (on_estimate) has each estimate the moment it exists
     except KeyboardInterrupt:
         log.info("stopped by the user")
     except StreamMismatch as exc:  # the counts so far still go to metrics.json; then one line, exit 2
-        refused = exc
+        return exc
     finally:
         writer.close()
-    wall = time.perf_counter() - t1
+    return None
+
+
+def _summary(metrics: dict, assembler, est, backend: str) -> list[str]:
+    """The stream's summary line for stderr and the first bad sentence of each reason."""
     report = assembler.report()
-    metrics = {f"nmea/{k}": v for k, v in report.items()}
-    metrics.update({f"stream/{k}": v for k, v in est.stats.summary().items()})
-    metrics.update(check.metrics())
-    metrics.update(
-        {
-            "time/load_s": t_load,
-            "time/stream_s": wall,
-            "stream/backend": backend,
-            "stream/dt": dt if dt else 0.0,
-        }
+    bad = ", ".join(
+        f"{k[4:]} {v}" for k, v in report.items() if k.startswith("bad_") and k != "bad_total" and v
     )
     summary = (
         f"pine estimate: {report['lines']} lines, {report['fixes']} fixes, {est.stats.estimates} estimates, "
-        f"{report['bad_total']} bad sentences ({', '.join(f'{k[4:]} {v}' for k, v in report.items() if k.startswith('bad_') and k != 'bad_total' and v) or 'none'}), "
+        f"{report['bad_total']} bad sentences ({bad or 'none'}), "
         f"model step median {metrics.get('stream/step_ms_median', float('nan')):.3f} ms ({backend}), "
         f"line -> estimate p50 {metrics.get('stream/latency_ms_median', float('nan')):.3f} ms, "
         f"p99 {metrics.get('stream/latency_ms_p99', float('nan')):.3f} ms"
@@ -127,15 +157,4 @@ def run(cfg: DictConfig, out: Path) -> dict:
     times = {k: v for k, v in est.stats.summary().items() if k.startswith(("time_", "clock_", "gaps")) and v}
     if times:
         summary += f"; time stamps: {', '.join(f'{k} {v}' for k, v in times.items())}"
-    print(summary, file=sys.stderr)
-    for reason, line in assembler.examples.items():
-        print(f"  first {reason}: {line}", file=sys.stderr)
-    out.mkdir(parents=True, exist_ok=True)
-    if cfg.log_run:
-        with tracking.stage_run(cfg, "estimate", run_name=f"estimate-{model.ship.get('name', '')}"):
-            tracking.write_metrics_json(metrics, out)
-    else:
-        tracking.write_metrics_json(metrics, out, log_to_mlflow=False)
-    if refused is not None:
-        raise refused
-    return metrics
+    return [summary, *(f"  first {reason}: {line}" for reason, line in assembler.examples.items())]

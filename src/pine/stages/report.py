@@ -49,6 +49,8 @@ class StageResult:
     err_lines: list[str] = field(default_factory=list)  # printed to stderr before the run is opened
     notes: list[str] = field(default_factory=list)  # logged at INFO on ``logger`` inside the run
     logger: str = "pine"
+    returned: Mapping[str, Any] = field(default_factory=dict)  # what run_stage returns beside the metrics
+    error: BaseException | None = None  # raised once the result is reported (a refused stream, say)
 
 
 def report(result: StageResult, cfg, out: str | Path) -> dict:
@@ -71,7 +73,9 @@ def report(result: StageResult, cfg, out: str | Path) -> dict:
             _write(result, out)
     for line in result.lines:
         print(line.replace(RUN_ID, str(run_id)))
-    return result.metrics
+    if result.error is not None:
+        raise result.error
+    return {**result.metrics, **result.returned}
 
 
 def _write(result: StageResult, out: Path, tracked: bool = True) -> None:
