@@ -20,6 +20,7 @@ from omegaconf import DictConfig
 
 from pine import tracking
 from pine.schema import FORCES
+from pine.stages.report import StageResult
 
 log = logging.getLogger("pine.export")
 
@@ -110,17 +111,72 @@ def history_window(spec) -> int:
     return spec.history_samples - 1 if is_window(spec) else spec.history * spec.history_stride
 
 
-def run(cfg: DictConfig, out: Path) -> dict:
+def run(cfg: DictConfig, out: Path) -> StageResult:
+    """The stage on a composed config: the model found, checked as ONNX, registered and loaded back; returns
+    the result to report."""
     import mlflow
 
     from pine.deploy import registry
-    from pine.deploy.onnx_export import export_onnx
-    from pine.model import PineModel
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    # find the model first (in the tracking store), then open the export run
+    model_dir, prov, params, model, name = _source(cfg, out)
+    deploy = _deploy_record(cfg, model, prov, params, prov.get("stage"))
+    config_text = yaml.safe_dump(unflatten(params), sort_keys=True) if params else None
+    tags = {
+        "pine.source": prov.get("source", ""),
+        "pine.source_run_id": prov.get("run_id", ""),
+        "pine.source_stage": prov.get("stage") or "",
+        "pine.ship": model.ship.get("name", ""),
+    }
+    tags = {k: v for k, v in tags.items() if v}
+    with tracking.stage_run(cfg, "export", run_name=f"export-{name}", tags=tags) as run:
+        onnx_path, metrics = _onnx(cfg, model, out)
+        reg = registry.register_model(
+            model_dir,
+            name,
+            cfg.alias,
+            deploy,
+            config_text,
+            onnx_path,
+            tags=tags,
+            training_run_id=prov.get("run_id") if prov.get("source") == "mlflow" else None,
+            description=registry.model_description(name, model, prov),
+            model_name=str(prov.get("model_key") or "model"),
+        )
+        metrics["registry/version"] = int(reg["version"])
+        if cfg.verify:
+            metrics.update(_verify(model, reg["alias_uri"] or reg["registered_uri"]))
+        metrics["time/total_s"] = time.perf_counter() - t0
+    uri = mlflow.get_tracking_uri()
+    exported = {
+        **reg,
+        "onnx": str(onnx_path) if onnx_path else None,
+        "frame": deploy["frame"],
+        "dt": deploy["dt"],
+        "provenance": prov,
+        "export_run_id": run.info.run_id,
+        "tracking_uri": uri,
+    }
+    return StageResult(
+        "export",
+        metrics,
+        run_id=run.info.run_id,
+        texts={"export.json": json.dumps(exported, indent=2, default=str)},
+        artifacts=[(onnx_path, "onnx")] if onnx_path else [],
+        set_tags={"pine.run_dir": str(out.resolve()), "pine.registered_model": f"{name}/{reg['version']}"},
+        lines=_lines(name, reg, prov, onnx_path, metrics, uri),
+        returned={"model_uri": reg["alias_uri"] or reg["registered_uri"]},
+    )
+
+
+def _source(cfg: DictConfig, out: Path):
+    """(model dir, provenance, its training config's params, the model, the registered name): the model found
+    in the tracking store (or a run dir) before the export run opens."""
+    from pine.deploy import registry
+    from pine.model import PineModel
+
     tracking.configure(cfg.tracking, cfg.tracking.experiment or "pine-export")
     model_dir, prov = registry.fetch_model(cfg.source, out / "pine_model")
     params = registry.source_config(prov)
@@ -130,7 +186,14 @@ def run(cfg: DictConfig, out: Path) -> dict:
     name = cfg.name or f"pine-{model.ship.get('name') or 'model'}" + (
         f"-{stage}" if stage and stage != "simulation" else ""
     )
-    deploy = {
+    return model_dir, prov, params, model, name
+
+
+def _deploy_record(cfg: DictConfig, model, prov: dict, params: dict, stage: str | None) -> dict:
+    """What the registered model carries for its deployment: frame, step, provenance, ship, training data."""
+    from pine.deploy import registry
+
+    return {
         "frame": registry.frame_for(model, cfg.frame, params),
         "dt": registry.dt_for(model, params, cfg.dt),
         "provenance": prov,
@@ -145,78 +208,55 @@ def run(cfg: DictConfig, out: Path) -> dict:
         },
         "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
-    config_text = yaml.safe_dump(unflatten(params), sort_keys=True) if params else None
-    tags = {
-        "pine.source": prov.get("source", ""),
-        "pine.source_run_id": prov.get("run_id", ""),
-        "pine.source_stage": prov.get("stage") or "",
-        "pine.ship": model.ship.get("name", ""),
-    }
-    metrics: dict = {}
-    with tracking.stage_run(
-        cfg, "export", run_name=f"export-{name}", tags={k: v for k, v in tags.items() if v}
-    ) as run:
-        onnx_path = None
-        if cfg.onnx.enabled:
-            onnx_path = export_onnx(model, out / "model.onnx", opset=int(cfg.onnx.opset))
-            metrics.update(onnx_check(model, onnx_path, [probe_states(model)]))
-            if metrics["onnx/max_rel_err"] > float(cfg.onnx.rtol):
-                raise RuntimeError(
-                    f"ONNX check failed: onnxruntime differs from torch by {metrics['onnx/max_rel_err']:.3g} (relative) > onnx.rtol={cfg.onnx.rtol}"
-                )
-            mlflow.log_artifact(str(onnx_path), "onnx")
-        reg = registry.register_model(
-            model_dir,
-            name,
-            cfg.alias,
-            deploy,
-            config_text,
-            onnx_path,
-            tags={k: v for k, v in tags.items() if v},
-            training_run_id=prov.get("run_id") if prov.get("source") == "mlflow" else None,
-            description=registry.model_description(name, model, prov),
-            model_name=str(prov.get("model_key") or "model"),
+
+
+def _onnx(cfg: DictConfig, model, out: Path) -> tuple[Path | None, dict]:
+    """(the ONNX file or None, its check's metrics): onnxruntime against torch, refused past ``onnx.rtol``."""
+    from pine.deploy.onnx_export import export_onnx
+
+    if not cfg.onnx.enabled:
+        return None, {}
+    onnx_path = export_onnx(model, out / "model.onnx", opset=int(cfg.onnx.opset))
+    metrics = onnx_check(model, onnx_path, [probe_states(model)])
+    if metrics["onnx/max_rel_err"] > float(cfg.onnx.rtol):
+        raise RuntimeError(
+            f"ONNX check failed: onnxruntime differs from torch by {metrics['onnx/max_rel_err']:.3g} (relative) > onnx.rtol={cfg.onnx.rtol}"
         )
-        metrics["registry/version"] = int(reg["version"])
-        if cfg.verify:
-            t1 = time.perf_counter()
-            loaded = mlflow.pyfunc.load_model(reg["alias_uri"] or reg["registered_uri"])
-            metrics["time/pyfunc_load_s"] = time.perf_counter() - t1
-            probe = probe_states(model, 200, seed=1)
-            got = loaded.predict(probe)  # rows after the history window's warmup, each with its input row
-            want = model.predict(probe)
-            rows = got["row"].to_numpy()
-            metrics["pyfunc/max_abs_diff"] = float(
-                max(np.max(np.abs(got[f].to_numpy() - want[f][rows])) for f in FORCES)
-            )
-            metrics["pyfunc/rows"] = len(rows)
-        metrics["time/total_s"] = time.perf_counter() - t0
-        result = {
-            **reg,
-            "onnx": str(onnx_path) if onnx_path else None,
-            "frame": deploy["frame"],
-            "dt": deploy["dt"],
-            "provenance": prov,
-            "export_run_id": run.info.run_id,
-            "tracking_uri": mlflow.get_tracking_uri(),
-        }
-        (out / "export.json").write_text(json.dumps(result, indent=2, default=str))
-        mlflow.log_artifact(str(out / "export.json"))
-        mlflow.set_tag("pine.run_dir", str(out.resolve()))
-        mlflow.set_tag("pine.registered_model", f"{name}/{reg['version']}")
-        tracking.write_metrics_json(metrics, out)
-    print(
+    return onnx_path, metrics
+
+
+def _verify(model, uri: str) -> dict:
+    """The registered pyfunc loaded back and asked what the model itself answers."""
+    import mlflow
+
+    t1 = time.perf_counter()
+    loaded = mlflow.pyfunc.load_model(uri)
+    metrics = {"time/pyfunc_load_s": time.perf_counter() - t1}
+    probe = probe_states(model, 200, seed=1)
+    got = loaded.predict(probe)  # rows after the history window's warmup, each with its input row
+    want = model.predict(probe)
+    rows = got["row"].to_numpy()
+    metrics["pyfunc/max_abs_diff"] = float(
+        max(np.max(np.abs(got[f].to_numpy() - want[f][rows])) for f in FORCES)
+    )
+    metrics["pyfunc/rows"] = len(rows)
+    return metrics
+
+
+def _lines(name: str, reg: dict, prov: dict, onnx_path, metrics: dict, uri: str) -> list[str]:
+    """What was registered, the ONNX check and how to serve it."""
+    import sys
+
+    lines = [
         f"registered {name} version {reg['version']}"
         + (f" as {reg['alias_uri']}" if reg["alias_uri"] else "")
         + f" (from {prov.get('run_id') or prov.get('path')})"
-    )
+    ]
     if onnx_path:
-        print(
+        lines.append(
             f"ONNX: {onnx_path}  (onnxruntime vs torch: max relative error {metrics['onnx/max_rel_err']:.2e})"
         )
-    import sys
-
-    print(
-        f"serve it:  PATH={Path(sys.executable).parent}:$PATH MLFLOW_TRACKING_URI={mlflow.get_tracking_uri()} mlflow models serve -m {reg['alias_uri'] or reg['registered_uri']} --env-manager local -h 127.0.0.1 -p 5001"
+    lines.append(
+        f"serve it:  PATH={Path(sys.executable).parent}:$PATH MLFLOW_TRACKING_URI={uri} mlflow models serve -m {reg['alias_uri'] or reg['registered_uri']} --env-manager local -h 127.0.0.1 -p 5001"
     )
-    return {**metrics, "model_uri": reg["alias_uri"] or reg["registered_uri"]}
+    return lines
