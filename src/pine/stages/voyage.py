@@ -25,6 +25,7 @@ from pine.metrics import force_metrics
 from pine.model import train_model
 from pine.progress import Progress
 from pine.schema import EKF, FORCES, PHYS, PINE, RAW, RTS, STATE_COLUMNS, TIME, VELOCITIES, suffixed
+from pine.stages.report import StageResult
 from pine.voyage.prepare import load_ship, prepare_voyage
 
 log = logging.getLogger("pine.voyage")
@@ -39,123 +40,121 @@ def _agreement(ref: Mapping[str, np.ndarray], est: Mapping[str, np.ndarray], pre
     )
 
 
-def run_voyage(cfg: DictConfig, out: Path) -> dict:
-    """``pine voyage`` on a composed config, writing into ``out``. Returns the metrics."""
-    from pine.model import physics_forces
-
+def run_voyage(cfg: DictConfig, out: Path) -> StageResult:
+    """``pine voyage`` on a composed config: the data prepared and PINE trained inside the stage's run (a bad
+    log fails the run), the test stretch estimated and the model written into ``out``; returns the result."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ship = load_ship(cfg)  # None without a ship config: prepare_voyage derives it from the log
-    data_name = cfg.data.name
     with tracking.stage_run(
         cfg,
         "voyage",
-        run_name=f"{data_name}-{ship.name if ship is not None else 'ship-from-log'}",
-        tags={"pine.data": str(data_name)},
+        run_name=f"{cfg.data.name}-{ship.name if ship is not None else 'ship-from-log'}",
+        tags={"pine.data": str(cfg.data.name)},
     ) as run:
         t_start = time.perf_counter()
         progress = Progress("pine voyage", 3)
         progress.step("read the log, body-frame states, EKF labels")
         data = prepare_voyage(cfg)
         _log_info(data, run)
-        ship, states, train_piece, train_lab, test_lab = (
-            data.ship,
-            data.states,
-            data.train_piece,
-            data.train_lab,
-            data.test_pieces,
-        )
-        truth, has_rts, smooth, dt, metrics, notes = (
-            data.truth,
-            data.has_rts,
-            data.smooth,
-            data.dt,
-            data.metrics,
-            data.notes,
-        )
         progress.step("train PINE")
         fit = train_model(cfg, data)
         progress.step("estimate the test stretch, figures")
-        for k in ("val/loss", "val/loss_d", "val/loss_p", "train/loss", "train/wall_s"):
-            if k in fit.metrics:
-                metrics[k] = float(fit.metrics[k])
-
-        # test stretch: PINE, EKF, physics targets (eq. 1-3 by finite differences per contiguous piece)
-        rows = []
-        for i, p in enumerate(test_lab):
-            pred = fit.model.predict(p)
-            phys = physics_forces(p, ship, cfg.physics)
-            q = p.copy()
-            q["piece"] = i
-            for j, f in enumerate(FORCES):
-                q[f + PINE] = np.asarray(pred[f], float)
-                q[f + PHYS] = phys[:, j]
-            rows.append(q)
-        test = pd.concat(rows, ignore_index=True)
-        # (reference suffix, estimate suffix, metric prefix): "" is the truth
-        pairs = [(PHYS, PINE, "pine_vs_physics"), (PHYS, EKF, "ekf_vs_physics"), (EKF, PINE, "pine_vs_ekf")]
-        pairs += [(RTS, PINE, "pine_vs_ekf_rts")] if has_rts else []
-        scored = truth is not None and has_forces(test)
-        if scored:
-            pairs += [("", PINE, "pine"), ("", EKF, "ekf")] + ([("", RTS, "ekf_rts")] if has_rts else [])
-            pairs += [("", PHYS, "physics_targets")]
-        for ref, est, name in pairs:
-            metrics.update(_agreement(forces_of(test, ref), forces_of(test, est), f"test/{name}"))
-        if scored and has_forces(train_lab) and np.isfinite(train_lab[FORCES[0]]).sum() > 3:
-            for est, name in ((EKF, "ekf"), (RTS, "ekf_rts")) if has_rts else ((EKF, "ekf"),):
-                metrics.update(_agreement(forces_of(train_lab), forces_of(train_lab, est), f"train/{name}"))
+        metrics = data.metrics
+        metrics.update({k: float(fit.metrics[k]) for k in FIT_METRICS if k in fit.metrics})
+        test = _test_table(cfg, data, fit)
+        metrics.update(_scores(data, test))
         metrics["time/total_s"] = time.perf_counter() - t_start
-
-        keep = [
-            "time",
-            TIME,
-            "segment",
-            "piece",
-            *STATE_COLUMNS,
-            *[c for c in suffixed(VELOCITIES, RAW) if c in test],
-            "sog",
-            *[c for s in (PINE, EKF, RTS, PHYS) for c in suffixed(FORCES, s) if c in test],
-        ]
-        keep += [f for f in FORCES if f in test]
         pred_path = out / "predictions_test.parquet"
-        test[keep].to_parquet(pred_path, index=False)
-        import mlflow
-
-        mlflow.log_artifact(str(pred_path))
+        test[_kept(test)].to_parquet(pred_path, index=False)
         model_dir = fit.model.save(out / "pine_model")
-        mlflow.log_artifacts(str(model_dir), "pine_model")
-        (out / "voyage_notes.txt").write_text("\n".join(notes) + "\n")
-        mlflow.log_artifact(str(out / "voyage_notes.txt"))
-        mlflow.set_tags(
-            {
-                "pine.crs": states.attrs["crs"],
-                "pine.r_source": states.attrs["r_source"],
-                "pine.voyage_dt": str(dt),
-                "pine.voyage_smooth": str(smooth or "none"),
-            }
-        )  # a model trained on smoothed states needs them upstream too
-        if cfg.figures:
-            _figures(cfg, ship, states, train_piece, test, fit, truth is not None, out, dt)
-        metrics = {k: v for k, v in metrics.items() if isinstance(v, (int, float))}
-        tracking.write_metrics_json(metrics, out)
-        for n in notes:
-            log.info("note: %s", n)
-        summary = {k: round(v, 4) for k, v in metrics.items() if k.endswith("/r2") and k.startswith("test/")}
-        log.info(
-            "pine voyage %s: %d samples in %d segments at dt %g s, %d train / %d test samples, sources %s, "
-            "val/loss %.4g, %s; %.1f s",
-            data_name,
-            len(states),
-            int(metrics.get("transform/segments", 0)),
-            dt,
-            len(train_piece),
-            len(test),
-            data.info.get("sources") or "-",
-            metrics.get("val/loss", float("nan")),
-            summary,
-            metrics["time/total_s"],
-        )
+    metrics = {k: v for k, v in metrics.items() if isinstance(v, (int, float))}
+    states = data.states
+    return StageResult(
+        "voyage",
+        metrics,
+        run_id=run.info.run_id,
+        texts={"voyage_notes.txt": "\n".join(data.notes) + "\n"},
+        figures=_figures(cfg, data.ship, states, data.train_piece, test, fit, data.truth is not None, data.dt)
+        if cfg.figures
+        else {},
+        artifacts=[(pred_path, None), (model_dir, "pine_model")],
+        set_tags={
+            "pine.crs": states.attrs["crs"],
+            "pine.r_source": states.attrs["r_source"],
+            "pine.voyage_dt": str(data.dt),
+            "pine.voyage_smooth": str(data.smooth or "none"),
+        },  # a model trained on smoothed states needs them upstream too
+        notes=[*(f"note: {n}" for n in data.notes), _summary(cfg, data, test, metrics)],
+        logger="pine.voyage",
+    )
+
+
+FIT_METRICS = ("val/loss", "val/loss_d", "val/loss_p", "train/loss", "train/wall_s")
+
+
+def _test_table(cfg: DictConfig, data, fit) -> pd.DataFrame:
+    """The test stretch with PINE's estimate and the physics targets (eq. 1-3 by finite differences per
+    contiguous piece) beside the EKF labels."""
+    from pine.model import physics_forces
+
+    rows = []
+    for i, p in enumerate(data.test_pieces):
+        pred = fit.model.predict(p)
+        phys = physics_forces(p, data.ship, cfg.physics)
+        q = p.copy()
+        q["piece"] = i
+        for j, f in enumerate(FORCES):
+            q[f + PINE] = np.asarray(pred[f], float)
+            q[f + PHYS] = phys[:, j]
+        rows.append(q)
+    return pd.concat(rows, ignore_index=True)
+
+
+def _scores(data, test: pd.DataFrame) -> dict:
+    """Agreement of the estimates on the test stretch (and of the labels on the train stretch) with each
+    other and, with a truth, with the true forces."""
+    has_rts, train_lab = data.has_rts, data.train_lab
+    # (reference suffix, estimate suffix, metric prefix): "" is the truth
+    pairs = [(PHYS, PINE, "pine_vs_physics"), (PHYS, EKF, "ekf_vs_physics"), (EKF, PINE, "pine_vs_ekf")]
+    pairs += [(RTS, PINE, "pine_vs_ekf_rts")] if has_rts else []
+    scored = data.truth is not None and has_forces(test)
+    if scored:
+        pairs += [("", PINE, "pine"), ("", EKF, "ekf")] + ([("", RTS, "ekf_rts")] if has_rts else [])
+        pairs += [("", PHYS, "physics_targets")]
+    metrics = {}
+    for ref, est, name in pairs:
+        metrics.update(_agreement(forces_of(test, ref), forces_of(test, est), f"test/{name}"))
+    if scored and has_forces(train_lab) and np.isfinite(train_lab[FORCES[0]]).sum() > 3:
+        for est, name in ((EKF, "ekf"), (RTS, "ekf_rts")) if has_rts else ((EKF, "ekf"),):
+            metrics.update(_agreement(forces_of(train_lab), forces_of(train_lab, est), f"train/{name}"))
     return metrics
+
+
+def _kept(test: pd.DataFrame) -> list[str]:
+    """The columns of ``predictions_test.parquet``."""
+    keep = [
+        "time",
+        TIME,
+        "segment",
+        "piece",
+        *STATE_COLUMNS,
+        *[c for c in suffixed(VELOCITIES, RAW) if c in test],
+        "sog",
+        *[c for s in (PINE, EKF, RTS, PHYS) for c in suffixed(FORCES, s) if c in test],
+    ]
+    return keep + [f for f in FORCES if f in test]
+
+
+def _summary(cfg: DictConfig, data, test: pd.DataFrame, metrics: dict) -> str:
+    """The stage's one log line: the data, the split, the sources, val/loss and the test R^2."""
+    shown = {k: round(v, 4) for k, v in metrics.items() if k.endswith("/r2") and k.startswith("test/")}
+    return (
+        f"pine voyage {cfg.data.name}: {len(data.states)} samples in {int(metrics.get('transform/segments', 0))} "
+        f"segments at dt {data.dt:g} s, {len(data.train_piece)} train / {len(test)} test samples, sources "
+        f"{data.info.get('sources') or '-'}, val/loss {metrics.get('val/loss', float('nan')):.4g}, {shown}; "
+        f"{metrics['time/total_s']:.1f} s"
+    )
 
 
 def _log_info(data, run) -> None:
@@ -183,8 +182,10 @@ def _break_gaps(tab: pd.DataFrame, gap_s: float) -> pd.DataFrame:
     return pd.concat([tab, filler]).sort_values("t", kind="stable").reset_index(drop=True)
 
 
-def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, out: Path, dt: float) -> None:
+def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, dt: float) -> dict:
+    """Figs. 7-9 of the voyage (and the parity plot against a truth), by file name."""
     gap = 3.0 * float(dt)
+    figs = {}
     step = max(1, len(states) // 20000)  # 66 h at 1 s: thin the lines, not the data
 
     def hours(tab):
@@ -203,11 +204,9 @@ def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, out: Pa
         f"{label}: transformed states ({name})",
     )
     fig.axes[-1].set_xlabel("t [h since the first fix]")
-    fig.savefig(out / "fig7_states.png", dpi=110)
-    tracking.log_figure(fig, "fig7_states.png")
+    figs["fig7_states.png"] = fig
     fig = plots.loss_figure({"PINE(L_p+L_d)": fit.history}, f"{label}: training loss ({name})")
-    fig.savefig(out / "fig8_loss.png", dpi=110)
-    tracking.log_figure(fig, "fig8_loss.png")
+    figs["fig8_loss.png"] = fig
     sub = _break_gaps(
         test.iloc[:: max(1, len(test) // 20000)].reset_index(drop=True), gap * max(1, len(test) // 20000)
     )
@@ -223,9 +222,8 @@ def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, out: Pa
         f"{label}: forces on the test stretch ({name})",
         t_label="t [h since the first fix]",
     )
-    fig.savefig(out / "fig9_forces_test.png", dpi=110)
-    tracking.log_figure(fig, "fig9_forces_test.png")
+    figs["fig9_forces_test.png"] = fig
     if has_truth:
         fig = plots.parity_figure(truth, est, f"{label}: test stretch against the truth ({name})")
-        fig.savefig(out / "parity_test.png", dpi=110)
-        tracking.log_figure(fig, "parity_test.png")
+        figs["parity_test.png"] = fig
+    return figs
