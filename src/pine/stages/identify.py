@@ -32,30 +32,27 @@ from pine.schema import EKF, FORCES, PROPELLER, RTS, RUDDER, STATE_COLUMNS, TIME
 from pine.ship import MMGCoefficients
 from pine.simulated import data_path, read_or_simulate, truth_of
 from pine.simulator.mmg import MMGModel
+from pine.stages.report import StageResult
 
 log = logging.getLogger("pine")
 
 _MMG_FIELDS = {f.name for f in dataclasses.fields(MMGCoefficients)}
 
 
-def run(cfg: DictConfig, out: Path) -> dict:
-    """The stage on a composed config, writing into ``out``. Returns the metrics."""
+def run(cfg: DictConfig, out: Path) -> StageResult:
+    """The stage on a composed config: labels, identification and validation inside the stage's run (their
+    models and figures logged as they come), writing into ``out``; returns the result to report."""
     out = Path(out)
     t0 = time.perf_counter()
     ship = instantiate(cfg.ship)
     icfg = OmegaConf.to_object(cfg.identify) if isinstance(cfg.identify, DictConfig) else cfg.identify
     source = data_path(cfg) or "<simulated training run>"
     table, meta, label = read_or_simulate(cfg, ship, data_path(cfg), cfg.maneuver)
-    check_controls(table, source)  # before any work or MLflow run
-    sources = [icfg.labels, *(s for s in cfg.compare_labels if s != icfg.labels)]
-    for s in sources[1:]:
-        if s not in LABELS:
-            raise ConfigError(f"compare_labels: {s!r} is not a label source ({', '.join(LABELS)})")
-    if icfg.neural.enabled:
-        from pine.identify.neural import check_config
-
-        check_config(icfg)
-    with tracking.stage_run(cfg, "identify", run_name=f"{ship.name}-{label}-{icfg.labels}-{icfg.prior}"):
+    sources = _check_inputs(cfg, icfg, table, source)  # before any work or MLflow run
+    tables = {}
+    with tracking.stage_run(
+        cfg, "identify", run_name=f"{ship.name}-{label}-{icfg.labels}-{icfg.prior}"
+    ) as run_:
         metrics: dict[str, float] = {}
         for s in sources:  # the EKF runs once, PINE trains once
             table = _with_labels(
@@ -71,34 +68,53 @@ def run(cfg: DictConfig, out: Path) -> dict:
             )
             metrics.update(m if primary else {f"compare/{s}/{k}": v for k, v in m.items()})
             rows.append(estimator_row(s, m))
+        if len(sources) > 1:
+            tables["estimators.csv"] = pd.DataFrame(rows)
         if icfg.neural.enabled:  # the polynomial against the neural model, both from the primary labels
             neural = _neural(cfg, icfg, ship, table, source, runs, out)
             metrics.update(neural)
-            plain_neural = {k.removeprefix("neural/"): v for k, v in neural.items()}
-            plain_neural.update({k: v for k, v in metrics.items() if k.startswith("labels/")})
-            models = [
-                {"model": "polynomial", **estimator_row(icfg.labels, metrics)},
-                {"model": "neural", **estimator_row(icfg.labels, plain_neural)},
-            ]
+            tables["models.csv"] = _models(icfg, metrics, neural)
         metrics["time/stage_s"] = time.perf_counter() - t0
-        tracking.write_metrics_json(metrics, out)
-        import mlflow
+    shown = {
+        k: round(v, 3)
+        for k, v in metrics.items()
+        if ("/error" in k and "overshoot_" in k or "diameter" in k) and not k.startswith("compare/")
+    }
+    return StageResult(
+        "identify",
+        metrics,
+        run_id=run_.info.run_id,
+        tables=tables,
+        artifacts=[(out / "coefficients.csv", None), (out / "ship" / "identified.yaml", "ship")],
+        notes=[f"wrote {out / 'coefficients.csv'}; {shown}"],
+    )
 
-        mlflow.log_artifact(str(out / "coefficients.csv"))
-        mlflow.log_artifact(str(out / "ship" / "identified.yaml"), "ship")
-        if len(sources) > 1:
-            pd.DataFrame(rows).to_csv(out / "estimators.csv", index=False)
-            mlflow.log_artifact(str(out / "estimators.csv"))
-        if icfg.neural.enabled:
-            pd.DataFrame(models).to_csv(out / "models.csv", index=False)
-            mlflow.log_artifact(str(out / "models.csv"))
-        shown = {
-            k: round(v, 3)
-            for k, v in metrics.items()
-            if ("/error" in k and "overshoot_" in k or "diameter" in k) and not k.startswith("compare/")
-        }
-        log.info("wrote %s; %s", out / "coefficients.csv", shown)
-    return metrics
+
+def _check_inputs(cfg: DictConfig, icfg: IdentifyConfig, table: pd.DataFrame, source: str) -> list[str]:
+    """The label sources (the primary first), once the controls, the compared sources and the neural model's
+    config are known to be usable."""
+    check_controls(table, source)
+    sources = [icfg.labels, *(s for s in cfg.compare_labels if s != icfg.labels)]
+    for s in sources[1:]:
+        if s not in LABELS:
+            raise ConfigError(f"compare_labels: {s!r} is not a label source ({', '.join(LABELS)})")
+    if icfg.neural.enabled:
+        from pine.identify.neural import check_config
+
+        check_config(icfg)
+    return sources
+
+
+def _models(icfg: IdentifyConfig, metrics: dict, neural: dict) -> pd.DataFrame:
+    """models.csv: the polynomial against the neural model, both from the primary labels."""
+    plain_neural = {k.removeprefix("neural/"): v for k, v in neural.items()}
+    plain_neural.update({k: v for k, v in metrics.items() if k.startswith("labels/")})
+    return pd.DataFrame(
+        [
+            {"model": "polynomial", **estimator_row(icfg.labels, metrics)},
+            {"model": "neural", **estimator_row(icfg.labels, plain_neural)},
+        ]
+    )
 
 
 def _identify_and_predict(
