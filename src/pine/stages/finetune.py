@@ -28,6 +28,7 @@ from omegaconf import DictConfig
 from pine import tracking
 from pine.data import forces_of, has_forces
 from pine.schema import EKF, FORCES
+from pine.stages.report import StageResult
 
 log = logging.getLogger("pine.finetune")
 
@@ -79,131 +80,129 @@ def target_data(cfg: DictConfig):
     return data.ship, data.train, data.val, data.test
 
 
-def run(cfg: DictConfig, out: Path) -> dict:
-    import mlflow
-
-    from pine.deploy.finetune import finetune_pine, scratch_config
-    from pine.deploy.registry import load_model
-    from pine.model import fit_pine
-
+def run(cfg: DictConfig, out: Path) -> StageResult:
+    """The stage on a composed config: base, fine-tuned and scratch models evaluated inside the stage's run (the
+    two trainings as nested runs), the models written into ``out``; returns the result to report."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    from pine.deploy.registry import load_model
+
     base, base_deploy, _ = load_model(cfg.base_model, cfg.tracking)
     ship, train, val, test = target_data(cfg)
-    seed = int(cfg.seed)
     base_uri = str(cfg.base_model)
-    run_name = f"finetune-{base.ship.get('name')}-to-{ship.name}"
     metrics: dict = {"time/prepare_s": time.perf_counter() - t0}
-    with tracking.stage_run(
-        cfg,
-        "finetune",
-        run_name=run_name,
-        tags={
-            "pine.base_model": base_uri,
-            "pine.base_ship": base.ship.get("name", ""),
-            "pine.ship": ship.name,
-        },
-    ) as parent:
+    tags = {"pine.base_model": base_uri, "pine.base_ship": base.ship.get("name", ""), "pine.ship": ship.name}
+    run_name = f"finetune-{base.ship.get('name')}-to-{ship.name}"
+    with tracking.stage_run(cfg, "finetune", run_name=run_name, tags=tags) as parent:
         metrics.update(_eval(base, val, "base/val"))
         metrics.update(_eval_targets(base, val, ship, cfg.physics, "base/val"))
         metrics.update(_eval(base, test, "base/test"))
-        with mlflow.start_run(
-            run_name="finetune",
-            nested=True,
-            tags={
-                "pine.stage": "finetune",
-                "pine.role": "training",
-                "pine.method": "finetune",
-                "pine.base_model": base_uri,
-            },
-        ):
-            ft = finetune_pine(
-                base,
-                train,
-                val,
-                ship,
-                cfg.loss,
-                cfg.trainer,
-                cfg.physics,
-                seed=seed,
-                inputs=str(cfg.inputs),
-            )
-        with mlflow.start_run(
-            run_name="scratch",
-            nested=True,
-            tags={"pine.stage": "finetune", "pine.role": "training", "pine.method": "scratch"},
-        ):
-            sc = fit_pine(
-                train,
-                val,
-                ship,
-                scratch_config(base, cfg.model),
-                cfg.loss,
-                cfg.trainer,
-                cfg.physics,
-                seed=seed,
-            )
+        ft, sc = _train(cfg, base, train, val, ship)
         for name, fit in (("finetune", ft), ("scratch", sc)):
             metrics.update({f"{name}/{k}": v for k, v in fit.metrics.items()})
             metrics.update(_eval(fit.model, test, f"{name}/test"))
             metrics.update(_eval_targets(fit.model, val, ship, cfg.physics, f"{name}/val"))
-        for key in ("val/nrmse_phys_mean", "val/nrmse_ekf_mean", "val/nrmse_mean", "test/nrmse_mean"):
-            if f"finetune/{key}" in metrics and f"scratch/{key}" in metrics:
-                metrics[f"compare/{key}"] = (
-                    metrics[f"finetune/{key}"] - metrics[f"scratch/{key}"]
-                )  # < 0: fine-tuning is better
+        metrics.update(_compare(metrics))
         metrics["compare/epochs"] = int(cfg.trainer.epochs)
         metrics["finetune/inputs_refit"] = 1 if ft.info["inputs"] == "refit" else 0
         model_dir = ft.model.save(out / "models" / "finetuned")
         sc.model.save(out / "models" / "scratch")
-        mlflow.log_artifacts(str(model_dir), "pine_model")
-        reg = None
-        rc = cfg.register
-        if rc.name:
-            from pine.deploy.registry import dt_for, frame_for, register_model
-
-            params = tracking.config_params(cfg)
-            deploy = {
-                "frame": frame_for(
-                    ft.model,
-                    base_deploy.get("frame") and {"origin": base_deploy["frame"].get("origin")},
-                    params,
-                ),
-                "dt": dt_for(ft.model, params),
-                "provenance": {"source": "finetune", "run_id": parent.info.run_id, "base_model": base_uri},
-                "ship": ft.model.ship,
-            }
-            reg = register_model(
-                model_dir,
-                str(rc.name),
-                rc.alias,
-                deploy,
-                tags={"pine.base_model": base_uri, "pine.source_run_id": parent.info.run_id},
-            )
+        reg = _register(cfg, ft, base_deploy, model_dir, parent.info.run_id) if cfg.register.name else None
+        if reg:
             metrics["registry/version"] = int(reg["version"])
         metrics["time/total_s"] = time.perf_counter() - t0
-        mlflow.set_tag("pine.run_dir", str(out.resolve()))
-        tracking.write_metrics_json(metrics, out)
-    better = metrics.get(
-        "compare/test/nrmse_mean",
-        metrics.get("compare/val/nrmse_mean", metrics.get("compare/val/nrmse_phys_mean")),
+    return StageResult(
+        "finetune",
+        metrics,
+        run_id=parent.info.run_id,
+        artifacts=[(model_dir, "pine_model")],
+        set_tags={"pine.run_dir": str(out.resolve())},
+        lines=_lines(cfg, base, ship, metrics, reg),
+        logger="pine.finetune",
     )
-    print(
+
+
+def _train(cfg: DictConfig, base, train, val, ship):
+    """(fine-tuned fit, scratch fit): the same budget, data and seed, each in its nested training run."""
+    import mlflow
+
+    from pine.deploy.finetune import finetune_pine, scratch_config
+    from pine.model import fit_pine
+
+    seed = int(cfg.seed)
+    with mlflow.start_run(
+        run_name="finetune",
+        nested=True,
+        tags={
+            "pine.stage": "finetune",
+            "pine.role": "training",
+            "pine.method": "finetune",
+            "pine.base_model": str(cfg.base_model),
+        },
+    ):
+        ft = finetune_pine(
+            base, train, val, ship, cfg.loss, cfg.trainer, cfg.physics, seed=seed, inputs=str(cfg.inputs)
+        )
+    with mlflow.start_run(
+        run_name="scratch",
+        nested=True,
+        tags={"pine.stage": "finetune", "pine.role": "training", "pine.method": "scratch"},
+    ):
+        sc = fit_pine(
+            train, val, ship, scratch_config(base, cfg.model), cfg.loss, cfg.trainer, cfg.physics, seed=seed
+        )
+    return ft, sc
+
+
+def _compare(metrics: dict) -> dict:
+    """``compare/<key>``: fine-tuned minus scratch (< 0: fine-tuning is better)."""
+    return {
+        f"compare/{key}": metrics[f"finetune/{key}"] - metrics[f"scratch/{key}"]
+        for key in ("val/nrmse_phys_mean", "val/nrmse_ekf_mean", "val/nrmse_mean", "test/nrmse_mean")
+        if f"finetune/{key}" in metrics and f"scratch/{key}" in metrics
+    }
+
+
+def _register(cfg: DictConfig, ft, base_deploy: dict, model_dir: Path, run_id: str) -> dict:
+    """The fine-tuned model registered as ``register.name`` (alias ``register.alias``), citing this run."""
+    from pine.deploy.registry import dt_for, frame_for, register_model
+
+    base_uri = str(cfg.base_model)
+    params = tracking.config_params(cfg)
+    deploy = {
+        "frame": frame_for(
+            ft.model, base_deploy.get("frame") and {"origin": base_deploy["frame"].get("origin")}, params
+        ),
+        "dt": dt_for(ft.model, params),
+        "provenance": {"source": "finetune", "run_id": run_id, "base_model": base_uri},
+        "ship": ft.model.ship,
+    }
+    tags = {"pine.base_model": base_uri, "pine.source_run_id": run_id}
+    return register_model(model_dir, str(cfg.register.name), cfg.register.alias, deploy, tags=tags)
+
+
+def _lines(cfg: DictConfig, base, ship, metrics: dict, reg: dict | None) -> list[str]:
+    """The three models' NRMSE, whether fine-tuning beat scratch and what was registered."""
+    lines = [
         f"fine-tuned {base.ship.get('name')} -> {ship.name} for {cfg.trainer.epochs} epochs: "
         + " | ".join(
             f"{n}: test NRMSE {metrics.get(f'{n}/test/nrmse_mean', float('nan')):.4f}, val NRMSE vs eq. 1-3 targets "
             f"{metrics.get(f'{n}/val/nrmse_phys_mean', float('nan')):.4f}"
             for n in ("base", "finetune", "scratch")
         )
+    ]
+    better = metrics.get(
+        "compare/test/nrmse_mean",
+        metrics.get("compare/val/nrmse_mean", metrics.get("compare/val/nrmse_phys_mean")),
     )
     if better is not None:
-        print(
+        lines.append(
             f"fine-tuning {'beats' if better < 0 else 'does NOT beat'} the equal-budget scratch run (difference {better:+.4g})"
         )
     if reg:
-        print(
+        lines.append(
             f"registered {reg['name']} version {reg['version']}"
             + (f" as {reg['alias_uri']}" if reg.get("alias_uri") else "")
         )
-    return metrics
+    return lines
