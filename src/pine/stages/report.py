@@ -61,16 +61,16 @@ def report(result: StageResult, cfg, out: str | Path) -> dict:
         print(line, file=sys.stderr)
     run_id = result.run_id
     if not result.tracked:
-        _write(result, out, tracked=False)
+        write(result, out, tracked=False)
     elif run_id is not None:
         import mlflow
 
         with mlflow.start_run(run_id=run_id):
-            _write(result, out)
+            write(result, out)
     else:
         with tracking.stage_run(cfg, result.stage, run_name=result.run_name, tags=result.tags) as run:
             run_id = run.info.run_id
-            _write(result, out)
+            write(result, out)
     for line in result.lines:
         print(line.replace(RUN_ID, str(run_id)))
     if result.error is not None:
@@ -78,8 +78,10 @@ def report(result: StageResult, cfg, out: str | Path) -> dict:
     return {**result.metrics, **result.returned}
 
 
-def _write(result: StageResult, out: Path, tracked: bool = True) -> None:
-    """The files into ``out``, then the same into the active MLflow run (when ``tracked``)."""
+def write(result: StageResult, out: Path, tracked: bool = True) -> None:
+    """The files into ``out``, then the same into the active MLflow run (when ``tracked``): what
+    :func:`report` does inside the stage's run, and what a stage's nested run (a compare case) is given.
+    Without ``metrics_json`` the metrics are logged on the run only."""
     logged: list[tuple[Path, str | None]] = []
     for name, table in result.tables.items():
         table.to_csv(out / name, index=False)
@@ -89,6 +91,8 @@ def _write(result: StageResult, out: Path, tracked: bool = True) -> None:
         logged.append((out / name, None))
     if result.metrics_json:
         tracking.write_metrics_json(result.metrics, out, log_to_mlflow=tracked, first=result.first)
+    elif tracked:
+        tracking.log_metrics(result.metrics)
     for name, fig in result.figures.items():
         _save(fig, out / name, result.dpi)
         logged.append((out / name, None))

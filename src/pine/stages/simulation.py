@@ -30,6 +30,7 @@ from pine.metrics import force_metrics
 from pine.model import FitResult, PineModel, train_model
 from pine.schema import EKF, FORCES, RTS, STD
 from pine.simulated import SimulationData, prepare_simulation, truth_of
+from pine.stages.report import StageResult, write
 
 log = logging.getLogger("pine.simulation")
 
@@ -142,93 +143,33 @@ def study(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     figures = cfg.figures if figures is None else figures
-    tags = {"pine.stage": "simulation"}
     case = None
     if name != "main":
-        case = _start(name, parent_id, tags | {"pine.role": "case", "pine.case": name})
+        case = _start(name, parent_id, TAGS | {"pine.role": "case", "pine.case": name})
         tracking.log_config(cfg, limit=True)
         parent_id = case.info.run_id
     try:
-        with _start("ekf", parent_id, tags | {"pine.role": "ekf"}):
-            mlflow.log_params(tracking.params_of(plain(cfg.ekf), "ekf."))
-            data = prepare_simulation(cfg)
-            tracking.log_metrics(data.metrics)
-            _log_inputs(data)
-            if figures and truth_of(data.train_full) is not None:
-                tab = data.train_full
-                fig = plots.forces_figure(
-                    tab["t"].to_numpy(),
-                    truth_of(tab),
-                    {"EKF": forces_of(tab, EKF)},
-                    f"Fig. 4: EKF force estimates, training run ({data.meta['train'].get('source', '')})",
-                )
-                plots.save_figure(fig, out / "fig4_ekf_train.png")
-            ekf_run = mlflow.active_run().info.run_id
+        data, ekf_run = _ekf_run(cfg, out, parent_id, figures)
         metrics = dict(data.metrics)
-        fits: dict[str, FitResult] = {}
-        preds = {"ekf": forces_of(data.test, EKF)}
-        if has_forces(data.test, EKF + STD):  # the filter's covariance std (pine.ekf.EKFResult.label)
-            preds["ekf"] |= {f + STD: v for f, v in forces_of(data.test, EKF + STD).items()}
-        if has_forces(data.test, RTS):
-            preds["rts"] = forces_of(data.test, RTS)
+        preds = _classical_predictions(data)
         truth = truth_of(data.test)
+        fits: dict[str, FitResult] = {}
         for method in methods:
-            run_cfg = with_lambda_d(cfg, 0.0) if method == "pine_lp" else cfg
-            if method == "pine_lp_ld" and float(cfg.loss.lambda_d) == 0.0 and "pine_lp" in fits:
-                log.info("loss.lambda_d=0: PINE(L_p+L_d) is PINE(L_p); reusing that model")
-                fits[method] = fits["pine_lp"]
-            else:
-                with _start(method, parent_id, tags | {"pine.role": "training", "pine.method": method}):
-                    mlflow.log_params(
-                        {
-                            k: v
-                            for g in ("model", "loss", "trainer", "physics")
-                            for k, v in tracking.params_of(plain(run_cfg[g]), f"{g}.").items()
-                        }
-                        | {"seed": tracking.canonical(cfg.seed), "pine.labels_run": ekf_run}
-                    )
-                    fits[method] = train_model(run_cfg, data, method)
-                    model_dir = fits[method].model.save(out / "models" / method)
-                    if cfg.log_models:
-                        log_model(fits[method].model, data, model_dir, method)
-                    if truth is not None:
-                        tracking.log_metrics(
-                            force_metrics(
-                                truth, fits[method].model.predict(data.test, "test run"), f"{method}/test"
-                            )
-                        )
-            if not (out / "models" / method).exists():
-                fits[method].model.save(out / "models" / method)
+            fits[method] = _fit(cfg, data, method, fits, out, parent_id, ekf_run, truth)
             preds[method] = fits[method].model.predict(data.test, "test run")
-            metrics[f"time/train_{method}_s"] = fits[method].wall_s
-            for k, v in fits[method].metrics.items():
-                if k.startswith("val/"):
-                    metrics[f"{method}/{k}"] = v
-            if truth is not None:
-                metrics.update(force_metrics(truth, preds[method], f"{method}/test"))
-        if case is not None:
-            tracking.log_metrics(metrics)
-        pred_table = pd.DataFrame({"t": data.test["t"].to_numpy(float)})
-        if truth is not None:
-            for f in FORCES:
-                pred_table[f] = truth[f]
-        for method, p in preds.items():
-            for f in FORCES:
-                pred_table[f"{f}_{method}"] = p[f]
-                if f + STD in p:  # the estimate's standard deviation beside it
-                    pred_table[f"{f}_{method}{STD}"] = p[f + STD]
+            metrics.update(_fit_metrics(method, fits[method], truth, preds[method]))
         pred_path = write_dataset(
-            pred_table,
+            _predictions_table(data, truth, preds),
             out / "predictions_test.parquet",
             {"kind": "predictions", "methods": list(preds), "test": data.meta["test"].get("source")},
         )
-        if case is not None:
-            mlflow.log_artifact(str(pred_path))
-            if figures:
-                hist = {METHODS[n]: fits[n].history for n in fits}
-                plots.save_figure(
-                    plots.loss_figure(hist, f"Fig. 5: training loss ({name})"), out / "fig5_loss.png"
-                )
+        histories = {METHODS[n]: fits[n].history for n in fits}
+        if case is not None:  # the case's products on its own run
+            loss = plots.loss_figure(histories, f"Fig. 5: training loss ({name})") if figures else None
+            figs = {"fig5_loss.png": loss} if loss else {}
+            products = StageResult("simulation", metrics, metrics_json=False, figures=figs)
+            products.artifacts.append((pred_path, None))
+            write(products, out)
         return StudyResult(
             name,
             metrics,
@@ -238,11 +179,110 @@ def study(
             str(data.meta["test"].get("source", "")),
             str(cfg.sensors.name),
             parent_id if case is not None else None,
-            {METHODS[n]: fits[n].history for n in fits},
+            histories,
         )
     finally:
         if case is not None:
             mlflow.end_run()
+
+
+TAGS = {"pine.stage": "simulation"}  # on every run of the stage
+
+
+def _ekf_run(cfg: DictConfig, out: Path, parent_id: str | None, figures: bool) -> tuple[SimulationData, str]:
+    """(the prepared data, the id of its ekf run): simulate or read, filter and label, in the nested ekf run
+    (its params, metrics, inputs and Fig. 4 there)."""
+    import mlflow
+
+    with _start("ekf", parent_id, TAGS | {"pine.role": "ekf"}) as run:
+        mlflow.log_params(tracking.params_of(plain(cfg.ekf), "ekf."))
+        data = prepare_simulation(cfg)
+        _log_inputs(data)
+        tab = data.train_full
+        fig = None
+        if figures and truth_of(tab) is not None:
+            fig = plots.forces_figure(
+                tab["t"].to_numpy(),
+                truth_of(tab),
+                {"EKF": forces_of(tab, EKF)},
+                f"Fig. 4: EKF force estimates, training run ({data.meta['train'].get('source', '')})",
+            )
+        write(
+            StageResult(
+                "simulation",
+                data.metrics,
+                metrics_json=False,
+                figures={"fig4_ekf_train.png": fig} if fig else {},
+            ),
+            out,
+        )
+        return data, run.info.run_id
+
+
+def _classical_predictions(data: SimulationData) -> dict:
+    """The EKF's (with its std) and the RTS smoother's forces on the test run."""
+    preds = {"ekf": forces_of(data.test, EKF)}
+    if has_forces(data.test, EKF + STD):  # the filter's covariance std (pine.ekf.EKFResult.label)
+        preds["ekf"] |= {f + STD: v for f, v in forces_of(data.test, EKF + STD).items()}
+    if has_forces(data.test, RTS):
+        preds["rts"] = forces_of(data.test, RTS)
+    return preds
+
+
+def _fit(
+    cfg: DictConfig, data, method: str, fits: dict, out: Path, parent_id, ekf_run: str, truth
+) -> FitResult:
+    """``method`` trained in its nested training run (its params, model and test metrics there), saved into
+    ``out/models/<method>``; PINE(L_p+L_d) with lambda_d=0 is PINE(L_p), reused."""
+    import mlflow
+
+    run_cfg = with_lambda_d(cfg, 0.0) if method == "pine_lp" else cfg
+    if method == "pine_lp_ld" and float(cfg.loss.lambda_d) == 0.0 and "pine_lp" in fits:
+        log.info("loss.lambda_d=0: PINE(L_p+L_d) is PINE(L_p); reusing that model")
+        if not (out / "models" / method).exists():
+            fits["pine_lp"].model.save(out / "models" / method)
+        return fits["pine_lp"]
+    with _start(method, parent_id, TAGS | {"pine.role": "training", "pine.method": method}):
+        mlflow.log_params(
+            {
+                k: v
+                for g in ("model", "loss", "trainer", "physics")
+                for k, v in tracking.params_of(plain(run_cfg[g]), f"{g}.").items()
+            }
+            | {"seed": tracking.canonical(cfg.seed), "pine.labels_run": ekf_run}
+        )
+        fit = train_model(run_cfg, data, method)
+        model_dir = fit.model.save(out / "models" / method)
+        if cfg.log_models:
+            log_model(fit.model, data, model_dir, method)
+        if truth is not None:
+            tracking.log_metrics(
+                force_metrics(truth, fit.model.predict(data.test, "test run"), f"{method}/test")
+            )
+    return fit
+
+
+def _fit_metrics(method: str, fit: FitResult, truth, pred) -> dict:
+    """A method's training time, validation metrics and, with a truth, its test-run force metrics."""
+    metrics = {f"time/train_{method}_s": fit.wall_s}
+    metrics.update({f"{method}/{k}": v for k, v in fit.metrics.items() if k.startswith("val/")})
+    if truth is not None:
+        metrics.update(force_metrics(truth, pred, f"{method}/test"))
+    return metrics
+
+
+def _predictions_table(data: SimulationData, truth, preds: dict) -> pd.DataFrame:
+    """predictions_test.parquet: the truth and every method's estimate (with its std) on the test run."""
+    pred_table = pd.DataFrame({"t": data.test["t"].to_numpy(float)})
+    if truth is not None:
+        for f in FORCES:
+            pred_table[f] = truth[f]
+    for method, p in preds.items():
+        for f in FORCES:
+            pred_table[f"{f}_{method}"] = p[f]
+            if f + STD in p:  # the estimate's standard deviation beside it
+                pred_table[f"{f}_{method}{STD}"] = p[f + STD]
+    return pred_table
 
 
 def _study_in_worker(cfg: DictConfig, out: Path, parent_id: str, name: str, methods) -> StudyResult:
@@ -279,11 +319,10 @@ def plain_node(node):
     return OmegaConf.to_container(node, resolve=True) if isinstance(node, (_D, ListConfig)) else node
 
 
-def run(cfg: DictConfig, out: Path) -> dict:
-    """The whole stage. Writes metrics.json, predictions_test.parquet, models/<method>/ and figures into ``out``
-    (a compare case's into ``out/<case>/``)."""
-    import mlflow
-
+def run(cfg: DictConfig, out: Path) -> StageResult:
+    """The whole stage: the command's study and its compare cases inside the stage's run (their ekf, training
+    and case runs nested under it), products in ``out`` (a compare case's in ``out/<case>/``); returns the
+    result to report (metrics.json, tables.txt, Figs. 5-6 and the parity plots, the printed tables)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
@@ -292,79 +331,94 @@ def run(cfg: DictConfig, out: Path) -> dict:
         cfg, "simulation", run_name=tracking.run_label(f"simulation-{cfg.ship.name}")
     ) as parent:
         parent_id = parent.info.run_id
-        pool, futures = None, {}
-        import multiprocessing
-
-        # a job of a parallel launcher (hydra/launcher=joblib: a loky worker) already runs beside the others, and
-        # its start method ('loky') does not carry over to spawned children: its cases run in this process
-        in_launcher = multiprocessing.get_start_method(allow_none=True) not in (
-            None,
-            "fork",
-            "spawn",
-            "forkserver",
-        )
-        if cases and cfg.workers > 0 and not in_launcher:
-            from concurrent.futures import ProcessPoolExecutor
-
-            pool = ProcessPoolExecutor(min(cfg.workers, len(cases)), multiprocessing.get_context("spawn"))
-            futures = {
-                n: pool.submit(_study_in_worker, c_cfg, out / n, parent_id, n, tuple(c.methods))
-                for n, (c, c_cfg) in cases.items()
-            }
-        ok = False
-        try:
-            main = study(cfg, out, parent_id)
-            results = {"main": main}
-            for n, (c, c_cfg) in cases.items():
-                results[n] = (
-                    futures[n].result()
-                    if n in futures
-                    else study(c_cfg, out / n, parent_id, n, tuple(c.methods))
-                )
-            ok = True
-        finally:
-            if pool is not None:
-                if not ok:  # the command failed: do not wait for the other cases to finish training
-                    for proc in list(getattr(pool, "_processes", {}).values()):
-                        proc.terminate()
-                pool.shutdown(wait=ok, cancel_futures=True)
-        metrics = dict(main.metrics)
+        results = _studies(cfg, out, parent_id, cases)
+        metrics = dict(results["main"].metrics)
         for n in cases:
             metrics.update({f"{n}/{k}": v for k, v in results[n].metrics.items()})
-        mlflow.log_artifact(str(out / "predictions_test.parquet"))
         tables = story_tables(cfg, cases, results)
-        if cfg.figures:
-            fig = plots.loss_figure(main.histories, "Fig. 5: training loss", keys=("train/loss", "val/loss"))
-            plots.save_figure(fig, out / "fig5_loss.png")
-            for table, columns in tables.items():
-                est = {label: results[case].preds[m] for label, (case, m) in columns.items()}
-                first = results[next(iter(columns.values()))[0]]
-                fname = "fig6_test.png" if table == "main" else f"fig6_{table}.png"
-                fig = plots.forces_figure(
-                    first.t,
-                    first.truth,
-                    est,
-                    f"Fig. 6: force estimates, test run ({first.source}, sensors {first.sensors})",
-                )
-                plots.save_figure(fig, out / fname)
-                if first.truth is not None:
-                    pname = "parity_test.png" if table == "main" else f"parity_{table}.png"
-                    plots.save_figure(
-                        plots.parity_figure(first.truth, est, f"Parity, test run (sensors {first.sensors})"),
-                        out / pname,
-                    )
+        figures = _figures(tables, results) if cfg.figures else {}
         metrics["time/total_s"] = time.perf_counter() - t_start
-        # the headline first: the MLflow UI's default parallel-coordinates axis (see write_metrics_json)
-        tracking.write_metrics_json(metrics, out, first=HEADLINE)
         text = story_text(cfg, cases, results, tables, metrics)
-        (out / "tables.txt").write_text(text + "\n")
-        mlflow.log_artifact(str(out / "tables.txt"))
-        mlflow.set_tag("pine.run_dir", str(out.resolve()))
-        tracking.finish_job(metrics, HEADLINE)
-    print("\n" + text)
-    print(f"\nrun dir: {out.resolve()}   MLflow run {parent_id}   total {metrics['time/total_s']:.1f} s")
-    print(f"look at the runs:  {tracking.ui_command(cfg.tracking)}")
-    return metrics
+    return StageResult(
+        "simulation",
+        metrics,
+        run_id=parent_id,
+        texts={"tables.txt": text + "\n"},
+        figures=figures,
+        artifacts=[(out / "predictions_test.parquet", None)],
+        set_tags={"pine.run_dir": str(out.resolve())},
+        # the headline first: the MLflow UI's default parallel-coordinates axis (see write_metrics_json)
+        first=HEADLINE,
+        finish=HEADLINE,
+        lines=[
+            "\n" + text,
+            f"\nrun dir: {out.resolve()}   MLflow run {parent_id}   total {metrics['time/total_s']:.1f} s",
+            f"look at the runs:  {tracking.ui_command(cfg.tracking)}",
+        ],
+    )
+
+
+def _studies(cfg: DictConfig, out: Path, parent_id: str, cases: dict) -> dict[str, StudyResult]:
+    """The command's study (``main``) and every compare case: in worker processes with ``workers`` > 0 (not in
+    a job of a parallel launcher), else one after the other in this process."""
+    import multiprocessing
+
+    pool, futures = None, {}
+    # a job of a parallel launcher (hydra/launcher=joblib: a loky worker) already runs beside the others, and
+    # its start method ('loky') does not carry over to spawned children: its cases run in this process
+    in_launcher = multiprocessing.get_start_method(allow_none=True) not in (
+        None,
+        "fork",
+        "spawn",
+        "forkserver",
+    )
+    if cases and cfg.workers > 0 and not in_launcher:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(min(cfg.workers, len(cases)), multiprocessing.get_context("spawn"))
+        futures = {
+            n: pool.submit(_study_in_worker, c_cfg, out / n, parent_id, n, tuple(c.methods))
+            for n, (c, c_cfg) in cases.items()
+        }
+    ok = False
+    try:
+        results = {"main": study(cfg, out, parent_id)}
+        for n, (c, c_cfg) in cases.items():
+            results[n] = (
+                futures[n].result() if n in futures else study(c_cfg, out / n, parent_id, n, tuple(c.methods))
+            )
+        ok = True
+    finally:
+        if pool is not None:
+            if not ok:  # the command failed: do not wait for the other cases to finish training
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    proc.terminate()
+            pool.shutdown(wait=ok, cancel_futures=True)
+    return results
+
+
+def _figures(tables: dict, results: dict[str, StudyResult]) -> dict:
+    """Fig. 5 (training loss) and, per table, Fig. 6 (test-run forces) and the parity plot, by file name."""
+    main = results["main"]
+    figs = {
+        "fig5_loss.png": plots.loss_figure(
+            main.histories, "Fig. 5: training loss", keys=("train/loss", "val/loss")
+        )
+    }
+    for table, columns in tables.items():
+        est = {label: results[case].preds[m] for label, (case, m) in columns.items()}
+        first = results[next(iter(columns.values()))[0]]
+        fname = "fig6_test.png" if table == "main" else f"fig6_{table}.png"
+        figs[fname] = plots.forces_figure(
+            first.t,
+            first.truth,
+            est,
+            f"Fig. 6: force estimates, test run ({first.source}, sensors {first.sensors})",
+        )
+        if first.truth is not None:
+            pname = "parity_test.png" if table == "main" else f"parity_{table}.png"
+            figs[pname] = plots.parity_figure(first.truth, est, f"Parity, test run (sensors {first.sensors})")
+    return figs
 
 
 # the metrics a sweep's summary table and best job are ranked by (the first), on every job run
