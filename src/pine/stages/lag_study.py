@@ -27,6 +27,7 @@ from pine.data import write_dataset
 from pine.errors import ConfigError
 from pine.model import train_model
 from pine.schema import FORCES, STD
+from pine.stages.report import StageResult
 
 log = logging.getLogger("pine.lag_study")
 
@@ -39,9 +40,9 @@ def with_lag(cfg: DictConfig, lag_s: float) -> DictConfig:
     return out
 
 
-def run(cfg: DictConfig, out: Path) -> dict:
-    import mlflow
-
+def run(cfg: DictConfig, out: Path) -> StageResult:
+    """The stage on a composed config: the classical estimates and one window model per lag (each trained in
+    a nested run), scored on the test stretches inside the stage's run; returns the result to report."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
@@ -49,56 +50,20 @@ def run(cfg: DictConfig, out: Path) -> dict:
     if not lags or any(v < 0 for v in lags):
         raise ConfigError(f"lags_s={lags}: give one or more lags >= 0 [s]")
     prepared = tradeoff.prepare(cfg)
-    data, pieces = prepared.data, prepared.pieces
+    pieces = prepared.pieces
     truth = tradeoff.concat([tradeoff.truth_of(p) for p in pieces])
     metrics: dict[str, float] = {"time/prepare_s": time.perf_counter() - t_start}
     with tracking.stage_run(cfg, "lag_study", run_name=f"lag-study-{prepared.name}") as parent:
         t0 = time.perf_counter()
-        # the Kalman bands calibrated on the training run against its RTS smoother (training may use the future)
-        calibration = tradeoff.KalmanCalibration.fit(
-            tradeoff.classical_estimates(
-                prepared.train_piece, data.ship, cfg.ekf, prepared.train_sigmas, lags, prepared.dt
-            )
-        )
-        metrics.update(calibration.metrics())
-        classical = [
-            calibration.apply(
-                tradeoff.classical_estimates(p, data.ship, cfg.ekf, prepared.sensor_sigmas, lags, prepared.dt)
-            )
-            for p in pieces
-        ]
+        est = _classical(cfg, prepared, lags, metrics)
         metrics["time/classical_s"] = time.perf_counter() - t0
-        est = {
-            "ekf": tradeoff.concat([c["ekf"] for c in classical]),
-            "rts": tradeoff.concat([c["rts"] for c in classical]),
-        }
         for lag in lags:
-            if lag > 0:
-                est[f"fixed_lag/{tradeoff.lag_key(lag)}"] = tradeoff.concat(
-                    [c["fixed_lag"][lag] for c in classical]
-                )
-        for lag in lags:
-            name = f"pine/{tradeoff.lag_key(lag)}"
-            run_cfg = with_lag(cfg, lag)
-            with mlflow.start_run(
-                run_name=f"pine_lag_{lag:g}",
-                nested=True,
-                tags={"pine.stage": "lag_study", "pine.role": "training", "pine.lag_s": f"{lag:g}"},
-            ):
-                fit = train_model(run_cfg, data, name)
-                metrics.update(
-                    {f"{name}/{k}": v for k, v in fit.metrics.items() if k.startswith("calibration/")}
-                )
-                fit.model.save(out / "models" / f"lag_{lag:g}")
-                mlflow.log_artifacts(str(out / "models" / f"lag_{lag:g}"), "pine_model")
-                est[name] = tradeoff.concat([fit.model.predict(p, "test piece") for p in pieces])
-            metrics[f"time/train_{tradeoff.lag_key(lag)}_s"] = fit.wall_s
+            est[f"pine/{tradeoff.lag_key(lag)}"] = _window_model(cfg, prepared, lag, out, metrics)
         rows = tradeoff.common_rows(truth, list(est.values()))
         metrics["eval/samples"] = float(rows.sum())
         metrics["eval/samples_total"] = float(len(rows))
         for key, e in est.items():
             metrics.update(tradeoff.score(truth, e, rows, key))
-
         text = "\n\n".join(
             f"{title}\n\n{tradeoff.table(metrics, lags, what)}"
             for title, what in (
@@ -107,57 +72,108 @@ def run(cfg: DictConfig, out: Path) -> dict:
                 ("coverage of the nominal 95 % band", "cov95"),
             )
         )
-        (out / "tradeoff.md").write_text(
-            f"# lag-accuracy trade-off: {prepared.name}\n\n{int(rows.sum())} test samples of {len(rows)}\n\n{text}\n"
-        )
-        flat = [
-            {
-                "method": key,
-                "force": f,
-                **{w: metrics.get(f"{key}/{f}/{w}") for w in ("r2", "nrmse", "cov95")},
-            }
-            for key in est
-            for f in FORCES
-        ]
-        pd.DataFrame(flat).to_csv(out / "tradeoff.csv", index=False)
-        pred = pd.DataFrame({"t": np.concatenate([p["t"].to_numpy(float) for p in pieces])})
-        for f in FORCES:
-            pred[f] = truth[f]
-        for key, e in est.items():
-            col = key.replace("/", "_")
-            for f in FORCES:
-                pred[f"{f}_{col}"] = e[f]
-                if f + STD in e:
-                    pred[f"{f}_{col}{STD}"] = e[f + STD]
+        pred = _predictions(pieces, truth, est)
         write_dataset(pred, out / "predictions_test.parquet", {"kind": "predictions", "methods": list(est)})
-        for name in ("tradeoff.md", "tradeoff.csv", "predictions_test.parquet"):
-            mlflow.log_artifact(str(out / name))
-        if cfg.figures:
-            plots.save_figure(
-                plots.tradeoff_figure(metrics, lags, f"lag-accuracy trade-off, {prepared.name}"),
-                out / "tradeoff.png",
-            )
-            t = pred["t"].to_numpy(float)
-            for lag in (v for v in cfg.band_lags_s if float(v) in lags):
-                key = tradeoff.lag_key(lag)
-                classical_key = "ekf" if float(lag) == 0 else f"fixed_lag/{key}"
-                sel = slice(0, min(len(t), int(cfg.band_samples)))
-                fig = plots.bands_figure(
-                    t[sel],
-                    {f: truth[f][sel] for f in FORCES},
-                    {
-                        ("forward EKF" if float(lag) == 0 else f"fixed-lag smoother {lag:g} s"): {
-                            k: v[sel] for k, v in est[classical_key].items()
-                        },
-                        f"PINE, lag {lag:g} s": {k: v[sel] for k, v in est[f"pine/{key}"].items()},
-                    },
-                    f"estimates with their nominal 95 % bands, lag {lag:g} s ({prepared.name})",
-                )
-                plots.save_figure(fig, out / f"bands_lag_{float(lag):g}.png")
+        figures = _figures(cfg, metrics, lags, prepared.name, pred, truth, est) if cfg.figures else {}
         metrics["time/total_s"] = time.perf_counter() - t_start
-        tracking.write_metrics_json(metrics, out)
-        mlflow.set_tag("pine.run_dir", str(out.resolve()))
-        run_id = parent.info.run_id
-    print(f"\nlag-accuracy trade-off ({prepared.name}; {int(rows.sum())} test samples)\n\n{text}")
-    print(f"\nrun dir: {out.resolve()}   MLflow run {run_id}   total {metrics['time/total_s']:.1f} s")
-    return metrics
+    scores = [
+        {"method": key, "force": f, **{w: metrics.get(f"{key}/{f}/{w}") for w in ("r2", "nrmse", "cov95")}}
+        for key in est
+        for f in FORCES
+    ]
+    heading = f"{int(rows.sum())} test samples of {len(rows)}"
+    return StageResult(
+        "lag_study",
+        metrics,
+        run_id=parent.info.run_id,
+        texts={"tradeoff.md": f"# lag-accuracy trade-off: {prepared.name}\n\n{heading}\n\n{text}\n"},
+        tables={"tradeoff.csv": pd.DataFrame(scores)},
+        figures=figures,
+        artifacts=[(out / "predictions_test.parquet", None)],
+        set_tags={"pine.run_dir": str(out.resolve())},
+        lines=[
+            f"\nlag-accuracy trade-off ({prepared.name}; {int(rows.sum())} test samples)\n\n{text}",
+            f"\nrun dir: {out.resolve()}   MLflow run {parent.info.run_id}   total {metrics['time/total_s']:.1f} s",
+        ],
+        logger="pine.lag_study",
+    )
+
+
+def _classical(cfg: DictConfig, prepared, lags: list[float], metrics: dict) -> dict:
+    """The forward EKF, the RTS smoother and the fixed-lag smoother at every lag > 0 on the test pieces, with
+    the Kalman bands calibrated on the training run against its RTS smoother (training may use the future)."""
+    ship, dt = prepared.data.ship, prepared.dt
+    calibration = tradeoff.KalmanCalibration.fit(
+        tradeoff.classical_estimates(prepared.train_piece, ship, cfg.ekf, prepared.train_sigmas, lags, dt)
+    )
+    metrics.update(calibration.metrics())
+    classical = [
+        calibration.apply(tradeoff.classical_estimates(p, ship, cfg.ekf, prepared.sensor_sigmas, lags, dt))
+        for p in prepared.pieces
+    ]
+    est = {
+        "ekf": tradeoff.concat([c["ekf"] for c in classical]),
+        "rts": tradeoff.concat([c["rts"] for c in classical]),
+    }
+    for lag in lags:
+        if lag > 0:
+            est[f"fixed_lag/{tradeoff.lag_key(lag)}"] = tradeoff.concat(
+                [c["fixed_lag"][lag] for c in classical]
+            )
+    return est
+
+
+def _window_model(cfg: DictConfig, prepared, lag: float, out: Path, metrics: dict) -> dict:
+    """The window model of lag ``lag`` trained in its nested run (its model logged there), saved into
+    ``out/models/lag_<lag>``; its estimate on the test pieces."""
+    import mlflow
+
+    name = f"pine/{tradeoff.lag_key(lag)}"
+    with mlflow.start_run(
+        run_name=f"pine_lag_{lag:g}",
+        nested=True,
+        tags={"pine.stage": "lag_study", "pine.role": "training", "pine.lag_s": f"{lag:g}"},
+    ):
+        fit = train_model(with_lag(cfg, lag), prepared.data, name)
+        metrics.update({f"{name}/{k}": v for k, v in fit.metrics.items() if k.startswith("calibration/")})
+        fit.model.save(out / "models" / f"lag_{lag:g}")
+        mlflow.log_artifacts(str(out / "models" / f"lag_{lag:g}"), "pine_model")
+        estimate = tradeoff.concat([fit.model.predict(p, "test piece") for p in prepared.pieces])
+    metrics[f"time/train_{tradeoff.lag_key(lag)}_s"] = fit.wall_s
+    return estimate
+
+
+def _predictions(pieces, truth, est: dict) -> pd.DataFrame:
+    """predictions_test.parquet: the truth and every estimate with its standard deviation."""
+    pred = pd.DataFrame({"t": np.concatenate([p["t"].to_numpy(float) for p in pieces])})
+    for f in FORCES:
+        pred[f] = truth[f]
+    for key, e in est.items():
+        col = key.replace("/", "_")
+        for f in FORCES:
+            pred[f"{f}_{col}"] = e[f]
+            if f + STD in e:
+                pred[f"{f}_{col}{STD}"] = e[f + STD]
+    return pred
+
+
+def _figures(cfg: DictConfig, metrics: dict, lags: list[float], name: str, pred, truth, est: dict) -> dict:
+    """tradeoff.png (R^2 and NRMSE against the lag) and bands_lag_<l>.png for each of ``band_lags_s``."""
+    figs = {"tradeoff.png": plots.tradeoff_figure(metrics, lags, f"lag-accuracy trade-off, {name}")}
+    t = pred["t"].to_numpy(float)
+    for lag in (v for v in cfg.band_lags_s if float(v) in lags):
+        key = tradeoff.lag_key(lag)
+        classical_key = "ekf" if float(lag) == 0 else f"fixed_lag/{key}"
+        sel = slice(0, min(len(t), int(cfg.band_samples)))
+        figs[f"bands_lag_{float(lag):g}.png"] = plots.bands_figure(
+            t[sel],
+            {f: truth[f][sel] for f in FORCES},
+            {
+                ("forward EKF" if float(lag) == 0 else f"fixed-lag smoother {lag:g} s"): {
+                    k: v[sel] for k, v in est[classical_key].items()
+                },
+                f"PINE, lag {lag:g} s": {k: v[sel] for k, v in est[f"pine/{key}"].items()},
+            },
+            f"estimates with their nominal 95 % bands, lag {lag:g} s ({name})",
+        )
+    return figs
