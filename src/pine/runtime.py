@@ -1,10 +1,10 @@
-"""The one wrapper around a stage's ``run(cfg, out) -> metrics``: schema check, threads, run dir, and the
+"""The one wrapper around a stage's ``run(cfg, out)``: schema check, threads, run dir, and the
 refusal of a known input error as one line.
 
-Every stage is a library function ``run(cfg, out) -> metrics`` (its record: :data:`pine.config.stages.STAGES`)
-(or a :class:`pine.stages.report.StageResult`, which :func:`pine.stages.report.report` writes, logs and
-prints) and is called through :func:`run_stage` (from ``pipelines/<config>.py``, which ``pine <stage>`` runs): it
-checks the composed config against its schema, sets the thread count, calls the stage in its run dir, and turns
+Every stage is a library function ``run(cfg, out)`` (its record: :data:`pine.config.stages.STAGES`) that
+computes and returns a :class:`pine.stages.report.StageResult`, which :func:`pine.stages.report.report`
+writes, logs and prints (``pine search``, below the stages, returns its metrics itself). It is called through
+:func:`run_stage` (from ``pipelines/<config>.py``, which ``pine <stage>`` runs): it checks the composed config against its schema, sets the thread count, calls the stage in its run dir, and turns
 a known input error (any :class:`pine.errors.UserError`: a bad file, column or row; a config key or value) into
 one line on stderr and exit code 2, with no traceback. The reporter (or a stage whose computing needs it)
 opens the MLflow run (:func:`pine.tracking.stage_run`, named after what the stage works on); the wrapper closes

@@ -312,7 +312,8 @@ class Stage:
         return self.tracking or self.config
 
     def load(self) -> Callable:
-        """The stage's ``run(cfg, out) -> metrics`` (imported only when the stage runs)."""
+        """The stage's ``run(cfg, out)`` -> its result (a :class:`pine.stages.report.StageResult`) or metrics
+        (imported only when the stage runs)."""
         module, func = self.run.split(":")
         return getattr(importlib.import_module(module), func)
 
