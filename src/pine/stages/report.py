@@ -20,8 +20,6 @@ from typing import Any
 
 from pine import tracking
 
-RUN_ID = "{run_id}"  # in a printed line: replaced by the stage's MLflow run id
-
 
 @dataclass
 class StageResult:
@@ -59,20 +57,18 @@ def report(result: StageResult, cfg, out: str | Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     for line in result.err_lines:
         print(line, file=sys.stderr)
-    run_id = result.run_id
     if not result.tracked:
         write(result, out, tracked=False)
-    elif run_id is not None:
+    elif result.run_id is not None:
         import mlflow
 
-        with mlflow.start_run(run_id=run_id):
+        with mlflow.start_run(run_id=result.run_id):
             write(result, out)
     else:
-        with tracking.stage_run(cfg, result.stage, run_name=result.run_name, tags=result.tags) as run:
-            run_id = run.info.run_id
+        with tracking.stage_run(cfg, result.stage, run_name=result.run_name, tags=result.tags):
             write(result, out)
     for line in result.lines:
-        print(line.replace(RUN_ID, str(run_id)))
+        print(line)
     if result.error is not None:
         raise result.error
     return {**result.metrics, **result.returned}
