@@ -75,11 +75,13 @@ def _stage_imports(path: Path) -> list[str]:
         else:
             continue
         found += [n for n in names if n == "pine.stages" or n.startswith("pine.stages.")]
-    return found
+    # the one reporter (StageResult, report) is not a stage: every stage hands it its result
+    return [n for n in found if n != "pine.stages.report" and not n.startswith("pine.stages.report.")]
 
 
 def test_no_stage_or_search_module_imports_a_stage():
-    """Shared steps live in the library: a stage module (or the search) importing pine.stages.* is a second home."""
+    """Shared steps live in the library: a stage module (or the search) importing pine.stages.* is a second home
+    (the stages' one reporter, pine.stages.report, aside)."""
     offenders = {
         str(p.relative_to(ROOT)): _stage_imports(p)
         for folder in ("src/pine/stages", "src/pine/search")
