@@ -40,8 +40,9 @@ _MMG_FIELDS = {f.name for f in dataclasses.fields(MMGCoefficients)}
 
 
 def run(cfg: DictConfig, out: Path) -> StageResult:
-    """The stage on a composed config: labels, identification and validation inside the stage's run (their
-    models and figures logged as they come), writing into ``out``; returns the result to report."""
+    """The stage on a composed config: labels, identification and validation inside the stage's run (PINE's
+    and the neural model's trainings log there as they come), models written into ``out``; returns the
+    result to report (coefficients.csv, the identified ship, the predictions and their figures, the tables)."""
     out = Path(out)
     t0 = time.perf_counter()
     ship = instantiate(cfg.ship)
@@ -49,14 +50,14 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
     source = data_path(cfg) or "<simulated training run>"
     table, meta, label = read_or_simulate(cfg, ship, data_path(cfg), cfg.maneuver)
     sources = _check_inputs(cfg, icfg, table, source)  # before any work or MLflow run
-    tables = {}
+    result = StageResult("identify", {}, artifacts=[(out / "ship" / "identified.yaml", "ship")])
     with tracking.stage_run(
         cfg, "identify", run_name=f"{ship.name}-{label}-{icfg.labels}-{icfg.prior}"
     ) as run_:
         metrics: dict[str, float] = {}
         for s in sources:  # the EKF runs once, PINE trains once
             table = _with_labels(
-                cfg, dataclasses.replace(icfg, labels=s), ship, table, meta, source, metrics, out
+                cfg, dataclasses.replace(icfg, labels=s), ship, table, meta, source, metrics, out, result
             )
         runs = _validation_runs(cfg, ship)
         out.mkdir(parents=True, exist_ok=True)
@@ -64,29 +65,31 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
         for s in sources:
             primary = s == icfg.labels
             m = _identify_and_predict(
-                cfg, dataclasses.replace(icfg, labels=s), ship, table, source, runs, out, primary
+                cfg,
+                dataclasses.replace(icfg, labels=s),
+                ship,
+                table,
+                source,
+                runs,
+                out,
+                result if primary else None,
             )
             metrics.update(m if primary else {f"compare/{s}/{k}": v for k, v in m.items()})
             rows.append(estimator_row(s, m))
         if len(sources) > 1:
-            tables["estimators.csv"] = pd.DataFrame(rows)
+            result.tables["estimators.csv"] = pd.DataFrame(rows)
         if icfg.neural.enabled:  # the polynomial against the neural model, both from the primary labels
-            neural = _neural(cfg, icfg, ship, table, source, runs, out)
+            neural = _neural(cfg, icfg, ship, table, source, runs, out, result)
             metrics.update(neural)
-            tables["models.csv"] = _models(icfg, metrics, neural)
+            result.tables["models.csv"] = _models(icfg, metrics, neural)
         metrics["time/stage_s"] = time.perf_counter() - t0
     shown = {
         k: round(v, 3)
         for k, v in metrics.items()
         if ("/error" in k and "overshoot_" in k or "diameter" in k) and not k.startswith("compare/")
     }
-    return StageResult(
-        "identify",
-        metrics,
-        run_id=run_.info.run_id,
-        tables=tables,
-        artifacts=[(out / "coefficients.csv", None), (out / "ship" / "identified.yaml", "ship")],
-        notes=[f"wrote {out / 'coefficients.csv'}; {shown}"],
+    return dataclasses.replace(
+        result, metrics=metrics, run_id=run_.info.run_id, notes=[f"wrote {out / 'coefficients.csv'}; {shown}"]
     )
 
 
@@ -118,10 +121,11 @@ def _models(icfg: IdentifyConfig, metrics: dict, neural: dict) -> pd.DataFrame:
 
 
 def _identify_and_predict(
-    cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, source: str, runs, out: Path, write: bool
+    cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, source: str, runs, out: Path, products
 ) -> dict[str, float]:
     """One label source: its label quality, the identification and the validation maneuvers' figures; with
-    ``write`` also coefficients.csv, ship/identified.yaml, predicted_<maneuver>.csv and figures."""
+    ``products`` (the stage's result) also ship/identified.yaml, and coefficients.csv,
+    predicted_<maneuver>.csv and figures for the reporter."""
     metrics: dict[str, float] = {}
     truth, suffix = truth_of(table), LABELS.get(icfg.labels)
     if truth is not None and suffix and all(f + suffix in table.columns for f in FORCES):
@@ -130,13 +134,13 @@ def _identify_and_predict(
     result = identify(table, ship, icfg, source)
     metrics["time/identify_s"] = time.perf_counter() - t1
     metrics.update(result.metrics)
-    if write:
-        result.table.to_csv(out / "coefficients.csv", index=False)
+    if products is not None:
+        products.tables["coefficients.csv"] = result.table
         _write_ship(result, out / "ship" / "identified.yaml")
     t2 = time.perf_counter()
     params = MMGModel(result.identified_ship()).params
     predict = lambda run, s0: predict_history(params, run, s0, cfg.predict.max_step)  # noqa: E731
-    metrics.update(_validate(cfg, ship, predict, runs, out if write else None))
+    metrics.update(_validate(cfg, ship, predict, runs, products))
     metrics["time/predict_s"] = time.perf_counter() - t2
     return metrics
 
@@ -166,7 +170,15 @@ def estimator_row(labels: str, metrics: dict) -> dict:
 
 
 def _with_labels(
-    cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, meta: dict, source: str, metrics, out: Path
+    cfg,
+    icfg: IdentifyConfig,
+    ship,
+    table: pd.DataFrame,
+    meta: dict,
+    source: str,
+    metrics,
+    out: Path,
+    products,
 ) -> pd.DataFrame:
     """The run with the force labels of ``identify.labels``: the EKF (+ RTS) is run when the table lacks them;
     for ``pine``, PINE is trained on the run's RTS labels first (pine.identify.labels.with_pine_labels) and
@@ -185,9 +197,7 @@ def _with_labels(
     table, fit, pine_metrics = with_pine_labels(cfg, ship, table, meta, source)
     metrics.update(pine_metrics)
     fit.model.save(out / "pine_model")
-    import mlflow
-
-    mlflow.log_artifacts(str(out / "pine_model"), "pine_model")
+    products.artifacts.append((out / "pine_model", "pine_model"))
     return table
 
 
@@ -271,10 +281,10 @@ def _validation_runs(cfg, ship) -> dict[str, tuple[pd.DataFrame, float | None]]:
     return runs
 
 
-def _validate(cfg, ship, predict, runs, out: Path | None, tag: str = "") -> dict[str, float]:
+def _validate(cfg, ship, predict, runs, products=None, tag: str = "") -> dict[str, float]:
     """Each validation run predicted open loop by ``predict(run, s0)`` (a Prediction) from the measured initial
-    state and the measured rudder and revolutions; with ``out``, the predictions and figures against the truth
-    (or the measurement) written there as ``predicted_<run><tag>``."""
+    state and the measured rudder and revolutions; with ``products`` (the stage's result), the predictions and
+    figures against the truth (or the measurement) as ``predicted_<run><tag>`` for the reporter."""
     metrics: dict[str, float] = {}
     for name, (table, psi_check) in runs.items():
         s0 = initial_state(table, cfg.predict.initial_window_s)
@@ -284,18 +294,20 @@ def _validate(cfg, ship, predict, runs, out: Path | None, tag: str = "") -> dict
         metrics.update({f"predict/{name}/{k}": v for k, v in figures.items()})
         if pred.diverged_at is not None:
             metrics[f"predict/{name}/diverged_at_s"] = pred.diverged_at
-        if out is None:
+        if products is None:
             continue
-        pred.table.to_csv(out / f"predicted_{name}{tag}.csv", index=False)
+        products.local_tables[f"predicted_{name}{tag}.csv"] = pred.table
         if cfg.figures and cfg.predict.figures:
             what = " (neural model)" if tag else ""
-            fig = plots.prediction_figure(ref, pred.table, f"{ship.label or ship.name}: {name}{what}", kind)
-            fig.savefig(out / f"predicted_{name}{tag}.png", dpi=110)
-            tracking.log_figure(fig, f"predicted_{name}{tag}.png")
+            products.figures[f"predicted_{name}{tag}.png"] = plots.prediction_figure(
+                ref, pred.table, f"{ship.label or ship.name}: {name}{what}", kind
+            )
     return metrics
 
 
-def _neural(cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, source: str, runs, out: Path) -> dict:
+def _neural(
+    cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, source: str, runs, out: Path, products
+) -> dict:
     """The neural variant on the primary labels: trained (pine.identify.neural), saved to ``out/neural_model``
     (usable as ``simulator.hydrodynamics``), the validation maneuvers predicted with it; metrics ``neural/*``."""
     from pine.identify.neural import fit_neural
@@ -303,12 +315,10 @@ def _neural(cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, source: str, r
 
     fit = fit_neural(table, ship, icfg, cfg.loss.lambda_d, cfg.loss.lambda_p, source)
     fit.net.save(out / "neural_model", fit.info)
-    import mlflow
-
-    mlflow.log_artifacts(str(out / "neural_model"), "neural_model")
+    products.artifacts.append((out / "neural_model", "neural_model"))
     t0 = time.perf_counter()
     metrics = dict(fit.metrics)
     predict = lambda run, s0: predict_with(fit.hydro, run, s0, cfg.predict.max_step)  # noqa: E731
-    metrics.update(_validate(cfg, ship, predict, runs, out, "_neural"))
+    metrics.update(_validate(cfg, ship, predict, runs, products, "_neural"))
     metrics["time/predict_s"] = time.perf_counter() - t0
     return {f"neural/{k}": v for k, v in metrics.items()}

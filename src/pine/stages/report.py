@@ -31,10 +31,13 @@ class StageResult:
     run_name: str | None = None
     tags: Mapping[str, str] = field(default_factory=dict)  # tags the run opens with
     run_id: str | None = None  # the run the stage opened around its computing: the reporter writes into it
-    tables: Mapping[str, Any] = field(default_factory=dict)  # name -> DataFrame, written as CSV (no index)
-    texts: Mapping[str, str] = field(default_factory=dict)  # name -> text, written as is
-    figures: Mapping[str, Any] = field(default_factory=dict)  # name -> Figure, saved as PNG and logged
-    logged_figures: Mapping[str, Any] = field(default_factory=dict)  # name -> Figure, logged only
+    tables: dict[str, Any] = field(
+        default_factory=dict
+    )  # name -> DataFrame, written as CSV (no index), logged
+    local_tables: dict[str, Any] = field(default_factory=dict)  # name -> DataFrame, written as CSV only
+    texts: dict[str, str] = field(default_factory=dict)  # name -> text, written as is, logged
+    figures: dict[str, Any] = field(default_factory=dict)  # name -> Figure, saved as PNG and logged
+    logged_figures: dict[str, Any] = field(default_factory=dict)  # name -> Figure, logged only
     dpi: int = 110
     artifacts: list[tuple[Path, str | None]] = field(default_factory=list)  # (file or dir, artifact dir)
     params: Mapping[str, Any] = field(default_factory=dict)
@@ -79,6 +82,8 @@ def write(result: StageResult, out: Path, tracked: bool = True) -> None:
     :func:`report` does inside the stage's run, and what a stage's nested run (a compare case) is given.
     Without ``metrics_json`` the metrics are logged on the run only."""
     logged: list[tuple[Path, str | None]] = []
+    for name, table in result.local_tables.items():
+        table.to_csv(out / name, index=False)
     for name, table in result.tables.items():
         table.to_csv(out / name, index=False)
         logged.append((out / name, None))
