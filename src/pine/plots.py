@@ -268,3 +268,16 @@ def prediction_figure(reference, predicted, title: str = "", reference_label: st
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def correlation_figure(correlation, title: str = "") -> plt.Figure:
+    """A correlation matrix (a square DataFrame, parameters on both axes, values in [-1, 1]) as a heat map."""
+    names = list(correlation.columns)
+    fig, ax = plt.subplots(figsize=(0.32 * len(names) + 3, 0.32 * len(names) + 2))
+    image = ax.imshow(correlation.to_numpy(float), cmap="RdBu_r", vmin=-1.0, vmax=1.0)
+    ax.set_xticks(range(len(names)), names, rotation=90, fontsize=7)
+    ax.set_yticks(range(len(names)), names, fontsize=7)
+    fig.colorbar(image, ax=ax, shrink=0.8, label="bootstrap correlation")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig

@@ -38,6 +38,9 @@ class IdentifyConfig:
     # force source: rts (RTS-smoothed EKF, states u_rts...) | ekf (forward filter, its states) | pine (columns
     # X_pine, Y_pine, N_pine of the dataset) | truth (X, Y, N and the exact states: the ceiling)
     labels: str = "rts"
+    # training maneuvers (conf/maneuver/ names) simulated with the sensors and identified together, e.g.
+    # [zigzag_10_10, zigzag_m10_m10, turning_35, turning_m35]; [] = the stage's maneuver (or data.path/paths)
+    maneuvers: list[str] = field(default_factory=list)
     # empirical (published formulas of the main particulars only) | zero (linear parameters 0, the rest
     # empirical) | config (the ship config's own mmg block: for comparison only)
     prior: str = "empirical"

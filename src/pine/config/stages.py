@@ -32,6 +32,7 @@ from pine.config.ship import ShipConfig
 from pine.config.simulator import SensorsConfig, SimulatorConfig
 from pine.config.voyage import (
     DatasetPath,
+    IdentifyData,
     SimulatedData,
     SyntheticConfig,
     VoyageConfig,
@@ -276,6 +277,7 @@ class IdentifyStage(_Filtered, _Training):
     (pine.identify.labels.with_pine_labels; unused with the other label sources)."""
 
     identify: IdentifyConfig = MISSING
+    data: IdentifyData = field(default_factory=IdentifyData)
     smooth: Any = smoothing("smoothing of PINE's u, v, r after the EKF (identify.labels=pine only)")
     # chronological train / validation split of the run for the PINE training (identify.labels=pine)
     pine_train_fraction: float = 0.75

@@ -125,6 +125,14 @@ class DatasetPath:
 
 
 @dataclass
+class IdentifyData(DatasetPath):
+    """``data`` of pine identify: one contract dataset (``path``), several (``paths``: each filtered on its own,
+    identified together), or None = simulate the maneuver(s)."""
+
+    paths: list[str] = field(default_factory=list)
+
+
+@dataclass
 class Autopilot:
     Kp: float = 1.5  # rudder [rad] per heading error [rad]
     Kd: float = 40.0  # rudder [rad] per yaw rate [rad/s]

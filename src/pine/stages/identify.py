@@ -14,14 +14,16 @@ import dataclasses
 import logging
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from pine import plots, tracking
-from pine.config import plain
+from pine.config import load_option, plain
 from pine.config.identify import IdentifyConfig
 from pine.data.dataset import forces_of, read_dataset
 from pine.ekf import run_ekf
@@ -29,6 +31,7 @@ from pine.ekf.smoothing import with_rts_states
 from pine.ekf.tune import auto_tune
 from pine.errors import ConfigError
 from pine.identify import LABELS, Identified, check_controls, identify
+from pine.identify.identifiability import dependence, warning
 from pine.identify.labels import with_pine_labels
 from pine.identify.neural import check_config, fit_neural
 from pine.identify.predict import compare, initial_state, predict_history, predict_with
@@ -44,27 +47,37 @@ log = logging.getLogger("pine")
 _MMG_FIELDS = {f.name for f in dataclasses.fields(MMGCoefficients)}
 
 
+@dataclass(frozen=True)
+class TrainingRun:
+    """One training run: its ``name`` (the maneuver's, or the file's stem), the contract ``table``, its ``meta``
+    (sensors and their sigmas) and the ``source`` messages name."""
+
+    name: str
+    table: pd.DataFrame
+    meta: dict
+    source: str
+    label: str  # what the run names are made of (maneuver-sensors, or the file's stem)
+
+
 def run(cfg: DictConfig, out: Path) -> StageResult:
-    """The stage on a composed config: labels, identification and validation inside the stage's run (PINE's
-    and the neural model's trainings log there as they come), models written into ``out``; returns the
-    result to report (coefficients.csv, the identified ship, the predictions and their figures, the tables)."""
+    """The stage on a composed config: labels (each training run filtered on its own), the identification from
+    all of them and the validation maneuvers none of them is, inside the stage's run (PINE's and the neural
+    model's trainings log there as they come), models written into ``out``; returns the result to report
+    (coefficients.csv, identifiability.csv, predictions.csv, the identified ship, the predictions, figures)."""
     out = Path(out)
     t0 = time.perf_counter()
     ship = instantiate(cfg.ship)
     icfg = OmegaConf.to_object(cfg.identify) if isinstance(cfg.identify, DictConfig) else cfg.identify
-    source = data_path(cfg) or "<simulated training run>"
-    table, meta, label = read_or_simulate(cfg, ship, data_path(cfg), cfg.maneuver)
-    sources = _check_inputs(cfg, icfg, table, source)  # before any work or MLflow run
+    runs = _training_runs(cfg, ship, icfg)
+    sources = _check_inputs(cfg, icfg, runs)  # before any work or MLflow run
     result = StageResult("identify", {}, artifacts=[(out / "ship" / "identified.yaml", "ship")])
+    label = "+".join(r.label for r in runs)
     with tracking.stage_run(
         cfg, "identify", run_name=f"{ship.name}-{label}-{icfg.labels}-{icfg.prior}"
     ) as run_:
         metrics: dict[str, float] = {}
-        for s in sources:  # the EKF runs once, PINE trains once
-            table = _with_labels(
-                cfg, dataclasses.replace(icfg, labels=s), ship, table, meta, source, metrics, out, result
-            )
-        runs = _validation_runs(cfg, ship)
+        runs = label_runs(cfg, icfg, ship, runs, sources, metrics, out, result)
+        validation = _validation_runs(cfg, ship, {r.name for r in runs}, result)
         out.mkdir(parents=True, exist_ok=True)
         rows = []
         for s in sources:
@@ -73,9 +86,8 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
                 cfg,
                 dataclasses.replace(icfg, labels=s),
                 ship,
-                table,
-                source,
                 runs,
+                validation,
                 out,
                 result if primary else None,
             )
@@ -84,9 +96,10 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
         if len(sources) > 1:
             result.tables["estimators.csv"] = pd.DataFrame(rows)
         if icfg.neural.enabled:  # the polynomial against the neural model, both from the primary labels
-            neural = _neural(cfg, icfg, ship, table, source, runs, out, result)
+            neural = _neural(cfg, icfg, ship, runs[0], validation, out, result)
             metrics.update(neural)
             result.tables["models.csv"] = _models(icfg, metrics, neural)
+        result.tables["predictions.csv"] = prediction_table(metrics, list(validation))
         metrics["time/stage_s"] = time.perf_counter() - t0
     shown = {
         k: round(v, 3)
@@ -94,19 +107,67 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
         if ("/error" in k and "overshoot_" in k or "diameter" in k) and not k.startswith("compare/")
     }
     return dataclasses.replace(
-        result, metrics=metrics, run_id=run_.info.run_id, notes=[f"wrote {out / 'coefficients.csv'}; {shown}"]
+        result,
+        metrics=metrics,
+        run_id=run_.info.run_id,
+        notes=[*result.notes, f"wrote {out / 'coefficients.csv'}; {shown}"],
     )
 
 
-def _check_inputs(cfg: DictConfig, icfg: IdentifyConfig, table: pd.DataFrame, source: str) -> list[str]:
-    """The label sources (the primary first), once the controls, the compared sources and the neural model's
-    config are known to be usable."""
-    check_controls(table, source)
+def label_runs(
+    cfg, icfg: IdentifyConfig, ship, runs: list[TrainingRun], sources, metrics, out: Path, products
+) -> list[TrainingRun]:
+    """Every training run with the labels of every source, each run filtered on its own (the EKF runs once per
+    run, PINE trains once)."""
+    for s in sources:
+        lcfg = dataclasses.replace(icfg, labels=s)
+        runs = [
+            dataclasses.replace(r, table=_with_labels(cfg, lcfg, ship, r, metrics, out, products))
+            for r in runs
+        ]
+    return runs
+
+
+def _training_runs(cfg: DictConfig, ship, icfg: IdentifyConfig) -> list[TrainingRun]:
+    """The training runs: the datasets of ``data.paths``, or the maneuvers of ``identify.maneuvers`` simulated
+    with the sensors, or the one run of ``data.path`` / ``maneuver`` (today's single run)."""
+    if cfg.data.paths and icfg.maneuvers:
+        raise ConfigError("data.paths and identify.maneuvers: give the training runs one way, not both")
+    if cfg.data.paths:
+        out = []
+        for path in cfg.data.paths:
+            table, meta, name = read_or_simulate(cfg, ship, str(path), None)
+            out.append(TrainingRun(name, table, meta, str(path), name))
+        return out
+    if icfg.maneuvers:
+        out = []
+        for option in icfg.maneuvers:
+            mcfg = load_option("maneuver", str(option))
+            table, meta, label = read_or_simulate(cfg, ship, None, mcfg)
+            out.append(TrainingRun(meta["maneuver"], table, meta, f"<simulated {meta['maneuver']}>", label))
+        return out
+    path = data_path(cfg)
+    table, meta, label = read_or_simulate(cfg, ship, path, cfg.maneuver)
+    name = Path(path).stem if path else meta["maneuver"]
+    return [TrainingRun(name, table, meta, path or "<simulated training run>", label)]
+
+
+def _check_inputs(cfg: DictConfig, icfg: IdentifyConfig, runs: list[TrainingRun]) -> list[str]:
+    """The label sources (the primary first), once the controls of every run, the compared sources and the
+    neural model's config are known to be usable."""
+    for r in runs:
+        check_controls(r.table, r.source)
     sources = [icfg.labels, *(s for s in cfg.compare_labels if s != icfg.labels)]
     for s in sources[1:]:
         if s not in LABELS:
             raise ConfigError(f"compare_labels: {s!r} is not a label source ({', '.join(LABELS)})")
+    if len(runs) > 1 and "pine" in sources:
+        raise ConfigError(
+            "identify.labels=pine trains PINE on one run: give one training run, or use rts labels"
+        )
     if icfg.neural.enabled:
+        if len(runs) > 1:
+            raise ConfigError("identify.neural.enabled=true trains on one run: give one training run")
         check_config(icfg)
     return sources
 
@@ -124,17 +185,24 @@ def _models(icfg: IdentifyConfig, metrics: dict, neural: dict) -> pd.DataFrame:
 
 
 def _identify_and_predict(
-    cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, source: str, runs, out: Path, products
+    cfg, icfg: IdentifyConfig, ship, runs: list[TrainingRun], validation, out: Path, products
 ) -> dict[str, float]:
-    """One label source: its label quality, the identification and the validation maneuvers' figures; with
-    ``products`` (the stage's result) also ship/identified.yaml, and coefficients.csv,
-    predicted_<maneuver>.csv and figures for the reporter."""
+    """One label source: its label quality, the identification from every training run and the validation
+    maneuvers' figures; with ``products`` (the stage's result) also ship/identified.yaml, and coefficients.csv,
+    identifiability.csv, predicted_<maneuver>.csv and figures for the reporter."""
     metrics: dict[str, float] = {}
-    truth, suffix = truth_of(table), LABELS.get(icfg.labels)
-    if truth is not None and suffix and all(f + suffix in table.columns for f in FORCES):
-        metrics.update(force_metrics(truth, forces_of(table, suffix), "labels"))  # label quality
+    tables = [r.table for r in runs]
+    truths, suffix = [truth_of(t) for t in tables], LABELS.get(icfg.labels)
+    if (
+        all(tr is not None for tr in truths)
+        and suffix
+        and all(f + suffix in t for t in tables for f in FORCES)
+    ):
+        truth = {f: np.concatenate([tr[f] for tr in truths]) for f in FORCES}
+        labels = {f: np.concatenate([forces_of(t, suffix)[f] for t in tables]) for f in FORCES}
+        metrics.update(force_metrics(truth, labels, "labels"))  # label quality over every run
     t1 = time.perf_counter()
-    result = identify(table, ship, icfg, source)
+    result = identify([(r.table, r.source) for r in runs], ship, icfg)
     metrics["time/identify_s"] = time.perf_counter() - t1
     metrics.update(result.metrics)
     if products is not None:
@@ -143,9 +211,63 @@ def _identify_and_predict(
     t2 = time.perf_counter()
     params = MMGModel(result.identified_ship()).params
     predict = lambda run, s0: predict_history(params, run, s0, cfg.predict.max_step)  # noqa: E731
-    metrics.update(_validate(cfg, ship, predict, runs, products))
+    metrics.update(_validate(cfg, ship, predict, validation, products))
     metrics["time/predict_s"] = time.perf_counter() - t2
+    metrics.update(_identifiability(cfg, ship, result, validation, products))
     return metrics
+
+
+def _identifiability(cfg, ship, result: Identified, validation, products) -> dict[str, float]:
+    """What the data decided (pine.identify.identifiability): identifiability.csv and the bootstrap correlation
+    figure; per validation maneuver, the undetermined coefficients its prediction depends on, one warning line
+    each."""
+    report = result.identifiability
+    weak = report.undetermined()
+    metrics = {"identifiability/undetermined": float(len(weak))}
+    for name, (table, _) in validation.items():
+        ref, _ = _reference(table)
+        arrays = [ref[c].to_numpy(float) for c in (TIME, *VELOCITIES, RUDDER, PROPELLER)]
+        depends = dependence(result.coefficients, list(report.table.parameter), ship, *arrays)
+        metrics[f"predict/{name}/undetermined_dependence"] = float(len(set(weak) & set(depends)))
+        line = warning(report, depends, name)
+        if line is not None and products is not None:
+            products.notes.append(line)
+            log.warning(line)
+    if products is not None:
+        products.tables["identifiability.csv"] = report.table
+        if cfg.figures and not report.correlation.empty:
+            products.figures["identifiability_correlation.png"] = plots.correlation_figure(
+                report.correlation, f"{ship.label or ship.name}: bootstrap correlation of the coefficients"
+            )
+    return metrics
+
+
+# predictions.csv: one row per validation maneuver, the figure errors of the identified model
+PREDICTION_COLUMNS = {
+    "overshoot_1_error_deg": "overshoot_1_deg/error",
+    "overshoot_2_error_deg": "overshoot_2_deg/error",
+    "overshoot_1_time_error_s": "overshoot_1_time_s/error",
+    "overshoot_2_time_error_s": "overshoot_2_time_s/error",
+    "advance_error_pct": "advance_m/error_pct",
+    "tactical_diameter_error_pct": "tactical_diameter_m/error_pct",
+    "turn_rate_error_pct": "turn_rate_deg_s/error_pct",
+    "drift_end_error_deg": "drift_end_deg/error",
+    "heading_rmse_deg": "heading_rmse_deg",
+    "predicted_fraction": "predicted_fraction",
+    "undetermined_dependence": "undetermined_dependence",
+}
+
+
+def prediction_table(metrics: dict, names: list[str]) -> pd.DataFrame:
+    """predictions.csv: each validation maneuver (held out of the fit and of the choice of lambda) with the
+    errors of its predicted figures (NaN where the maneuver has no such figure or the prediction did not reach
+    it)."""
+    rows = []
+    for name in names:
+        row = {"maneuver": name}
+        row.update({c: metrics.get(f"predict/{name}/{k}", math.nan) for c, k in PREDICTION_COLUMNS.items()})
+        rows.append(row)
+    return pd.DataFrame(rows, columns=["maneuver", *PREDICTION_COLUMNS])
 
 
 # the estimator comparison (estimators.csv): label source -> the model it yields, by its predictions
@@ -173,19 +295,12 @@ def estimator_row(labels: str, metrics: dict) -> dict:
 
 
 def _with_labels(
-    cfg,
-    icfg: IdentifyConfig,
-    ship,
-    table: pd.DataFrame,
-    meta: dict,
-    source: str,
-    metrics,
-    out: Path,
-    products,
+    cfg, icfg: IdentifyConfig, ship, run: TrainingRun, metrics, out: Path, products
 ) -> pd.DataFrame:
-    """The run with the force labels of ``identify.labels``: the EKF (+ RTS) is run when the table lacks them;
-    for ``pine``, PINE is trained on the run's RTS labels first (pine.identify.labels.with_pine_labels) and
-    saved to ``out/pine_model``."""
+    """The run with the force labels of ``identify.labels``: the EKF (+ RTS) is run on it alone when the table
+    lacks them (no filter state crosses from one run to the next); for ``pine``, PINE is trained on the run's
+    RTS labels first (pine.identify.labels.with_pine_labels) and saved to ``out/pine_model``."""
+    table, meta, source = run.table, run.meta, run.source
     suffix = LABELS.get(icfg.labels)
     if icfg.labels not in ("ekf", "rts", "pine") or f"X{suffix}" in table.columns:
         return table
@@ -210,7 +325,7 @@ def _ekf_labels(cfg, ship, table: pd.DataFrame, meta: dict, source: str, metrics
     ekf_cfg, tune_metrics = auto_tune(table, ship, cfg.ekf, sigmas)  # ekf.tune.mode=auto: on this run
     metrics.update(tune_metrics)
     res = run_ekf(table, ekf_cfg, source=source)
-    metrics["time/ekf_s"] = time.perf_counter() - t0
+    metrics["time/ekf_s"] = metrics.get("time/ekf_s", 0.0) + time.perf_counter() - t0
     labelled = with_rts_states(res.label(table), res)
     for c in VELOCITIES:  # the forward filter's own states go with its forces
         labelled[c + EKF] = res.x[:, res.state_names.index(c)]
@@ -260,9 +375,10 @@ def _reference(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     return ref, "truth" if exact else "measured"
 
 
-def _validation_runs(cfg, ship) -> dict[str, tuple[pd.DataFrame, float | None]]:
+def _validation_runs(cfg, ship, training: set[str], products) -> dict[str, tuple[pd.DataFrame, float | None]]:
     """name -> (run, check angle [deg] or None): each validation maneuver simulated with the reference ship (and
-    the sensors), and each measured run of validation_data."""
+    the sensors), and each measured run of validation_data; a validation maneuver that is also a training run
+    (by name) is left out with a note: it would be no held-out test."""
     runs: dict[str, tuple[pd.DataFrame, float | None]] = {}
     if cfg.validation and ship.mmg is None:
         log.warning(
@@ -270,6 +386,11 @@ def _validation_runs(cfg, ship) -> dict[str, tuple[pd.DataFrame, float | None]]:
         )
     elif cfg.validation:
         for name, mcfg in cfg.validation.items():
+            if str(name) in training:
+                products.notes.append(
+                    f"validation {name} is a training run: not predicted (no held-out test)"
+                )
+                continue
             table, _, _ = read_or_simulate(cfg, ship, None, mcfg)
             psi = plain(mcfg).get("psi_deg")
             runs[str(name)] = (table, None if psi is None else float(psi))
@@ -303,12 +424,10 @@ def _validate(cfg, ship, predict, runs, products=None, tag: str = "") -> dict[st
     return metrics
 
 
-def _neural(
-    cfg, icfg: IdentifyConfig, ship, table: pd.DataFrame, source: str, runs, out: Path, products
-) -> dict:
+def _neural(cfg, icfg: IdentifyConfig, ship, run: TrainingRun, runs, out: Path, products) -> dict:
     """The neural variant on the primary labels: trained (pine.identify.neural), saved to ``out/neural_model``
     (usable as ``simulator.hydrodynamics``), the validation maneuvers predicted with it; metrics ``neural/*``."""
-    fit = fit_neural(table, ship, icfg, cfg.loss.lambda_d, cfg.loss.lambda_p, source)
+    fit = fit_neural(run.table, ship, icfg, cfg.loss.lambda_d, cfg.loss.lambda_p, run.source)
     fit.net.save(out / "neural_model", fit.info)
     products.artifacts.append((out / "neural_model", "neural_model"))
     t0 = time.perf_counter()
