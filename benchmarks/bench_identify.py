@@ -10,6 +10,8 @@ at 10 Hz, 200 bootstrap refits, both validation maneuvers), and which targets it
 time. Usage: python benchmarks/bench_identify.py [--quick] [--ships kass,kvlcc2] [--labels rts,ekf,pine,truth]
 [--sensors ideal,realistic] [--neural] [extra overrides...]; --quick shortens every run (a check that it
 works); --neural adds the neural variant (F = -M_A a + f(u, v, r, delta, n)) trained on the first label source.
+--sets: identified from several maneuvers at once (SETS: both 10/10s and both 35 deg turnings; both 10/10s and the
+20/20), one stage run each, the held-out maneuvers' table (predictions.csv) with the issue-22 targets.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import math
 import time
 from pathlib import Path
 
+import pandas as pd
 from omegaconf import OmegaConf
 
 from pine.config import compose
@@ -94,9 +97,68 @@ def row(ship: str, sensors: str, labels: str, m: dict) -> str:
     )
 
 
+# issue 22: identified from several maneuvers, the held-out ones predicted (predictions.csv of each stage run)
+SETS = {
+    "zigzags+turnings": "zigzag_10_10,zigzag_m10_m10,turning_35,turning_m35",
+    "zigzags": "zigzag_10_10,zigzag_m10_m10,zigzag_20_20",
+}
+# per sensors: (overshoot [deg] of the 20/20 from zigzags+turnings, TD and advance [%] of the turning from zigzags)
+SET_TARGETS = {"ideal": (0.5, 3.0), "realistic": (1.0, 5.0)}
+
+
+def run_sets(ships, sensors_list, labels: str, quick: bool, extra: list[str]) -> None:
+    """One stage run per (ship, sensors, training set): the leave-out table of its held-out maneuvers, with each
+    target met or missed, and the stage's wall time."""
+    print("| ship | sensors | trained on | held out | OS1 / OS2 err [deg] | advance / TD err [%] | turn rate err [%] "
+          "| heading RMSE [deg] | reached | undetermined it needs | target |")  # fmt: skip
+    print("|" + "---|" * 11)
+    for ship in ships:
+        for sensors in sensors_list:
+            for name, maneuvers in SETS.items():
+                out = ROOT / "outputs" / "bench_identify" / f"{ship}-{sensors}-{name}"
+                overrides = [
+                    f"ship={ship}",
+                    f"sensors={sensors}",
+                    f"identify.labels={labels}",
+                    f"identify.maneuvers=[{maneuvers}]",
+                    f"tracking.uri=sqlite:///{ROOT / 'outputs' / 'bench_identify' / 'mlruns' / 'mlflow.db'}",
+                    "figures=false",
+                ]
+                if quick:
+                    overrides += ["simulator.dt=0.5", "identify.bootstrap=20"]
+                t0 = time.perf_counter()
+                m = run_stage(stage_named("identify"), compose("identify", [*overrides, *extra]), out)
+                wall = time.perf_counter() - t0
+                table = pd.read_csv(out / "predictions.csv").set_index("maneuver")
+                t_os, t_turn = SET_TARGETS[sensors]
+                for held, r in table.iterrows():
+                    os_ = (r.overshoot_1_error_deg, r.overshoot_2_error_deg)
+                    turn = (r.advance_error_pct, r.tactical_diameter_error_pct)
+                    verdict = ""
+                    if name == "zigzags+turnings" and held == "zigzag_20_20":
+                        verdict = "met" if max(map(abs, os_)) <= t_os else f"MISSED (> {t_os} deg)"
+                    if name == "zigzags" and held == "turning_35":
+                        ok = max(map(abs, turn)) <= t_turn and r.predicted_fraction == 1.0
+                        verdict = "met" if ok else f"MISSED (> {t_turn} % or not completed)"
+                    print(
+                        f"| {ship} | {sensors} | {name} | {held} | {os_[0]:+.2f} / {os_[1]:+.2f} | "
+                        f"{turn[0]:+.1f} / {turn[1]:+.1f} | {r.turn_rate_error_pct:+.1f} | {r.heading_rmse_deg:.2f} "
+                        f"| {r.predicted_fraction:.2f} | {r.undetermined_dependence:.0f} | {verdict} |",
+                        flush=True,
+                    )
+                print(f"|   {ship} {sensors} {name}: stage {wall:.1f} s (identify {m['time/identify_s']:.1f} s, "
+                      f"EKF {m.get('time/ekf_s', 0):.1f} s, {m['identifiability/undetermined']:.0f} undetermined) |",
+                      flush=True)  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument(
+        "--sets",
+        action="store_true",
+        help="identify from the issue-22 training sets and print the leave-out table (first label source only)",
+    )
     ap.add_argument("--ships", default="kass,kvlcc2")
     ap.add_argument("--sensors", default="ideal,realistic")
     ap.add_argument("--labels", default="rts,ekf,pine,truth")
@@ -107,6 +169,15 @@ def main() -> None:
     )
     ap.add_argument("overrides", nargs="*", help="more config overrides for every stage run")
     args = ap.parse_args()
+    if args.sets:
+        run_sets(
+            args.ships.split(","),
+            args.sensors.split(","),
+            args.labels.split(",")[0],
+            args.quick,
+            args.overrides,
+        )
+        return
     if args.neural:
         args.overrides.append("identify.neural.enabled=true")
     print("| ship | sensors | labels | label R^2 X/Y/N | OS1 err [deg] | OS2 err [deg] | TD err [%] | turn reached | Y_v [%] | Y_r [%] | N_v [%] "

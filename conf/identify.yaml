@@ -1,6 +1,7 @@
 # pine identify: MMG coefficients from a labelled run (data.path, or the training maneuver simulated with the
-# sensors), regressed toward the empirical prior with bootstrap intervals; then the validation maneuvers (20/20
-# zigzag, 35 deg turning circle) simulated with the identified model and compared with the reference.
+# sensors; several: identify.maneuvers=[...] or data.paths=[...]), regressed toward the empirical prior with
+# bootstrap intervals; then the validation maneuvers that are no training run (20/20 zigzag, the -10/-10, the
+# 35 deg turning circles of both sides) simulated with the identified model and compared with the reference.
 # identify.labels=pine trains PINE on the run first (physics, model, loss, trainer: the linear body-frame
 # recipe of experiment=sim_recommended, on the RTS labels) and regresses on its force estimates.
 # Keys and defaults: pine.config.stages.IdentifyStage.
@@ -10,7 +11,9 @@ defaults:
   - simulator: mmg
   - maneuver: zigzag_10_10
   - maneuver@validation.zigzag_20_20: zigzag_20_20
+  - maneuver@validation.zigzag_m10_m10: zigzag_m10_m10
   - maneuver@validation.turning_35: turning_35
+  - maneuver@validation.turning_m35: turning_m35
   - sensors: ideal
   - ekf: default
   - physics: central

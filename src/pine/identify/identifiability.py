@@ -24,12 +24,14 @@ from pine.schema import FORCES
 # column nearly lies in the span of the others), is "not separated by the data"
 UNDETERMINED = 0.5
 VIF_LIMIT = 1e6
+NULL_SPACE = 1e-12
 
 
 @dataclass
 class Identifiability:
-    """``table``: one row per free parameter (parameter, vif, data_share, prior, identified, moved: the relative
-    move from the prior); ``correlation``: the bootstrap correlation matrix (parameters x parameters; empty
+    """``table``: one row per free parameter (parameter, vif: of the unregularised normal equations, vif_resolved:
+    the same within the directions the data resolves, data_share, prior, identified, moved: the relative move
+    from the prior); ``correlation``: the bootstrap correlation matrix (parameters x parameters; empty
     without a bootstrap); ``condition_number``: of the column-scaled information matrix."""
 
     table: pd.DataFrame
@@ -38,9 +40,9 @@ class Identifiability:
 
     def undetermined(self, share: float = UNDETERMINED, vif: float = VIF_LIMIT) -> list[str]:
         """The parameters the data did not separate: decided less than ``share`` by the data (the prior did the
-        rest), or inflated above ``vif``."""
+        rest), or inflated above ``vif`` within the directions the data resolves."""
         t = self.table
-        return t.loc[(t["data_share"] < share) | (t["vif"] > vif), "parameter"].tolist()
+        return t.loc[(t["data_share"] < share) | (t["vif_resolved"] > vif), "parameter"].tolist()
 
 
 def identifiability(P: Problem, sol: Solution, draws: np.ndarray | None, vif: dict) -> Identifiability:
@@ -51,8 +53,13 @@ def identifiability(P: Problem, sol: Solution, draws: np.ndarray | None, vif: di
     prior_precision = np.concatenate([P.S**2, P.S_eta**2])
     resolution = np.linalg.solve(G + sol.lam * np.diag(prior_precision), G)
     d = np.sqrt(np.maximum(np.diag(G), 1e-300))
-    eig = np.linalg.eigvalsh(G / np.outer(d, d))
+    eig, V = np.linalg.eigh(G / np.outer(d, d))
     cond = float(eig[-1] / max(eig[0], 1e-300))
+    # variance inflation within the directions the data resolves at all (eigenvalues above NULL_SPACE of the
+    # largest): an exact null direction is the prior's (the data share says so) and would inflate every
+    # parameter with a round-off loading on it
+    kept = eig > NULL_SPACE * eig[-1]
+    separation = np.sum(V[:, kept] ** 2 / eig[kept][None, :], axis=1)
     names = [*P.linear, *P.inflow]
     values = np.concatenate([sol.theta, sol.eta])
     p0 = np.concatenate([P.theta0, P.eta0])
@@ -61,6 +68,7 @@ def identifiability(P: Problem, sol: Solution, draws: np.ndarray | None, vif: di
         {
             "parameter": names,
             "vif": [vif.get(n, math.nan) for n in names],
+            "vif_resolved": separation,
             "data_share": np.clip(np.diag(resolution), 0.0, 1.0),
             "prior": p0,
             "identified": values,
@@ -109,7 +117,8 @@ def warning(report: Identifiability, depends: dict[str, float], maneuver: str) -
     if not weak:
         return None
     shown = ", ".join(
-        f"{p} (data share {table.loc[p, 'data_share']:.2f}, VIF {table.loc[p, 'vif']:.0e})" for p in weak
+        f"{p} (data share {table.loc[p, 'data_share']:.2f}, VIF {table.loc[p, 'vif_resolved']:.0e})"
+        for p in weak
     )
     return (
         f"identify: the training runs cannot separate {shown}: the prior decided them, and the {maneuver} "
