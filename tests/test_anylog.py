@@ -263,11 +263,13 @@ def test_ship_from_ais_static_data_and_from_speed_alone():
     from pine.voyage.vessel import VesselInfo, ship_from_log
 
     sog = np.full(100, 12.0)
-    ship, notes, params = ship_from_log(VesselInfo(1, "TANKER ONE", 80, 250.0, 44.0, None, "AIS type 5"), sog)
+    ship, notes, params = ship_from_log(
+        VesselInfo(1, "TANKER ONE", 80, 250.0, 44.0, None, "AIS type 5"), sog, source="log.nmea"
+    )
     assert (ship.L, ship.B, ship.C_b) == (250.0, 44.0, 0.8) and ship.d == pytest.approx(44.0 / 2.8)
     assert ship.m == pytest.approx(1025 * 0.8 * 250 * 44 * 44 / 2.8) and ship.name == "tanker_one"
     assert any("d = B / 2.8" in n and "ASSUMED" in n for n in notes) and params["ship_from_log.C_b"] == 0.8
-    guessed, notes, _ = ship_from_log(None, sog)
+    guessed, notes, _ = ship_from_log(None, sog, source="log.nmea")
     assert guessed.L == pytest.approx((12 * 1852 / 3600) ** 2 / (0.25**2 * 9.81))
     assert "GUESSED" in notes[0] and "ship=<option>" in notes[0]
 

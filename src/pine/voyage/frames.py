@@ -225,7 +225,7 @@ def rot_field_is_informative(r_field: np.ndarray, r_heading: np.ndarray) -> tupl
 
 
 def log_to_states(
-    log_df: pd.DataFrame, voyage_cfg: Mapping | None = None, source: str = "<log>"
+    log_df: pd.DataFrame, voyage_cfg: Mapping | None = None, source: str = seg.IN_MEMORY
 ) -> pd.DataFrame:
     """Transform a voyage log into body-frame states, per segment, on a fixed time step.
 

@@ -7,7 +7,9 @@ to MLflow. The steps:
 
 1. ``ingest``: read the log (``data`` group; the synthetic scenario ``data.synthetic`` is sailed first when
    ``data.generate_if_missing`` finds no log) and the optional truth file; without a ship config (``data=auto``
-   chooses none) the ship comes from the log (:func:`pine.voyage.vessel.ship_from_log`, every assumption noted);
+   chooses none) the ship comes from the log (:func:`pine.voyage.vessel.ship_from_log`, every assumption noted),
+   after the checks that need no ship (speed, heading, duration: steps 2-3), so a log that cannot be used says
+   why before it asks for a ship;
 2. :func:`pine.voyage.frames.log_to_states` (eq. 4-5; ``voyage.dt=auto`` takes the sample time from the fixes)
    and the truth forces at the state times;
 3. the train/test ranges (``voyage.train``/``voyage.test``, else ``voyage.train_fraction`` of the duration),
@@ -68,7 +70,9 @@ def ship_for_log(cfg, log_df: pd.DataFrame, report, vcfg: VoyageConfig, notes: l
     ship = load_ship(cfg)
     if ship is not None:
         return ship
-    ship, ship_notes, params = ship_from_log(report.vessel, log_df["sog"].to_numpy(float), vcfg.min_speed_kn)
+    ship, ship_notes, params = ship_from_log(
+        report.vessel, log_df["sog"].to_numpy(float), vcfg.min_speed_kn, source=report.source
+    )
     for n in ship_notes:
         log.warning("%s: %s", report.source, n)
     notes.extend(ship_notes)
@@ -177,14 +181,13 @@ class VoyageData:
     info: dict = field(default_factory=dict)  # sources used per quantity; ship_from_log parameters
 
 
-def _states(cfg: DictConfig, vcfg: VoyageConfig, ship) -> tuple[pd.DataFrame, Any, str, dict, list]:
-    """Steps 1-2: (states with truth, truth table, source, metrics, notes, ship, info: the sources used and the
-    ship derived from the log, for MLflow params and tags)."""
+def _states(cfg: DictConfig, vcfg: VoyageConfig, ship) -> tuple:
+    """Steps 1-2: (states with truth, truth table, source, metrics, notes, info: the sources used, for MLflow
+    tags; the log and its read report, for the ship derived from the log once the checks that need no ship
+    have passed)."""
     log_df, report, truth, metrics = ingest(cfg, ship)
     source = report.source
-    notes: list = []
     info: dict = {"sources": dict(report.sources)}
-    ship = ship if ship is not None else ship_for_log(cfg, log_df, report, vcfg, notes, info)
     t0 = time.perf_counter()
     states = log_to_states(log_df, vcfg, source)
     metrics["time/transform_s"] = time.perf_counter() - t0
@@ -197,8 +200,8 @@ def _states(cfg: DictConfig, vcfg: VoyageConfig, ship) -> tuple[pd.DataFrame, An
         metrics[f"transform/segment_{i}_h"] = s / 3600.0
     metrics["transform/r_from_field"] = 1.0 if states.attrs["r_source"] == "field" else 0.0
     metrics["transform/dt_s"] = float(states.attrs["dt"] or np.median(np.diff(states["t"].to_numpy())))
-    notes = list(report.notes) + notes + list(rep["notes"])
-    return attach_truth(states, truth), truth, source, metrics, notes, ship, info
+    notes = list(report.notes) + list(rep["notes"])
+    return attach_truth(states, truth), truth, source, metrics, notes, info, (log_df, report)
 
 
 def _pieces(states, vcfg: VoyageConfig, source: str, metrics: dict, notes: list) -> tuple[pd.DataFrame, list]:
@@ -348,10 +351,12 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     ship = load_ship(cfg)
     vcfg = typed(VoyageConfig, cfg.voyage)  # each default from the schema (min_train_samples 600, ...)
     t_start = time.perf_counter()
-    states, truth, source, metrics, notes, ship, info = _states(cfg, vcfg, ship)
+    states, truth, source, metrics, notes, info, (log_df, report) = _states(cfg, vcfg, ship)
     dt = metrics["transform/dt_s"]
     vcfg = dataclasses.replace(vcfg, dt=dt)  # voyage.dt=auto resolved: every later step uses the number
     train_piece, test_pieces = _pieces(states, vcfg, source, metrics, notes)
+    # the checks that need no ship (speed, heading, duration: log_to_states, _pieces) passed: now the ship
+    ship = ship if ship is not None else ship_for_log(cfg, log_df, report, vcfg, notes, info)
     test_pieces = fit_windows(cfg, ship, dt, train_piece, test_pieces, source, metrics, notes)
 
     t0 = time.perf_counter()

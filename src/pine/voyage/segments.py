@@ -25,9 +25,13 @@ from pine.config.voyage import VoyageConfig
 from pine.errors import VoyageInputError
 
 log = logging.getLogger("pine.voyage")
+# the name in messages about a log handed over as a table, not read from a file (readers pass the file)
+IN_MEMORY = "(a voyage log table given in memory, no file)"
 
 
-def clean_times(log_df: pd.DataFrame, counts: dict, notes: list[str], source: str = "<log>") -> pd.DataFrame:
+def clean_times(
+    log_df: pd.DataFrame, counts: dict, notes: list[str], source: str = IN_MEMORY
+) -> pd.DataFrame:
     """Sort by ``time`` (stable) and keep the first fix of each duplicated time stamp. Updates ``counts``."""
     t = log_df["time"].to_numpy()
     backwards = int((t[1:] < t[:-1]).sum()) if len(t) > 1 else 0
@@ -98,7 +102,7 @@ def select_range(states: pd.DataFrame, start=None, end=None) -> pd.DataFrame:
 
 
 def split_train_test(
-    states: pd.DataFrame, voyage_cfg: Mapping[str, Any], source: str = "<log>"
+    states: pd.DataFrame, voyage_cfg: Mapping[str, Any], source: str = IN_MEMORY
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """Train and test rows by the time ranges ``voyage.train`` and ``voyage.test`` ({start, end} UTC).
 

@@ -130,11 +130,11 @@ def cruising_speed(sog_kn: np.ndarray, min_speed_kn: float = 2.0) -> float | Non
     return float(np.median(sog)) if len(sog) else None
 
 
-def ship_from_log(info: VesselInfo | None, sog_kn: np.ndarray, min_speed_kn: float = 2.0):
+def ship_from_log(info: VesselInfo | None, sog_kn: np.ndarray, min_speed_kn: float = 2.0, *, source: str):
     """(pine.ship.Ship, notes, params): the ship of a log without a ship config (module docstring).
 
     ``info``: the vessel's AIS static data or None; ``sog_kn``: the log's SOG, for the cruising speed (U0) and,
-    when no length is known, the Froude-number guess of L.
+    when no length is known, the Froude-number guess of L; ``source``: the log file, named by a refusal.
     """
     info = info or VesselInfo()
     form = hull_form(info.ship_type)
@@ -145,7 +145,7 @@ def ship_from_log(info: VesselInfo | None, sog_kn: np.ndarray, min_speed_kn: flo
     if L is None:
         if u_kn is None:
             raise VoyageInputError(
-                "<log>",
+                source,
                 "no ship config, no AIS static data and no fix underway to guess the ship from: give ship=...",
             )
         L = float(np.clip((u_kn * KNOT) ** 2 / (ASSUMED_FROUDE**2 * G), 5.0, 400.0))
