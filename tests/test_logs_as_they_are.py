@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from pine.errors import InputError, VoyageInputError
+from pine.voyage import read_log
 from pine.voyage.nmea import log_to_nmea
 
 MMSI = 123456789
@@ -72,3 +73,72 @@ def test_a_log_below_min_speed_says_so_before_asking_for_a_ship(compose, tmp_pat
         prepare_voyage(compose("voyage", ["data=auto", f"data.path={path}"]))
     line = str(exc.value)
     assert "slow.nmea" in line and "min_speed_kn" in line and "ship=" not in line
+
+
+# -- NMEA 2000 logs written by the nmea2000 package's own encoder ------------------------------------------------
+def n2k_record(pgn: int, pid: str, src: int, ts, **fields):
+    from nmea2000.message import NMEA2000Field, NMEA2000Message
+
+    return NMEA2000Message(
+        PGN=pgn, id=pid, source=src, priority=2, timestamp=ts,
+        fields=[NMEA2000Field(id=k, value=v) for k, v in fields.items()],
+    )  # fmt: skip
+
+
+def n2k_file(path, records) -> str:
+    """A canboat plain text log (Actisense's text) of ``records``."""
+    from nmea2000.encoder_formats import BasicStringEncoder
+
+    enc, out = BasicStringEncoder(), []
+    for m in records:
+        line = enc.encode(m)
+        out += line if isinstance(line, list) else [line]
+    return _write(path, [(ln.decode() if isinstance(ln, bytes) else ln).strip() for ln in out])
+
+
+def own_n2k(log: pd.DataFrame, heading=True, extra=None) -> list:
+    """Per fix of ``log``: position (source 1), COG/SOG (1), heading (127250 true, source 3) and ``extra(row, ts)``."""
+    out = []
+    for row in log.itertuples():
+        ts = row.time.to_pydatetime().replace(tzinfo=None)
+        out += [
+            n2k_record(129025, "positionRapidUpdate", 1, ts, latitude=row.lat, longitude=row.lon),
+            n2k_record(129026, "cogSogRapidUpdate", 1, ts, cogReference="True", cog=math.radians(row.cog), sog=row.sog * 1852 / 3600),
+        ]  # fmt: skip
+        if heading:
+            out.append(
+                n2k_record(127250, "vesselHeading", 3, ts, heading=math.radians(row.hdg), reference="True")
+            )
+        out += extra(row, ts) if extra else []
+    return out
+
+
+# -- 6. names for people, no 13/None -------------------------------------------------------------------------------
+def test_detected_format_and_sources_read_for_people(tmp_path):
+    own = own_log(30)
+
+    def rudder(row, ts):  # no instance field: the device sends "not available"
+        return [n2k_record(127245, "rudder", 13, ts, position=math.radians(5.0))]
+
+    path = n2k_file(tmp_path / "rudder.raw", own_n2k(own, extra=rudder))
+    log, rep = read_log({"path": path})
+    assert "NMEA 2000, canboat plain text" in rep.notes[0] and "basic_string" not in " ".join(rep.notes)
+    assert rep.sources["rudder"] == "13" and "None" not in " ".join(rep.notes)
+    assert log["rudder"].dropna().to_numpy() == pytest.approx(5.0, abs=0.01)
+
+
+# -- 7. Vessel Heading before the attitude yaw, by meaning -------------------------------------------------------
+def test_vessel_heading_is_preferred_to_the_attitude_yaw_of_the_same_device(tmp_path):
+    own = own_log(30)
+
+    def yaw_first(row, ts):  # the attitude yaw (off by 3 deg) before, and twice as often as, Vessel Heading
+        yaw = n2k_record(127257, "attitude", 3, ts, yaw=math.radians(row.hdg + 3.0), pitch=0.0, roll=0.0)
+        return [yaw, yaw]
+
+    records = own_n2k(own, heading=False, extra=yaw_first)
+    for k, row in enumerate(own.itertuples()):  # 127250 after the yaw of each fix
+        ts = row.time.to_pydatetime().replace(tzinfo=None)
+        records.insert(4 * k + 4 + k, n2k_record(127250, "vesselHeading", 3, ts, heading=math.radians(row.hdg), reference="True"))  # fmt: skip
+    log, rep = read_log({"path": n2k_file(tmp_path / "yaw.raw", records)})
+    assert rep.sources["hdg"] == "3"
+    np.testing.assert_allclose(log["hdg"], own["hdg"][-len(log) :], atol=0.01)

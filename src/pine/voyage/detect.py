@@ -85,6 +85,28 @@ _UNIT_TAIL = re.compile(
 )
 
 
+# the nmea2000 package's format names -> what people call them (notes and messages)
+N2K_FORMAT_NAMES = {
+    "basic_string": "NMEA 2000, canboat plain text",
+    "n2k_ascii": "NMEA 2000, Actisense N2K ASCII",
+    "n2k_ascii_raw": "NMEA 2000, Actisense N2K ASCII (raw frames)",
+    "can_frame_ascii": "NMEA 2000, Yacht Devices RAW (YDRAW)",
+    "can_frame_ascii_raw": "NMEA 2000, Yacht Devices RAW (YDRAW, raw frames)",
+    "can_frame_ascii_raw_out": "NMEA 2000, Yacht Devices RAW (YDRAW, sent frames)",
+    "pcdin": "NMEA 2000 in $PCDIN sentences",
+    "mxpgn": "NMEA 2000 in $MXPGN sentences",
+    "pdgy": "NMEA 2000, Digital Yacht PDGY",
+    "candump1": "NMEA 2000, Linux candump",
+    "candump2": "NMEA 2000, Linux candump",
+    "candump3": "NMEA 2000, Linux candump (log file)",
+}
+
+
+def n2k_format_name(fmt: str) -> str:
+    """The name people know an NMEA 2000 text format by (:data:`N2K_FORMAT_NAMES`; the package's name else)."""
+    return N2K_FORMAT_NAMES.get(fmt, f"NMEA 2000, {fmt.replace('_', ' ')}")
+
+
 def _norm(text: str) -> str:
     return re.sub(r"[^a-z0-9]", "", str(text).lower())
 
@@ -203,7 +225,7 @@ def detect_reader(path: str | Path, mmsi: int | None = None) -> Detection:
     if kinds["n2k"] > total / 2:
         fmt = max(n2k_formats, key=n2k_formats.get)
         return Detection(
-            "n2k", f"NMEA 2000 ({fmt}, {kinds['n2k']} of the first {total} lines)", n2k_format=fmt
+            "n2k", f"{n2k_format_name(fmt)} ({kinds['n2k']} of the first {total} lines)", n2k_format=fmt
         )
     if kinds["nmea"] + kinds["ais"] > total / 2:
         if kinds["ais"] and (mmsi is not None or not kinds["own"]):

@@ -128,12 +128,18 @@ def _p128259(f, pgn):
     return [("stw", _need(f, "speedWaterReferenced", pgn) * MPS_TO_KN)]
 
 
+def _instance(f: dict) -> str | None:
+    """The instance of a rudder or engine (the talker suffix), None when the device sends none."""
+    value = f.get("instance")
+    return str(value) if value is not None else None
+
+
 def _p127245(f, pgn):
-    return [("rudder", _need(f, "position", pgn) * RAD_TO_DEG, str(f.get("instance", 0)))]
+    return [("rudder", _need(f, "position", pgn) * RAD_TO_DEG, _instance(f))]
 
 
 def _p127488(f, pgn):
-    return [("rpm", _need(f, "speed", pgn), str(f.get("instance", 0)))]
+    return [("rpm", _need(f, "speed", pgn), _instance(f))]
 
 
 # PGN -> fields -> [(quantity, value[, talker suffix])]
@@ -159,7 +165,7 @@ def readings_of(msg) -> list[Reading]:
     out = []
     for item in decoder(_fields(msg), msg.PGN):
         quantity, value = item[0], item[1]
-        talker = str(msg.source) + (f"/{item[2]}" if len(item) > 2 else "")
+        talker = str(msg.source) + (f"/{item[2]}" if len(item) > 2 and item[2] is not None else "")
         out.append(Reading(quantity, value, talker, str(msg.PGN)))
     return out
 

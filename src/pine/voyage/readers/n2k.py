@@ -7,6 +7,7 @@ from pathlib import Path
 import pandas as pd
 
 from pine.errors import VoyageInputError
+from pine.voyage.detect import detect_reader, n2k_format_name
 from pine.voyage.nmea.records import BAD_REASONS
 from pine.voyage.readers.finish import _finish
 from pine.voyage.readers.nmea import _assembler_options, _fixes_frame
@@ -17,7 +18,6 @@ from pine.voyage.readers.text import _text_lines
 def read_n2k(path: str | Path, n2k_format: str | None = None, **options) -> tuple[pd.DataFrame, ReadReport]:
     """Read an NMEA 2000 text log (:mod:`pine.voyage.n2k`: decoded by the ``nmea2000`` package, assembled by the
     NMEA 0183 assembler). ``n2k_format``: the package's format name (None: detected from the file)."""
-    from pine.voyage.detect import detect_reader
     from pine.voyage.n2k import assemble
 
     path = Path(path)
@@ -39,7 +39,7 @@ def read_n2k(path: str | Path, n2k_format: str | None = None, **options) -> tupl
         if rec.counts[reason]:
             report.drop(f"n2k_{reason}", rec.counts[reason])
     report.note(
-        f"NMEA 2000 ({n2k_format}): {rec.counts['lines']} records, {len(df)} fixes; not decoded or not used: "
+        f"{n2k_format_name(n2k_format)}: {rec.counts['lines']} records, {len(df)} fixes; not decoded or not used: "
         f"{dict(rec.ignored)}; unusable fields: { ({k: rec.counts[k] for k in BAD_REASONS if rec.counts[k]}) }"
     )
     return _finish(df, report, ais_sentinels=False)
