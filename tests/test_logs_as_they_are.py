@@ -11,7 +11,7 @@ import pytest
 
 from pine.errors import InputError, VoyageInputError
 from pine.voyage import read_log
-from pine.voyage.nmea import log_to_nmea
+from pine.voyage.nmea import log_to_multiplexed, log_to_nmea
 
 MMSI = 123456789
 
@@ -142,3 +142,92 @@ def test_vessel_heading_is_preferred_to_the_attitude_yaw_of_the_same_device(tmp_
     log, rep = read_log({"path": n2k_file(tmp_path / "yaw.raw", records)})
     assert rep.sources["hdg"] == "3"
     np.testing.assert_allclose(log["hdg"], own["hdg"][-len(log) :], atol=0.01)
+
+
+# -- 1. data.mmsi honoured by every reader that can hold AIS, refused by the others ------------------------------
+def _ais(mmsi: int, row, sentence_type: str = "VDM") -> str:
+    from pyais.encode import encode_dict
+
+    report = {
+        "type": 1, "mmsi": mmsi, "lat": float(row.lat), "lon": float(row.lon), "speed": round(float(row.sog), 1),
+        "course": round(float(row.cog), 1), "heading": int(round(row.hdg)) % 360, "second": int(row.time.second),
+    }  # fmt: skip
+    return encode_dict(report, talker_id="AI", sentence_type=sentence_type)[0]
+
+
+def test_mmsi_on_a_log_without_ais_is_refused_naming_the_file_and_the_mmsi(tmp_path):
+    path = _write(tmp_path / "own.nmea", log_to_nmea(own_log(60)))
+    with pytest.raises(VoyageInputError, match=rf"own\.nmea.*{MMSI}"):
+        read_log({"path": path, "mmsi": MMSI})
+    with pytest.raises(VoyageInputError, match=rf"own\.nmea.*{MMSI}"):
+        read_log({"path": path, "reader": "nmea", "mmsi": MMSI})
+
+
+def test_mmsi_reads_the_ais_target_of_a_multiplexed_log_whatever_the_reader(tmp_path):
+    own, target = own_log(300), own_log(300, t0="2030-01-01T00:00:00Z")
+    target["lat"] += 0.05
+    path = _write(tmp_path / "mux.nmea", log_to_multiplexed(own, target, MMSI, ais_interval_s=3.0))
+    for reader in ("auto", "nmea"):
+        log, rep = read_log({"path": path, "reader": reader, "mmsi": MMSI})
+        assert rep.reader == "ais_nmea" and rep.vessel.mmsi == MMSI
+        assert log["lat"].min() > own["lat"].max() + 0.04  # the target, not the own ship
+
+
+def test_mmsi_on_a_table_without_an_mmsi_column_is_refused(tmp_path):
+    path = tmp_path / "own.csv"
+    own_log(20).to_csv(path, index=False)
+    with pytest.raises(VoyageInputError, match=rf"own\.csv.*data\.mmsi={MMSI}.*no MMSI column"):
+        read_log({"path": str(path), "mmsi": MMSI})
+
+
+def _class_a(mmsi: int, row, ts):
+    return n2k_record(
+        129038, "aisClassAPositionReport", 40, ts, messageId=1, repeatIndicator="Initial", userId=mmsi,
+        longitude=float(row.lon), latitude=float(row.lat) + 0.05, positionAccuracy="High", raim="not in use",
+        timeStamp=ts.second, cog=math.radians(row.cog), sog=row.sog * 1852 / 3600,
+        communicationState=b"\x00\x00\x00", aisTransceiverInformation="Channel A VDL reception",
+        heading=math.radians(row.hdg), rateOfTurn=math.radians(row.rot / 60.0), navStatus="Under way using engine",
+    )  # fmt: skip
+
+
+def test_mmsi_reads_the_class_a_reports_of_an_n2k_log(tmp_path):
+    own = own_log(60)
+    static = n2k_record(
+        129794, "aisClassAStaticAndVoyageRelatedData", 40, own["time"][0].to_pydatetime().replace(tzinfo=None),
+        userId=MMSI, name="TARGET", typeOfShip=70, length=80.0, beam=12.0, draft=4.5,
+        positionReferenceFromBow=50.0, positionReferenceFromStarboard=6.0,
+    )  # fmt: skip
+    path = n2k_file(
+        tmp_path / "ais.raw", [static, *own_n2k(own, extra=lambda row, ts: [_class_a(MMSI, row, ts)])]
+    )
+    log, rep = read_log({"path": path, "mmsi": MMSI})
+    assert len(log) == len(own) and rep.vessel.mmsi == MMSI
+    np.testing.assert_allclose(log["lat"], own["lat"] + 0.05, atol=1e-6)
+    np.testing.assert_allclose(log["sog"], own["sog"], atol=0.05)
+    np.testing.assert_allclose(log["hdg"], own["hdg"], atol=0.05)
+    assert (rep.vessel.name, rep.vessel.length, rep.vessel.beam, rep.vessel.draught) == (
+        "TARGET",
+        80.0,
+        12.0,
+        4.5,
+    )
+    own_read, own_rep = read_log({"path": path})  # without data.mmsi: the own ship, the target noted
+    np.testing.assert_allclose(own_read["lat"], own["lat"][-len(own_read) :], atol=1e-6)
+    assert any(f"{MMSI}" in n and "data.mmsi" in n for n in own_rep.notes)
+    with pytest.raises(VoyageInputError, match=rf"ais\.raw.*MMSI 987654321.*{MMSI}"):
+        read_log({"path": path, "mmsi": 987654321})
+
+
+# -- 2. !AIVDO is the own ship -------------------------------------------------------------------------------------
+def test_aivdo_is_the_own_ship_of_a_bridge_ais_log(tmp_path):
+    own, others = own_log(60), [own_log(60, t0="2030-01-01T00:00:00Z") for _ in range(3)]
+    lines = []
+    for k, row in enumerate(own.itertuples()):
+        stamp = row.time.strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+        lines.append(f"{stamp} {_ais(MMSI, row, 'VDO')}")
+        lines += [f"{stamp} {_ais(200000001 + j, o.iloc[k])}" for j, o in enumerate(others)]
+    log, rep = read_log({"path": _write(tmp_path / "bridge.nmea", lines)})
+    assert rep.vessel.mmsi == MMSI and len(log) == len(own)
+    assert any("AIVDO" in n and str(MMSI) in n for n in rep.notes)
+    log, rep = read_log({"path": str(tmp_path / "bridge.nmea"), "mmsi": 200000002})  # a target on request
+    assert rep.vessel.mmsi == 200000002

@@ -92,8 +92,9 @@ class VoyageLog:
     reader: str = "auto"
     path: str = MISSING  # absolute or relative to the project root
     truth: str | None = None  # a file with time, X, Y, N (+ exact states): scores against the truth
-    # dma_ais, ais_nmea, table: the vessel (needed when the file holds several; the error lists them); with an
-    # NMEA 0183 stream that also carries AIS, data.mmsi reads that AIS target instead of the own ship
+    # the AIS vessel to read (dma_ais, ais_nmea, table with an MMSI column; needed when the file holds several
+    # and no !AIVDO names the own ship: the error lists them); with an NMEA 0183 or NMEA 2000 log that also
+    # carries AIS, data.mmsi reads that AIS target instead of the own ship; refused where the file has none of it
     mmsi: int | None = None
     # nmea: the options of pine.voyage.nmea.NmeaAssembler (readers.NMEA_OPTIONS), the parser pine estimate streams with
     max_age_s: float = 1.5  # HDT/VTG/ROT within this many seconds of the position fix

@@ -21,6 +21,10 @@ PGN     name                      readings
 127245  Rudder                    ``rudder`` [deg] (position; NMEA 2000 counts starboard positive)
 127488  Engine Parameters, Rapid  ``rpm`` [rev/min] (talker ``<source>/<instance>``: one engine is chosen)
 126992  System Time               ``date``, ``tod``
+129038  AIS Class A Position      with ``data.mmsi``: the target's fixes (:func:`ais_row`; else noted only)
+129039  AIS Class B Position      the same, class B
+129794  AIS Class A Static        the target's static data (name, type, length, beam, draught)
+129809  AIS Class B Static A/B    the same, class B (part A: name; 129810 part B: type, length, beam)
 ======  ========================  =========================================================================
 
 The talker of a reading is its NMEA 2000 source address, so the assembler's source selection chooses one
@@ -49,6 +53,7 @@ from pathlib import Path
 from pine.voyage.nmea.assemble import NmeaAssembler
 from pine.voyage.nmea.records import BadSentence, Ignored, Reading
 from pine.voyage.nmea.survey import survey
+from pine.voyage.vessel import VesselInfo, positive_or_none, ship_type_code
 
 log = logging.getLogger("pine.voyage")
 
@@ -170,6 +175,54 @@ def readings_of(msg) -> list[Reading]:
     return out
 
 
+# AIS over NMEA 2000: position reports (class A, class B) and static data (class A; class B parts A and B)
+AIS_POSITION_PGNS = (129038, 129039)
+AIS_STATIC_PGNS = (129794, 129809, 129810)
+
+
+def _finite(value, scale: float = 1.0) -> float:
+    try:
+        v = float(value) * scale
+    except (TypeError, ValueError):
+        return math.nan
+    return v if math.isfinite(v) else math.nan
+
+
+def ais_row(t: float, f: dict) -> tuple:
+    """(time [s POSIX], lat, lon [deg], sog [kn], cog, hdg [deg], rot [deg/min]) of an AIS position report
+    (PGN 129038/129039), dated by the stream clock at its record; a field not available is NaN."""
+    return (
+        t,
+        _finite(f.get("latitude")),
+        _finite(f.get("longitude")),
+        _finite(f.get("sog"), MPS_TO_KN),
+        _finite(f.get("cog"), RAD_TO_DEG),
+        _finite(f.get("heading"), RAD_TO_DEG),
+        _finite(f.get("rateOfTurn"), RAD_TO_DEG * 60.0),
+    )
+
+
+def _ship_type(value) -> int | None:
+    if value is None or isinstance(value, int):
+        return value or None
+    text = str(value).strip()
+    return ship_type_code(text) or (ship_type_code(text.split()[0]) if text else None)
+
+
+def ais_static(pgn: int, f: dict) -> VesselInfo:
+    """The static data of an AIS static PGN (129794 class A, 129809/129810 class B parts A/B)."""
+    name = str(f.get("name") or "").strip(" @") or None
+    return VesselInfo(
+        mmsi=int(f["userId"]) if f.get("userId") is not None else None,
+        name=name,
+        ship_type=_ship_type(f.get("typeOfShip")),
+        length=positive_or_none(f.get("length")),
+        beam=positive_or_none(f.get("beam")),
+        draught=positive_or_none(f.get("draft")),
+        source=f"NMEA 2000 PGN {pgn}",
+    )
+
+
 def _utc_seconds(ts: datetime) -> float:
     return (ts if ts.tzinfo else ts.replace(tzinfo=timezone.utc)).timestamp()
 
@@ -178,12 +231,16 @@ class N2kRecords:
     """Decode the lines of an NMEA 2000 text log: ``records()`` yields (line time [s POSIX] or None, readings)
     and counts what it could not use (``counts``: bad_parse, bad_missing, ..., ``ignored`` per PGN)."""
 
-    def __init__(self, fmt: str):
+    def __init__(self, fmt: str, clock: Callable[[], float | None] | None = None):
         from nmea2000.decoder import NMEA2000Decoder
         from nmea2000.input_formats import N2KFormat
 
         self.fmt = fmt
-        self.decoder = NMEA2000Decoder(N2KFormat(fmt), include_pgns=sorted(PGN_READINGS))
+        # with a clock (the assembler's), the AIS PGNs are decoded too: (time, PGN, fields) into ``ais``
+        self.clock = clock
+        self.ais: list[tuple[float | None, int, dict]] = []
+        pgns = [*PGN_READINGS, *(AIS_POSITION_PGNS + AIS_STATIC_PGNS if clock else ())]
+        self.decoder = NMEA2000Decoder(N2KFormat(fmt), include_pgns=sorted(pgns))
         self.counts: Counter = Counter()
         self.ignored: Counter = Counter()
         self._day: float | None = None  # YDRAW: 00:00 UTC of the stream's date
@@ -203,6 +260,12 @@ class N2kRecords:
             if msg is None:  # a PGN not asked for, or a fast-packet frame waiting for the rest
                 self.counts["ignored"] += 1
                 self.ignored["other_pgn_or_fragment"] += 1
+                continue
+            if msg.PGN in AIS_POSITION_PGNS + AIS_STATIC_PGNS:
+                t = self._line_time(msg, [])
+                self.ais.append((t if t is not None else self.clock(), msg.PGN, _fields(msg)))
+                self.counts["ignored"] += 1  # not an own-ship reading
+                self.ignored[f"ais_pgn{msg.PGN}"] += 1
                 continue
             try:
                 readings = readings_of(msg)
@@ -240,7 +303,7 @@ def assemble(path: Path, fmt: str, **options) -> tuple[list, NmeaAssembler, N2kR
     sources = survey(r for _, readings in N2kRecords(fmt).records(lines) for r in readings)
     sources.update(options.pop("sources", None) or {})
     asm = NmeaAssembler(sources=sources, **options)
-    rec = N2kRecords(fmt)
+    rec = N2kRecords(fmt, clock=asm.now)  # AIS records (rec.ais) dated by the stream clock
     fixes = []
     for t, readings in rec.records(lines):
         if t is None and rec.fmt in TIME_OF_DAY_FORMATS:

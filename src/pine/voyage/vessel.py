@@ -94,7 +94,7 @@ class VesselInfo:
         return self
 
 
-def _positive(value) -> float | None:
+def positive_or_none(value) -> float | None:
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -104,8 +104,8 @@ def _positive(value) -> float | None:
 
 def from_ais_message(msg: dict, source: str) -> VesselInfo:
     """The static data of a decoded AIS message (pyais ``asdict()`` of type 5 or 24)."""
-    bow, stern = _positive(msg.get("to_bow")), _positive(msg.get("to_stern"))
-    port, stbd = _positive(msg.get("to_port")), _positive(msg.get("to_starboard"))
+    bow, stern = positive_or_none(msg.get("to_bow")), positive_or_none(msg.get("to_stern"))
+    port, stbd = positive_or_none(msg.get("to_port")), positive_or_none(msg.get("to_starboard"))
     name = str(msg.get("shipname") or "").strip(" @") or None
     ship_type = msg.get("ship_type")
     return VesselInfo(
@@ -114,7 +114,7 @@ def from_ais_message(msg: dict, source: str) -> VesselInfo:
         ship_type=int(ship_type) if ship_type not in (None, 0) else None,
         length=(bow or 0.0) + (stern or 0.0) or None,
         beam=(port or 0.0) + (stbd or 0.0) or None,
-        draught=_positive(msg.get("draught")),
+        draught=positive_or_none(msg.get("draught")),
         source=source,
     )
 

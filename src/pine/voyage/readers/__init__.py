@@ -31,8 +31,12 @@ Readers (``data.reader``; ``auto``, the default, detects it from the file: :mod:
   sentence carries only the second;
 * ``n2k``: NMEA 2000 text logs through the ``nmea2000`` package (:mod:`pine.voyage.n2k`).
 
-Files with several vessels (AIS) need ``data.mmsi``; without it the error lists the vessels and their report
-counts. The static data of the chosen vessel (AIS types 5/24, the DMA columns) is kept in
+``data.mmsi`` selects a vessel in every reader that can hold AIS: the AIS readers (``dma_ais``, ``ais_nmea``, a
+table with an MMSI column), an NMEA 0183 stream with ``!AIVDM`` in it (read by ``ais_nmea``) and an NMEA 2000
+log (position reports PGN 129038/129039, static data 129794/129809/129810); a reader or a file that holds no
+report of that MMSI refuses it in one line naming the file and the MMSI. Without ``data.mmsi`` an AIS file is
+read as its own ship when it carries ``!AIVDO`` own-vessel reports (noted); other files with several vessels
+need ``data.mmsi``, and the error lists the vessels and their report counts. The static data of the chosen vessel (AIS types 5/24, the DMA columns) is kept in
 :attr:`ReadReport.vessel` for a ship derived from the log (:mod:`pine.voyage.vessel`).
 
 Each reader returns ``(log, report)``; :class:`ReadReport` counts what was read, kept and dropped, per reason.

@@ -56,8 +56,9 @@ class _Fragments:
 
 
 def _ais_messages(lines: Iterable[str], asm: NmeaAssembler | None = None):
-    """(stream time [s POSIX] or None, decoded pyais message or an error reason) of each AIS message in
-    ``lines``; every line also goes through ``asm`` so its clock follows the stream (RMC/ZDA, tag blocks)."""
+    """(stream time [s POSIX] or None, decoded pyais message or an error reason, own: a ``!xxVDO`` own-vessel
+    report) of each AIS message in ``lines``; every line also goes through ``asm`` so its clock follows the
+    stream (RMC/ZDA, tag blocks)."""
     from pyais import decode
     from pyais.exceptions import InvalidNMEAChecksum
 
@@ -68,10 +69,10 @@ def _ais_messages(lines: Iterable[str], asm: NmeaAssembler | None = None):
         try:
             sentence = split_line(line, require_checksum=False).sentence
         except BadSentence:
-            yield None, "not_ais"
+            yield None, "not_ais", False
             continue
         if not sentence.startswith("!") or sentence[3:6] not in ("VDM", "VDO"):
-            yield None, "not_ais"
+            yield None, "not_ais", False
             continue
         group = frags.add(sentence)
         if group is None:
@@ -79,21 +80,21 @@ def _ais_messages(lines: Iterable[str], asm: NmeaAssembler | None = None):
         try:
             msg = decode(*group, error_if_checksum_invalid=True)
         except InvalidNMEAChecksum:
-            yield None, "bad_checksum"
+            yield None, "bad_checksum", False
             continue
         except Exception:
-            yield None, "undecodable"
+            yield None, "undecodable", False
             continue
-        yield (asm.now() if asm is not None else None), msg
+        yield (asm.now() if asm is not None else None), msg, group[0][3:6] == "VDO"
     if frags.incomplete:
-        yield None, "incomplete_fragments"
+        yield None, "incomplete_fragments", False
 
 
 def ais_vessels(lines: Iterable[str]) -> tuple[Counter, dict]:
     """(position reports per MMSI, names from static data) of the AIS lines in ``lines``."""
     counts: Counter = Counter()
     names: dict = {}
-    for _, msg in _ais_messages(lines):
+    for _, msg, _own in _ais_messages(lines):
         if isinstance(msg, str):
             continue
         if msg.msg_type in AIS_POSITION_TYPES:
@@ -115,6 +116,35 @@ def _report_time(stamp: pd.Timestamp, second: int) -> pd.Timestamp:
     return stamp
 
 
+def _position_row(msg, t: float) -> tuple:
+    """The voyage-log row of one AIS position report received at stream time ``t`` [s POSIX]."""
+    stamp = _report_time(_utc([t]).iloc[0], int(msg.second))
+    turn = getattr(msg, "turn", None)
+    rot = float(turn) if type(turn) is float else np.nan  # TurnRate enums: n/a or turning without sensor
+    heading = getattr(msg, "heading", None)
+    heading = float(heading) if heading is not None else np.nan
+    return (stamp, float(msg.lat), float(msg.lon), float(msg.speed), float(msg.course), heading, rot)
+
+
+def _target(source: str, mmsi: int | None, seen: Counter, own: Counter, names: dict) -> int:
+    """The vessel to read: ``data.mmsi``, else the own ship of the !AIVDO reports, else the file's one vessel."""
+    if mmsi is not None:
+        if seen.get(int(mmsi), 0) == 0:
+            raise VoyageInputError(
+                source,
+                f"no fix of MMSI {mmsi} (data.mmsi; no AIS position report of it); the file holds "
+                f"{vessel_list(seen, names) or 'no AIS position report at all'}",
+            )
+        return int(mmsi)
+    if +own:
+        return own.most_common(1)[0][0]
+    if len(seen) > 1:
+        raise VoyageInputError(
+            source, f"holds {len(seen)} vessels: set data.mmsi to one of them ({vessel_list(seen, names)})"
+        )
+    return next(iter(seen))
+
+
 def read_ais_nmea(path: str | Path, mmsi: int | None = None, **options) -> tuple[pd.DataFrame, ReadReport]:
     """Read raw AIS NMEA (``!AIVDM``/``!AIVDO``) position reports (types 1, 2, 3, 18, 19) of one vessel via pyais,
     with its static data (types 5 and 24, multi-sentence messages joined).
@@ -123,8 +153,9 @@ def read_ais_nmea(path: str | Path, mmsi: int | None = None, **options) -> tuple
     :class:`pine.voyage.nmea.NmeaAssembler` keeps it (``options``: its ``time_source``, ``require_checksum``):
     a leading logger time stamp, an NMEA 4 tag block ``c:``, else the RMC/ZDA date and time of the NMEA 0183
     sentences of the same stream. The report's own second then corrects the clock when within 30 s of it.
-    Reports before any clock are dropped (``no_time``). ``mmsi`` selects the vessel; a file of several vessels
-    without it is an error that lists them with their report counts.
+    Reports before any clock are dropped (``no_time``). ``mmsi`` selects the vessel; without it the own ship
+    of the ``!AIVDO`` own-vessel reports is read (noted), and a file of several vessels without one is an error
+    that lists them with their report counts.
     """
     path = Path(path)
     source = str(path)
@@ -136,7 +167,8 @@ def read_ais_nmea(path: str | Path, mmsi: int | None = None, **options) -> tuple
     seen: Counter = Counter()
     names: dict = {}
     static: dict[int, VesselInfo] = {}
-    for t, msg in _ais_messages(lines, asm):
+    own: Counter = Counter()  # position reports per MMSI sent as !xxVDO: the own vessel's transponder
+    for t, msg, own_report in _ais_messages(lines, asm):
         report.read += 1
         if isinstance(msg, str):
             report.drop(msg)
@@ -153,41 +185,29 @@ def read_ais_nmea(path: str | Path, mmsi: int | None = None, **options) -> tuple
             report.drop("not_position_report")
             continue
         seen[vessel] += 1
-        if mmsi is not None and vessel != int(mmsi):
-            report.drop("other_mmsi")
-            continue
-        if t is None:
-            report.drop("no_time")
-            continue
-        stamp = _report_time(_utc([t]).iloc[0], int(msg.second))
-        turn = getattr(msg, "turn", None)
-        rot = float(turn) if type(turn) is float else np.nan  # TurnRate enums: n/a or turning without sensor
-        heading = getattr(msg, "heading", None)
-        rows.append(
-            (
-                stamp,
-                float(msg.lat),
-                float(msg.lon),
-                float(msg.speed),
-                float(msg.course),
-                float(heading) if heading is not None else np.nan,
-                rot,
-            )
-        )
+        own[vessel] += int(own_report)
+        rows.append((vessel, None if t is None else _position_row(msg, t)))
     report.read = len(lines)
-    if mmsi is None and len(seen) > 1:
-        raise VoyageInputError(
-            source, f"holds {len(seen)} vessels: set data.mmsi to one of them ({vessel_list(seen, names)})"
-        )
-    if mmsi is not None and seen.get(int(mmsi), 0) == 0:
-        raise VoyageInputError(
-            source,
-            f"no fix of MMSI {mmsi} (no position report); the file holds {vessel_list(seen, names) or 'none'}",
-        )
-    if not rows:
+    if not seen and mmsi is None:
         raise VoyageInputError(source, f"no usable AIS position report ({dict(report.dropped)})")
-    target = int(mmsi) if mmsi is not None else next(iter(seen))
+    target = _target(source, mmsi, seen, own, names)
+    kept = []
+    for vessel, row in rows:
+        if vessel != target:
+            report.drop("other_mmsi")
+        elif row is None:
+            report.drop("no_time")
+        else:
+            kept.append(row)
+    if not kept:
+        raise VoyageInputError(source, f"no usable AIS position report ({dict(report.dropped)})")
+    rows = kept
     report.vessel = static.get(target, VesselInfo(mmsi=target))
+    if mmsi is None and own[target]:
+        report.note(
+            f"MMSI {target} is the own ship: its {own[target]} !AIVDO own-vessel reports are read "
+            "(data.mmsi=<MMSI> reads another vessel of the file instead)"
+        )
     if target in static:
         report.note(f"static data of MMSI {target}: {static[target]}")
     if "other_mmsi" in report.dropped:

@@ -38,13 +38,13 @@ def read_log(data_cfg: VoyageLog | Mapping[str, Any]) -> tuple[pd.DataFrame, Rea
         out = read_table(path, dc.columns, dc.units, dc.time_format, dc.time_zone, mmsi, dc.mmsi_column)
     elif reader == "dma_ais":
         out = read_dma_ais(path, mmsi)
-    elif reader == "nmea":  # the assembler's options, as the data config sets them
+    elif reader == "nmea" and mmsi is None:  # the assembler's options, as the data config sets them
         out = read_nmea(path, **nmea_options)
-    elif reader == "ais_nmea":
+    elif reader in ("nmea", "ais_nmea"):  # data.mmsi names an AIS target of the NMEA stream (or none there)
         out = read_ais_nmea(path, mmsi, time_source=dc.time_source, require_checksum=dc.require_checksum)
     elif reader == "n2k":
         options = {k: nmea_options[k] for k in ("max_age_s", "max_sog_kn", "max_rot_deg_min", "sources")}
-        out = read_n2k(path, detected.n2k_format if detected else None, **options)
+        out = read_n2k(path, detected.n2k_format if detected else None, mmsi, **options)
     else:
         raise VoyageInputError(str(path), f"unknown data.reader {reader!r}: use one of {', '.join(READERS)}")
     if detected is not None:

@@ -198,6 +198,14 @@ def read_table(
         report.note(
             f"columns by the header map: {columns}" + (f", units {found.units}" if found.units else "")
         )
+    if mmsi is not None and not mmsi_column:
+        mmsi_column = found.mmsi
+        if mmsi_column is None:
+            raise VoyageInputError(
+                source,
+                f"data.mmsi={mmsi}: the table has no MMSI column to select that vessel by (data.mmsi_column); "
+                "without data.mmsi it is read as one vessel's log",
+            )
     columns = {k: v for k, v in columns.items() if v}
     units = {**LOG_UNITS, **(units or {})}  # a column without a unit is in the log's own
     need = [c for c in LOG_REQUIRED if c not in columns]
