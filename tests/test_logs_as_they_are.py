@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pine.errors import InputError, VoyageInputError
+from pine.errors import ConfigError, InputError, VoyageInputError
 from pine.voyage import read_log
 from pine.voyage.nmea import log_to_multiplexed, log_to_nmea
 
@@ -231,3 +231,60 @@ def test_aivdo_is_the_own_ship_of_a_bridge_ais_log(tmp_path):
     assert any("AIVDO" in n and str(MMSI) in n for n in rep.notes)
     log, rep = read_log({"path": str(tmp_path / "bridge.nmea"), "mmsi": 200000002})  # a target on request
     assert rep.vessel.mmsi == 200000002
+
+
+# -- 3. a magnetic heading without variation: the declination ------------------------------------------------------
+def _magnetic_log(own: pd.DataFrame, declination_deg: np.ndarray, rmc_variation: str = "") -> list[str]:
+    """RMC (with ``rmc_variation`` as 'value,E|W' or empty) and HDG without variation (magnetic = true - D)."""
+    import pynmea2
+
+    lines = []
+    for rmc, row, d in zip(
+        (ln for ln in log_to_nmea(own) if ln.startswith("$GPRMC")), own.itertuples(), declination_deg
+    ):
+        fields = rmc.split("*")[0].split(",")[1:]
+        if rmc_variation:
+            fields[9:11] = rmc_variation.split(",")
+        lines.append(pynmea2.RMC("GP", "RMC", fields).render())
+        lines.append(pynmea2.HDG("II", "HDG", [f"{(row.hdg - d) % 360.0:.2f}", "", "", "", ""]).render())
+    return lines  # fmt: skip
+
+
+def test_hdg_without_variation_takes_the_igrf_declination_or_the_number_given(tmp_path):
+    from pine.voyage.declination import declination_deg
+
+    own = own_log(60)
+    d = declination_deg(own["lat"], own["lon"], own["time"][0].to_pydatetime())  # about -8.3 deg off Busan
+    path = _write(tmp_path / "hdg.nmea", _magnetic_log(own, d))
+    log, rep = read_log({"path": path})
+    np.testing.assert_allclose(log["hdg"], own["hdg"], atol=0.05)
+    note = next(n for n in rep.notes if "IGRF" in n)
+    assert "60 magnetic headings" in note and f"{d.min():+.2f}" in note
+    log, rep = read_log({"path": path, "declination": 0})  # a number: that declination
+    np.testing.assert_allclose(log["hdg"], (own["hdg"] - d) % 360.0, atol=0.05)
+    assert any("data.declination=0 deg" in n for n in rep.notes)
+    with pytest.raises(ConfigError, match=r"data\.declination='west'"):
+        read_log({"path": path, "declination": "west"})
+
+
+def test_the_rmc_variation_present_wins_over_the_declination(tmp_path):
+    own = own_log(30)
+    path = _write(tmp_path / "rmcvar.nmea", _magnetic_log(own, np.full(len(own), -3.0), "3.0,W"))
+    log, rep = read_log({"path": path})
+    np.testing.assert_allclose(log["hdg"], own["hdg"], atol=0.05)
+    assert rep.repaired["magnetic_heading_rmc_variation"] == 30 and not any("IGRF" in n for n in rep.notes)
+
+
+def test_n2k_magnetic_heading_without_variation_takes_the_igrf_declination(tmp_path):
+    from pine.voyage.declination import declination_deg
+
+    own = own_log(30)
+    d = declination_deg(own["lat"], own["lon"], own["time"][0].to_pydatetime())
+
+    def magnetic(row, ts):
+        heading = math.radians((row.hdg - d[row.Index]) % 360.0)
+        return [n2k_record(127250, "vesselHeading", 3, ts, heading=heading, reference="Magnetic")]
+
+    log, rep = read_log({"path": n2k_file(tmp_path / "mag.raw", own_n2k(own, heading=False, extra=magnetic))})
+    np.testing.assert_allclose(log["hdg"], own["hdg"][-len(log) :], atol=0.05)
+    assert any("IGRF" in n for n in rep.notes)

@@ -103,6 +103,12 @@ class VoyageLog:
     require_checksum: bool = True  # a sentence without *hh counts as bad
     max_sog_kn: float = 60.0  # sentinel limits: larger values count as bad
     max_rot_deg_min: float = 720.0
+    # nmea, n2k: a magnetic heading without variation (HDG without it when no RMC carries one; PGN 127250
+    # magnetic without it) made true with: auto = the IGRF declination at the fix's date and position
+    # (pine.voyage.declination; the range goes into the notes) | a number [deg, E positive]. A variation field
+    # (HDG, RMC) present wins. Here, beside the other reader options, since the readers see the data config.
+    # Typed Any for the word auto.
+    declination: Any = "auto"
     # nmea, n2k: the talker / NMEA 2000 source per quantity ({pos: GP, hdg: "52/yaw", clock: GP, ...}); a quantity
     # not named takes the talker with the most readings in the file (the others are counted, not mixed)
     sources: dict[str, str] | None = None

@@ -13,7 +13,8 @@ PGN     name                      readings
 129025  Position, Rapid Update    ``pos`` (lat, lon)
 129029  GNSS Position Data        ``date``, ``tod``, ``pos``
 129026  COG & SOG, Rapid Update   ``vel`` (COG reference True only; magnetic COG is ignored)
-127250  Vessel Heading            ``hdg`` (true; magnetic + deviation + variation, zeros included)
+127250  Vessel Heading            ``hdg`` (true; magnetic + deviation + variation, zeros included; magnetic
+                                  without variation: ``hdg_mag``, made true by data.declination)
 127257  Attitude                  ``hdg`` from the yaw (talker ``<source>/yaw``: a satellite compass sends its
                                   true heading there, e.g. the Furuno SCX-20)
 127251  Rate of Turn              ``rot`` [deg/min]
@@ -51,7 +52,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from pine.voyage.nmea.assemble import NmeaAssembler
-from pine.voyage.nmea.records import BadSentence, Ignored, Reading
+from pine.voyage.nmea.records import MAGNETIC, BadSentence, Ignored, Reading
 from pine.voyage.nmea.survey import survey
 from pine.voyage.vessel import VesselInfo, positive_or_none, ship_type_code
 
@@ -114,11 +115,11 @@ def _p127250(f, pgn):
     if str(f.get("reference")) == "True":
         return [("hdg", heading % 360.0)]
     variation = f.get("variation")
-    if variation is None:  # a magnetic heading without variation: the true heading is unknown
-        raise Ignored("hdg_without_variation")
     deviation = f.get("deviation")
-    true = heading + (float(deviation) if deviation is not None else 0.0) * RAD_TO_DEG
-    return [("hdg", (true + float(variation) * RAD_TO_DEG) % 360.0)]
+    compass = heading + (float(deviation) if deviation is not None else 0.0) * RAD_TO_DEG
+    if variation is None:  # magnetic without variation: the assembler adds one (its declination)
+        return [(MAGNETIC, compass % 360.0)]
+    return [("hdg", (compass + float(variation) * RAD_TO_DEG) % 360.0)]
 
 
 def _p127257(f, pgn):

@@ -46,7 +46,11 @@ same time as the previous one is dropped and counted, ``repeated_time``).
 **HDG** (magnetic heading, deviation, variation): true heading = heading + deviation + variation, E positive,
 W negative; a zero deviation or variation is a value like any other (pynmea2 returns ``Decimal('0.0')``,
 which is falsy: presence is tested with ``is not None`` everywhere in this module); an empty deviation counts
-as 0; without a variation the true heading is unknown and the sentence is ignored (``hdg_without_variation``).
+as 0. Without its variation field the HDG takes, in this order, the magnetic variation of the latest RMC (the
+field present wins), else the assembler's ``declination`` (``data.declination``): ``auto``, the IGRF
+declination at the latest position and the clock's date (:mod:`pine.voyage.declination`), or a number of
+degrees; with neither (``declination=None``, or no position or date yet) the sentence is ignored
+(``hdg_without_variation``). The same holds for NMEA 2000 PGN 127250 with a magnetic reference.
 
 **Ages.** A fix is emitted only when its velocity and heading are within ``max_age_s`` of its position time
 (else ``stale``); the optional rate of turn is attached only within ``max_age_s``, else ``rot`` is None. A

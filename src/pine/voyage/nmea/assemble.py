@@ -8,23 +8,40 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from datetime import datetime, timezone
 
+from pine.voyage.declination import declination_deg
 from pine.voyage.nmea.decode import Limits, decode
 from pine.voyage.nmea.parse import _ENCAPSULATED, LogLine, parse_sentence, split_line
 from pine.voyage.nmea.records import (
     BAD_REASONS,
     CLOCK,
+    DECLINATION_MODES,
     FIX_DROPS,
     IGNORED,
+    MAGNETIC,
     OPTIONAL,
     REPAIRS,
     REQUIRED,
     TIME_SOURCES,
+    VARIATION,
     BadSentence,
     Fix,
     Ignored,
     Reading,
     source_of,
 )
+
+
+def declination_mode(value):
+    """``auto``, a finite number [deg] or None (the ``declination`` of :class:`NmeaAssembler`)."""
+    if value is None or value in DECLINATION_MODES:
+        return value
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"declination={value!r}: auto or a number of degrees (E positive)") from None
+    if not math.isfinite(number) or abs(number) > 180.0:
+        raise ValueError(f"declination={value!r}: auto or a number of degrees within +-180 (E positive)")
+    return number
 
 
 @dataclass
@@ -49,6 +66,10 @@ class NmeaAssembler:
         sources: the talker to use per quantity (``pos``, ``vel``, ``hdg``, ``rot``, ``stw``, ``rudder``,
             ``rpm``, ``clock``); a quantity not named takes the first talker that reports it (module docstring).
         source_timeout_s: a chosen talker silent this long [s of stream time] hands over to another.
+        declination: how a magnetic heading without variation (HDG without its variation field, NMEA 2000
+            127250 magnetic without variation) becomes true when no RMC variation came before it: ``auto``
+            (the IGRF declination at the latest position and the clock's date, :mod:`pine.voyage.declination`),
+            a number [deg, E positive], or None (such headings are ignored, ``hdg_without_variation``).
     """
 
     def __init__(
@@ -60,9 +81,16 @@ class NmeaAssembler:
         max_age_s: float = 1.5,
         sources: dict[str, str] | None = None,
         source_timeout_s: float = 10.0,
+        declination=None,
     ):
         if time_source not in TIME_SOURCES:
             raise ValueError(f"nmea.time_source={time_source!r}: choose auto, logger or sentence")
+        self.declination = declination_mode(declination)
+        self._variation: float | None = None  # the latest RMC magnetic variation [deg]
+        self._igrf: dict[tuple, float] = {}  # (lat, lon to 0.1 deg, UTC date) -> IGRF declination [deg]
+        # declination [deg] added to each magnetic heading without variation, and the RMC variations so used
+        self.declinations: list[float] = []
+        self.variations_used = 0
         self.time_source = time_source
         self.require_checksum = require_checksum
         self.limits = Limits(float(max_sog_kn), float(max_rot_deg_min))
@@ -156,6 +184,14 @@ class NmeaAssembler:
         return self._take(list(readings))
 
     def _take(self, readings: list[Reading]) -> Fix | None:
+        for r in readings:
+            if r.quantity == VARIATION:
+                self._variation = float(r.value)
+        given = [r for r in readings if r.quantity != VARIATION]
+        readings = [self._true_heading(r) if r.quantity == MAGNETIC else r for r in given]
+        readings = [r for r in readings if r is not None]
+        if given and not readings:  # only a magnetic heading whose variation is unknown: counted ignored
+            return None
         dated = any(r.quantity == "date" for r in readings)
         for reading in readings:
             if self.accept(reading):
@@ -214,6 +250,37 @@ class NmeaAssembler:
         return None
 
     # -- internals -------------------------------------------------------------------------------------------
+    def _true_heading(self, reading: Reading) -> Reading | None:
+        """A magnetic heading without variation made true: + the latest RMC variation, else + the declination
+        (``declination``); None (counted ``hdg_without_variation``) when neither is known."""
+        if self._variation is not None:
+            self.variations_used += 1
+            variation = self._variation
+        elif self.declination is None:
+            variation = None
+        elif self.declination != "auto":
+            variation = float(self.declination)
+        else:
+            variation = self._igrf_at_fix()
+        if variation is None:
+            self._ignore("hdg_without_variation")
+            return None
+        if self._variation is None:
+            self.declinations.append(variation)
+        return Reading("hdg", (float(reading.value) + variation) % 360.0, reading.talker, reading.sentence)
+
+    def _igrf_at_fix(self) -> float | None:
+        pos, now = self._latest.get("pos"), self.now()
+        if pos is None or now is None:
+            return None  # the declination needs a position and a date
+        lat, lon = pos.reading.value
+        day = datetime.fromtimestamp(now, tz=timezone.utc).date()
+        key = (round(lat, 1), round(lon, 1), day)
+        if key not in self._igrf:
+            noon = datetime(day.year, day.month, day.day, 12, tzinfo=timezone.utc)
+            self._igrf[key] = float(declination_deg(key[0], key[1], noon)[0])
+        return self._igrf[key]
+
     def _bad(self, reason: str, line: str) -> None:
         self.counts[reason] += 1
         self.examples.setdefault(reason, line[:120])

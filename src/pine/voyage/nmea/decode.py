@@ -95,8 +95,9 @@ def _status(msg, name: str, valid: tuple[str, ...], what: str) -> None:
 
 
 def _signed(msg, value_name: str, dir_name: str) -> float | None:
-    """An E/W-signed angle (E positive); None when the value field is empty."""
-    if getattr(msg, value_name) is None:
+    """An E/W-signed angle (E positive); None when the value field is empty (pynmea2: None, or '' where the
+    field has no type, as RMC's variation)."""
+    if getattr(msg, value_name) in (None, ""):
         return None
     value = _number(msg, value_name)
     side = (getattr(msg, dir_name) or "").strip().upper()
@@ -111,6 +112,9 @@ def _rmc(msg, limits):
     _status(msg, "status", ("A",), "status")
     tod, pos, vel = _time_of_day(msg), _position(msg), _velocity(msg, "spd_over_grnd", "true_course", limits)
     out = [("tod", tod), ("pos", pos), ("vel", vel)]
+    variation = _signed(msg, "mag_variation", "mag_var_dir")
+    if variation is not None:  # the receiver's magnetic variation: the HDG sentences without one take it
+        out.append(("variation", variation))
     if msg.datestamp is not None:
         if not isinstance(msg.datestamp, date):
             raise BadSentence("parse", f"RMC date {msg.datestamp!r}")
@@ -152,13 +156,15 @@ def _ths(msg, limits):
 
 
 def _hdg(msg, limits):
-    """Magnetic heading + deviation + variation (E +, W -) = true heading; zeros are values (``is not None``)."""
+    """Magnetic heading + deviation + variation (E +, W -) = true heading; zeros are values (``is not None``).
+    Without a variation: ``hdg_mag`` (magnetic + deviation), which the assembler makes true (its ``declination``)."""
     magnetic = _angle(msg, "heading")
     deviation = _signed(msg, "deviation", "dev_dir")
     variation = _signed(msg, "variation", "var_dir")
+    compass = magnetic + (deviation if deviation is not None else 0.0)
     if variation is None:
-        raise Ignored("hdg_without_variation")  # valid, but the true heading is unknown
-    return [("hdg", (magnetic + (deviation if deviation is not None else 0.0) + variation) % 360.0)]
+        return [("hdg_mag", compass % 360.0)]
+    return [("hdg", (compass + variation) % 360.0)]
 
 
 def _rot(msg, limits):

@@ -68,6 +68,16 @@ class Ignored(Exception):
         self.kind = kind
 
 
+MAGNETIC = "hdg_mag"  # a magnetic heading (+ deviation) without variation: true once the assembler adds one
+VARIATION = "variation"  # the magnetic variation an RMC carries [deg, E positive]
+DECLINATION_MODES = (
+    "auto",
+)  # or a number [deg, E positive]; None: a magnetic heading without variation is ignored
+
+
 def source_of(reading: Reading) -> str:
-    """The source-selection name of a reading's quantity (``clock`` for date and time of day)."""
+    """The source-selection name of a reading's quantity (``clock`` for date and time of day; ``hdg`` for a
+    magnetic heading, which becomes one)."""
+    if reading.quantity == MAGNETIC:
+        return "hdg"
     return CLOCK if reading.quantity in ("date", "tod") else reading.quantity

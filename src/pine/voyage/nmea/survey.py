@@ -7,7 +7,7 @@ from collections.abc import Iterable
 
 from pine.voyage.nmea.decode import Limits, decode
 from pine.voyage.nmea.parse import parse_sentence, split_line
-from pine.voyage.nmea.records import CLOCK, Reading, source_of
+from pine.voyage.nmea.records import CLOCK, VARIATION, Reading, source_of
 
 # sentences (PGNs) that carry a quantity only as a by-product: a talker that sends the quantity's own sentence
 # wins over them whatever the counts (PGN 127257 Attitude yaw ranks below 127250 Vessel Heading)
@@ -21,6 +21,8 @@ def survey(readings: Iterable[Reading]) -> dict[str, str]:
     counts: dict[str, Counter] = {}
     rank: dict[tuple[str, str], int] = {}
     for r in readings:
+        if r.quantity == VARIATION:  # not a quantity of its own: it completes the magnetic headings
+            continue
         q = source_of(r)
         if q == CLOCK and r.quantity == "tod" and CLOCK + "_date" in counts:
             continue

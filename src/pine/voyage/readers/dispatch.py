@@ -9,15 +9,24 @@ import pandas as pd
 
 from pine.config import typed
 from pine.config.voyage import VoyageLog
-from pine.errors import VoyageInputError
+from pine.errors import ConfigError, VoyageInputError
 from pine.paths import resolve_path
+from pine.voyage.nmea.assemble import declination_mode
 from pine.voyage.readers.ais import read_ais_nmea
 from pine.voyage.readers.n2k import read_n2k
 from pine.voyage.readers.nmea import read_nmea
 from pine.voyage.readers.report import ReadReport
 from pine.voyage.readers.table import read_dma_ais, read_table
 
-NMEA_OPTIONS = ("max_age_s", "time_source", "require_checksum", "max_sog_kn", "max_rot_deg_min", "sources")
+NMEA_OPTIONS = (
+    "max_age_s",
+    "time_source",
+    "require_checksum",
+    "max_sog_kn",
+    "max_rot_deg_min",
+    "sources",
+    "declination",
+)
 READERS = ("auto", "table", "dma_ais", "nmea", "ais_nmea", "n2k")
 
 
@@ -34,6 +43,10 @@ def read_log(data_cfg: VoyageLog | Mapping[str, Any]) -> tuple[pd.DataFrame, Rea
         detected = detect_reader(path, mmsi)
         reader = detected.reader
     nmea_options = {k: getattr(dc, k) for k in NMEA_OPTIONS}
+    try:
+        declination_mode(dc.declination)
+    except ValueError as exc:
+        raise ConfigError(f"data.{exc}") from None
     if reader == "table":
         out = read_table(path, dc.columns, dc.units, dc.time_format, dc.time_zone, mmsi, dc.mmsi_column)
     elif reader == "dma_ais":
@@ -43,7 +56,8 @@ def read_log(data_cfg: VoyageLog | Mapping[str, Any]) -> tuple[pd.DataFrame, Rea
     elif reader in ("nmea", "ais_nmea"):  # data.mmsi names an AIS target of the NMEA stream (or none there)
         out = read_ais_nmea(path, mmsi, time_source=dc.time_source, require_checksum=dc.require_checksum)
     elif reader == "n2k":
-        options = {k: nmea_options[k] for k in ("max_age_s", "max_sog_kn", "max_rot_deg_min", "sources")}
+        keys = ("max_age_s", "max_sog_kn", "max_rot_deg_min", "sources", "declination")
+        options = {k: nmea_options[k] for k in keys}
         out = read_n2k(path, detected.n2k_format if detected else None, mmsi, **options)
     else:
         raise VoyageInputError(str(path), f"unknown data.reader {reader!r}: use one of {', '.join(READERS)}")

@@ -64,6 +64,21 @@ def _fixes_frame(fixes, asm: NmeaAssembler, report: ReadReport) -> pd.DataFrame:
     present = [c for c in LOG_OPTIONAL if df[c].notna().any()]
     if present:
         report.note(f"optional quantities read: {present} (kept as states stw, delta, n)")
+    if asm.declinations:
+        lo, hi = min(asm.declinations), max(asm.declinations)
+        how = (
+            "the IGRF declination at the fix's date and position (data.declination=auto)"
+            if asm.declination == "auto"
+            else f"data.declination={asm.declination:g} deg"
+        )
+        report.repaired["magnetic_heading_declination"] += len(asm.declinations)
+        report.note(
+            f"{len(asm.declinations)} magnetic headings without variation made true with {how}: "
+            f"{lo:+.2f} .. {hi:+.2f} deg (E positive)"
+        )
+    if asm.variations_used:
+        report.repaired["magnetic_heading_rmc_variation"] += asm.variations_used
+        report.note(f"{asm.variations_used} magnetic headings without variation took the RMC's variation")
     if df["rot"].isna().all():
         report.note("no rate of turn: the yaw rate will come from the heading (voyage.rot=auto/heading)")
     for name, what in (
