@@ -288,3 +288,42 @@ def test_n2k_magnetic_heading_without_variation_takes_the_igrf_declination(tmp_p
     log, rep = read_log({"path": n2k_file(tmp_path / "mag.raw", own_n2k(own, heading=False, extra=magnetic))})
     np.testing.assert_allclose(log["hdg"], own["hdg"][-len(log) :], atol=0.05)
     assert any("IGRF" in n for n in rep.notes)
+
+
+# -- 9. apparent wind carried into the log and the states --------------------------------------------------------
+def test_apparent_wind_of_mwv_reaches_the_log_and_the_states_in_si(tmp_path):
+    import pynmea2
+
+    from pine.voyage import log_to_states
+
+    own = own_log(120)
+    lines = []
+    for line in log_to_nmea(own):
+        lines.append(line)
+        if line.startswith("$HEHDT"):  # apparent wind 30 deg off the port bow at 12 kn; a true wind too
+            lines.append(pynmea2.MWV("WI", "MWV", ["330.0", "R", "12.0", "N", "A"]).render())
+            lines.append(pynmea2.MWV("WI", "MWV", ["10.0", "T", "3.0", "M", "A"]).render())
+    log, rep = read_log({"path": _write(tmp_path / "wind.nmea", lines)})
+    # each fix completes on its HDT, before its MWV: the first fix has no wind yet, the others the last one
+    assert log["awa"].iloc[1:].to_numpy() == pytest.approx(-30.0) and log["aws"].iloc[
+        1:
+    ].to_numpy() == pytest.approx(12.0)
+    states = log_to_states(log, {"dt": 1.0, "min_segment": 0.0})
+    assert (
+        states["awa"].dropna().to_numpy() == pytest.approx(math.radians(-30.0))
+        and len(states["awa"].dropna()) > 100
+    )
+    assert states["aws"].dropna().to_numpy() == pytest.approx(12.0 * 1852 / 3600)
+    assert rep.dropped["ignored_mwv_true_wind"] == len(own)
+
+
+def test_apparent_wind_of_n2k_130306_reaches_the_log(tmp_path):
+    own = own_log(30)
+
+    def wind(row, ts):
+        return [n2k_record(130306, "windData", 7, ts, windSpeed=6.0, windAngle=math.radians(200.0), reference="Apparent")]  # fmt: skip
+
+    log, rep = read_log({"path": n2k_file(tmp_path / "wind.raw", own_n2k(own, extra=wind))})
+    assert rep.sources["awa"] == "7"
+    assert log["awa"].dropna().to_numpy() == pytest.approx(-160.0, abs=0.01)
+    assert log["aws"].dropna().to_numpy() == pytest.approx(6.0 * 3600 / 1852, abs=0.01)

@@ -41,7 +41,8 @@ LOG_COLUMNS = ("time", "lat", "lon", "sog", "cog", "hdg", "rot")
 LOG_REQUIRED = LOG_COLUMNS[:-1]  # rot may be absent (NaN): the yaw rate then comes from the heading
 # optional log columns, read when a log has them (later work: maneuvering-model identification, currents):
 # speed through water, rudder angle (+ turns the bow to starboard), propeller / shaft speed (- astern)
-LOG_OPTIONAL = ("stw", "rudder", "rpm")
+# and apparent wind, read for a later wind model (none yet): angle off the bow (+ from starboard, -180..180], speed
+LOG_OPTIONAL = ("stw", "rudder", "rpm", "awa", "aws")
 # the unit of each log column (time: UTC); a table log in other units names them in data.units
 LOG_UNITS = {
     "lat": "deg",
@@ -53,9 +54,13 @@ LOG_UNITS = {
     "stw": "kn",
     "rudder": "deg",
     "rpm": "rev/min",
+    "awa": "deg",
+    "aws": "kn",
 }
 # the states table's names of the optional log columns (dataset contract units: m/s, rad, rps)
 STW = "stw"
+AWA = "awa"  # [rad] apparent wind angle off the bow, + wind from starboard, in (-pi, pi]
+AWS = "aws"  # [m/s] apparent wind speed
 
 # --- unit factors: SI value = edge value * factor ----------------------------------------------------------
 KNOT = 1852.0 / 3600.0  # m/s per knot (one nautical mile, 1852 m, per hour)

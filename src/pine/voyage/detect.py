@@ -43,6 +43,8 @@ HEADER_ALIASES: dict[str, tuple[str, ...]] = {
     "stw": ("stw", "speedthroughwater", "waterspeed", "logspeed"),
     "rudder": ("rudder", "rudderangle", "delta"),
     "rpm": ("rpm", "propellerspeed", "shaftspeed", "enginespeed", "propellerrpm"),
+    "awa": ("awa", "apparentwindangle", "windangleapparent"),
+    "aws": ("aws", "apparentwindspeed", "windspeedapparent"),
 }
 MMSI_ALIASES = ("mmsi",)
 # static columns of AIS CSV exports (DMA, MarineCadastre): vessel particulars

@@ -27,7 +27,7 @@ import pandas as pd
 from pine.config import typed
 from pine.config.voyage import HeadingRate, VoyageConfig
 from pine.errors import ConfigError, VoyageInputError
-from pine.schema import DEG, DEG_PER_MIN, KNOT, PROPELLER, RPS_PER_RPM, RUDDER, STW
+from pine.schema import AWA, AWS, DEG, DEG_PER_MIN, KNOT, PROPELLER, RPS_PER_RPM, RUDDER, STW
 from pine.voyage import segments as seg
 
 log = logging.getLogger("pine.voyage")
@@ -157,7 +157,13 @@ def _moving_average(a: np.ndarray, w: int) -> np.ndarray:
 
 
 # optional log columns -> (states column, factor to the dataset contract's unit: m/s, rad, rps)
-OPTIONAL_STATES = {"stw": (STW, KNOT), "rudder": (RUDDER, DEG), "rpm": (PROPELLER, RPS_PER_RPM)}
+OPTIONAL_STATES = {
+    "stw": (STW, KNOT),
+    "rudder": (RUDDER, DEG),
+    "rpm": (PROPELLER, RPS_PER_RPM),
+    "awa": (AWA, DEG),
+    "aws": (AWS, KNOT),
+}
 _NICE_STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
 
 
@@ -244,7 +250,8 @@ def log_to_states(
         DataFrame, one row per sample: ``t`` [s since the first fix], ``time`` (UTC), ``u``, ``v`` [m/s] (eq. 4-5),
         ``r`` [rad/s], ``x`` [m North], ``y`` [m East], ``psi`` [rad, unwrapped over the voyage], ``sog`` [m/s],
         ``low_speed`` (bool: SOG < min_speed_kn, COG meaningless, kept out of training), ``segment`` (int);
-        when the log has them, ``stw`` [m/s], ``delta`` [rad] (rudder) and ``n`` [rps] (propeller).
+        when the log has them, ``stw`` [m/s], ``delta`` [rad] (rudder), ``n`` [rps] (propeller) and the apparent
+        wind ``awa`` [rad, + from starboard] and ``aws`` [m/s] (carried for a later wind model).
         ``attrs`` holds ``crs``, ``dt`` (the sample time used), ``epoch`` (UTC of t = 0), ``r_source`` and ``report`` (counts, notes).
     """
     counts: dict[str, float] = {}

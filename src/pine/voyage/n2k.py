@@ -22,6 +22,7 @@ PGN     name                      readings
 127245  Rudder                    ``rudder`` [deg] (position; NMEA 2000 counts starboard positive)
 127488  Engine Parameters, Rapid  ``rpm`` [rev/min] (talker ``<source>/<instance>``: one engine is chosen)
 126992  System Time               ``date``, ``tod``
+130306  Wind Data                 ``awa`` [deg], ``aws`` [kn] (apparent wind only; true wind is not read)
 129038  AIS Class A Position      with ``data.mmsi``: the target's fixes (:func:`ais_row`; else noted only)
 129039  AIS Class B Position      the same, class B
 129794  AIS Class A Static        the target's static data (name, type, length, beam, draught)
@@ -52,6 +53,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from pine.voyage.nmea.assemble import NmeaAssembler
+from pine.voyage.nmea.decode import apparent_wind
 from pine.voyage.nmea.records import MAGNETIC, BadSentence, Ignored, Reading
 from pine.voyage.nmea.survey import survey
 from pine.voyage.vessel import VesselInfo, positive_or_none, ship_type_code
@@ -144,6 +146,12 @@ def _p127245(f, pgn):
     return [("rudder", _need(f, "position", pgn) * RAD_TO_DEG, _instance(f))]
 
 
+def _p130306(f, pgn):
+    if str(f.get("reference")) != "Apparent":
+        raise Ignored("wind_not_apparent")  # true / ground-referenced wind needs a model: not read
+    return apparent_wind(_need(f, "windAngle", pgn) * RAD_TO_DEG, _need(f, "windSpeed", pgn) * MPS_TO_KN)
+
+
 def _p127488(f, pgn):
     return [("rpm", _need(f, "speed", pgn), _instance(f))]
 
@@ -159,6 +167,7 @@ PGN_READINGS: dict[int, Callable] = {
     128259: _p128259,
     127245: _p127245,
     127488: _p127488,
+    130306: _p130306,
     126992: _clock,
 }
 

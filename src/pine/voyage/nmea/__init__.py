@@ -26,7 +26,8 @@ Layers (each usable alone):
    - optional, carried into the voyage log when present: speed through water ``stw`` [kn]: VHW; rudder angle
      ``rudder`` [deg, + turns the bow to starboard]: RSA (starboard sensor, status A); propeller / shaft speed
      ``rpm`` [rev/min, - astern]: RPM (status A; the talker of an RPM reading is ``<talker>/<S|E><number>``, so
-     one shaft is chosen like one sensor);
+     one shaft is chosen like one sensor); apparent wind ``awa`` [deg off the bow, + from starboard, -180..180]
+     and ``aws`` [kn]: MWV (reference R, status A; the latest reading, not averaged);
    - clock: ``date`` from RMC, ZDA; ``tod`` (UTC time of day) from RMC, GGA, GLL, ZDA.
 
 3. :class:`NmeaAssembler`: keeps the latest reading of each quantity and emits a fix as soon as position,

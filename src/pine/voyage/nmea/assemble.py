@@ -17,6 +17,7 @@ from pine.voyage.nmea.records import (
     DECLINATION_MODES,
     FIX_DROPS,
     IGNORED,
+    LATEST_ONLY,
     MAGNETIC,
     OPTIONAL,
     REPAIRS,
@@ -317,7 +318,7 @@ class NmeaAssembler:
         self.seen.add(q)
         if q in REQUIRED:
             self._fresh.add(q)
-        elif q in OPTIONAL:
+        elif q in OPTIONAL and q not in LATEST_ONLY:
             acc = self._acc.setdefault(q, [0.0, 0])
             acc[0] += float(value)
             acc[1] += 1

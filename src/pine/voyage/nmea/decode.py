@@ -201,6 +201,32 @@ def _rpm(msg, limits):
     return [("rpm", _number(msg, "speed"))]
 
 
+# MWV wind speed units -> knots per unit
+_WIND_UNITS = {"N": 1.0, "M": 3600.0 / 1852.0, "K": 1000.0 / 1852.0, "S": 1609.344 / 1852.0}
+
+
+def apparent_wind(angle_deg: float, speed_kn: float) -> list:
+    """The ``awa`` [deg off the bow, + from starboard, (-180, 180]] and ``aws`` [kn] readings of an apparent wind
+    measured 0-360 clockwise from the bow."""
+    awa = angle_deg % 360.0
+    return [("awa", awa - 360.0 if awa > 180.0 else awa), ("aws", speed_kn)]
+
+
+def _mwv(msg, limits):
+    """Apparent wind (reference R, status A); the theoretical (true, T) wind needs a model: not read."""
+    if (msg.reference or "").strip().upper() != "R":
+        raise Ignored("mwv_true_wind")
+    _status(msg, "status", ("A",), "status")
+    angle = _angle(msg, "wind_angle")
+    unit = (msg.wind_speed_units or "").strip().upper()
+    if unit not in _WIND_UNITS:
+        raise BadSentence("parse", f"MWV: wind speed unit {unit!r}")
+    speed = _number(msg, "wind_speed") * _WIND_UNITS[unit]
+    if not 0.0 <= speed <= 250.0:
+        raise BadSentence("sentinel", f"MWV: wind speed {speed} kn")
+    return apparent_wind(angle, speed)
+
+
 def _zda(msg, limits):
     tod = _time_of_day(msg)
     try:
@@ -223,6 +249,7 @@ DECODERS: dict[str, Callable] = {
     "VHW": _vhw,
     "RSA": _rsa,
     "RPM": _rpm,
+    "MWV": _mwv,
     "ZDA": _zda,
 }
 

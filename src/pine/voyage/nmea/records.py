@@ -12,7 +12,15 @@ FIX_DROPS = ("stale", "repeated_time")
 REPAIRS = ("cog_from_heading", "clock_back")
 TIME_SOURCES = ("auto", "logger", "sentence")
 REQUIRED = ("pos", "vel", "hdg")  # a fix needs each of these refreshed since the previous fix
-OPTIONAL = ("rot", "stw", "rudder", "rpm")  # averaged since the last fix / within max_age_s of it, else None
+OPTIONAL = (
+    "rot",
+    "stw",
+    "rudder",
+    "rpm",
+    "awa",
+    "aws",
+)  # averaged since the last fix / within max_age_s, else None
+LATEST_ONLY = ("awa", "aws")  # not averaged: a mean of wind angles across +-180 deg would point ahead
 CLOCK = "clock"  # the source-selection name of the date and time-of-day readings
 STILL_KN = 0.05  # below this SOG, COG is undefined
 
@@ -20,8 +28,9 @@ STILL_KN = 0.05  # below this SOG, COG is undefined
 @dataclass(frozen=True)
 class Fix:
     """One navigation fix in voyage-log units: time [s POSIX UTC], lat/lon [deg], sog [kn], cog/hdg [deg true],
-    rot [deg/min, + to starboard]; optional stw [kn], rudder [deg, + to starboard], rpm [rev/min] (None when the
-    quantity did not arrive within max_age_s)."""
+    rot [deg/min, + to starboard]; optional stw [kn], rudder [deg, + to starboard], rpm [rev/min], apparent wind
+    awa [deg off the bow, + from starboard, -180..180] and aws [kn] (None when the quantity did not arrive within
+    max_age_s)."""
 
     time: float
     lat: float
@@ -33,6 +42,8 @@ class Fix:
     stw: float | None = None
     rudder: float | None = None
     rpm: float | None = None
+    awa: float | None = None
+    aws: float | None = None
 
     def as_dict(self) -> dict:
         """The fields, without the optional stw / rudder / rpm that did not arrive (rot is always there)."""

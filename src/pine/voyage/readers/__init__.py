@@ -12,6 +12,8 @@ rot       float [deg/min]         rate of turn (+ to starboard), NaN if absent
 stw       float [kn]              speed through water (optional column)
 rudder    float [deg]             rudder angle, + turns the bow to starboard (optional)
 rpm       float [rev/min]         propeller / shaft speed, - astern (optional)
+awa       float [deg]             apparent wind angle off the bow, + from starboard, -180..180 (optional)
+aws       float [kn]              apparent wind speed (optional; NMEA MWV, N2K 130306; no wind model yet)
 ========  ======================  ==========================================
 
 Missing values are NaN, never numbers: the AIS "not available" codes (heading 511, SOG 102.3,
@@ -22,7 +24,7 @@ Readers (``data.reader``; ``auto``, the default, detects it from the file: :mod:
 * ``table``: any CSV or Parquet, with a column map and units in the config, or (no ``data.columns``) the
   header map of :func:`pine.voyage.detect.header_map` (``Latitude``, ``sog_kn``, ``heading [rad]`` ...);
 * ``dma_ais``: Danish Maritime Authority AIS CSV (``# Timestamp``, ``MMSI``, ``Latitude`` ...), MMSI filter;
-* ``nmea``: NMEA 0183 (RMC, GGA, GLL, VTG, HDT/THS/HDG, ROT, VHW, RSA, RPM, ZDA) through
+* ``nmea``: NMEA 0183 (RMC, GGA, GLL, VTG, HDT/THS/HDG, ROT, VHW, RSA, RPM, MWV, ZDA) through
   :mod:`pine.voyage.nmea`, the one parser of batch and stream (its docstring has the clock, HDG and source
   rules), checksums verified; one talker per quantity, chosen by a survey of the file;
 * ``ais_nmea``: raw AIS ``!AIVDM``/``!AIVDO`` position reports (types 1/2/3 and class B 18/19) of one MMSI and

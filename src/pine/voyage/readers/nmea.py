@@ -63,7 +63,7 @@ def _fixes_frame(fixes, asm: NmeaAssembler, report: ReadReport) -> pd.DataFrame:
         df[col] = df[col].astype(float)  # None (not within max_age_s) -> NaN
     present = [c for c in LOG_OPTIONAL if df[c].notna().any()]
     if present:
-        report.note(f"optional quantities read: {present} (kept as states stw, delta, n)")
+        report.note(f"optional quantities read: {present} (kept as states stw, delta, n, awa, aws)")
     if asm.declinations:
         lo, hi = min(asm.declinations), max(asm.declinations)
         how = (

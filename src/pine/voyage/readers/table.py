@@ -61,6 +61,8 @@ _UNITS = {
     "stw": ("kn", "m/s", "km/h"),
     "rudder": ("deg", "rad"),
     "rpm": ("rev/min", "rev/s"),
+    "awa": ("deg", "rad"),
+    "aws": ("kn", "m/s", "km/h"),
 }
 _UNIT_FACTORS = {
     col: {u: _SI_PER_UNIT[u] / _SI_PER_UNIT[LOG_UNITS[col]] for u in units} for col, units in _UNITS.items()
