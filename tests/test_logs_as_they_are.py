@@ -327,3 +327,34 @@ def test_apparent_wind_of_n2k_130306_reaches_the_log(tmp_path):
     assert rep.sources["awa"] == "7"
     assert log["awa"].dropna().to_numpy() == pytest.approx(-160.0, abs=0.01)
     assert log["aws"].dropna().to_numpy() == pytest.approx(6.0 * 3600 / 1852, abs=0.01)
+
+
+# -- 8. ship.L alone is enough; the guess says how uncertain it is ----------------------------------------------
+def test_a_given_length_alone_scales_the_rest_of_the_guessed_ship():
+    from pine.voyage.vessel import ship_from_log
+
+    ship, notes, params = ship_from_log(None, np.full(50, 10.0), 2.0, source="own.nmea", given={"L": 40.0})
+    assert (ship.L, ship.B, ship.d) == pytest.approx((40.0, 8.0, 8.0 / 3.0))
+    assert ship.m == pytest.approx(1025 * 0.6 * 40.0 * 8.0 * 8.0 / 3.0)
+    text = "\n".join(notes)
+    assert (
+        "L = 40 m GIVEN" in text and "GUESSED, scaled from the given L" in text and "SHIP UNKNOWN" not in text
+    )
+    assert (
+        params["ship_from_log.source"] == "ship.L given"
+        and 0.3 < params["ship_from_log.m_rel_uncertainty"] < 1
+    )
+    _, guessed_notes, guessed = ship_from_log(None, np.full(50, 10.0), 2.0, source="own.nmea")
+    assert guessed["ship_from_log.m_rel_uncertainty"] > params["ship_from_log.m_rel_uncertainty"]
+    assert any(n.startswith("uncertainty: L could be") for n in guessed_notes)
+    with pytest.raises(ConfigError, match=r"ship\.mass.*own\.nmea"):
+        ship_from_log(None, np.full(50, 10.0), 2.0, source="own.nmea", given={"mass": 1e6})
+
+
+def test_ship_L_on_the_command_line_without_a_ship_config(compose):
+    from pine.cli import _expand_path_shorthand
+
+    args = _expand_path_shorthand("voyage", ["data.path=x.nmea", "ship.L=40", "ship.d=2.5"])
+    assert args == ["data=auto", "data.path=x.nmea", "+voyage.ship_given.L=40", "+voyage.ship_given.d=2.5"]
+    assert compose("voyage", args).voyage.ship_given == {"L": 40, "d": 2.5}
+    assert _expand_path_shorthand("voyage", ["data.path=x.nmea", "ship=kass", "ship.L=40"])[-1] == "ship.L=40"

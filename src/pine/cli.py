@@ -28,6 +28,7 @@ _MAX_SWEEP_CHECKS = 64
 
 # `pine voyage data.path=FILE` (or `data=FILE`) with no data config: the log is read by data=auto (format, sample
 # time, ship detected from the file); a data option named as well (`data=ferry_ais data.path=...`) is kept.
+# Without ship=, `ship.L=40` (B, d, C_b) gives what is known of that ship: voyage.ship_given.
 AUTO_DATA = {"voyage": "auto"}
 
 
@@ -53,6 +54,9 @@ def _expand_path_shorthand(stage: str, args: list[str]) -> list[str]:
         and not any(a.startswith("data=") for a in out)
     ):
         out.insert(0, f"data={auto}")
+    if f"data={auto}" in out and not any(a.startswith("ship=") for a in out):
+        # no ship config: `ship.L=40` is what is known of the ship derived from the log (voyage.ship_given)
+        out = [f"+voyage.ship_given.{a[len('ship.') :]}" if a.startswith("ship.") else a for a in out]
     return out
 
 

@@ -69,6 +69,10 @@ class VoyageConfig:
     min_train_samples: int = 600  # a training stretch shorter than this is an error (the model needs more)
     min_test_samples: int = 20
     smooth: Any = smoothing("offline smoothing of PINE's inputs (README 'PINE on 1 Hz logs')")
+    # what is known of a ship otherwise derived from the log (no ship config: pine.voyage.vessel.ship_from_log):
+    # {L: 40} [m] (also B, d [m], C_b); the rest is scaled from it by the hull form, flagged as guessed.
+    # `pine voyage data.path=LOG ship.L=40` (no ship=) sets it
+    ship_given: Any = None  # typed Any: OmegaConf cannot set a null typed dict from the command line
 
 
 @dataclass

@@ -71,7 +71,11 @@ def ship_for_log(cfg, log_df: pd.DataFrame, report, vcfg: VoyageConfig, notes: l
     if ship is not None:
         return ship
     ship, ship_notes, params = ship_from_log(
-        report.vessel, log_df["sog"].to_numpy(float), vcfg.min_speed_kn, source=report.source
+        report.vessel,
+        log_df["sog"].to_numpy(float),
+        vcfg.min_speed_kn,
+        source=report.source,
+        given=vcfg.ship_given,
     )
     for n in ship_notes:
         log.warning("%s: %s", report.source, n)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pine.errors import VoyageInputError
+from pine.errors import ConfigError, VoyageInputError
 from pine.schema import KNOT
 from pine.ship import Ship
 
@@ -130,19 +130,68 @@ def cruising_speed(sog_kn: np.ndarray, min_speed_kn: float = 2.0) -> float | Non
     return float(np.median(sog)) if len(sog) else None
 
 
-def ship_from_log(info: VesselInfo | None, sog_kn: np.ndarray, min_speed_kn: float = 2.0, *, source: str):
+# main dimensions a user may give of a ship otherwise derived from the log (voyage.ship_given; ship.L=... alone)
+SHIP_GIVEN_KEYS = ("L", "B", "d", "C_b")
+FROUDE_RANGE = (0.15, 0.30)  # service Froude numbers of displacement ships: the spread of the L guess
+# 1-sigma relative spread of an assumed hull-form value between ships of one type (textbook ranges)
+RATIO_SPREAD = 0.2  # L/B, B/d
+C_B_SPREAD = 0.15
+
+
+def _given(given, source: str) -> dict[str, float]:
+    out = {str(k): float(v) for k, v in dict(given or {}).items()}
+    unknown = sorted(set(out) - set(SHIP_GIVEN_KEYS))
+    if unknown:
+        raise ConfigError(
+            f"ship.{unknown[0]}: a ship derived from the log ({source}) takes only {', '.join(SHIP_GIVEN_KEYS)}; "
+            "give ship=<option> for a full ship config"
+        )
+    bad = [k for k, v in out.items() if not (math.isfinite(v) and v > 0)]
+    if bad:
+        raise ConfigError(f"ship.{bad[0]}={out[bad[0]]}: must be a positive number")
+    return out
+
+
+def _mass_spread(L_guessed: bool, B_assumed: bool, d_assumed: bool, C_b_assumed: bool) -> float:
+    """1-sigma relative uncertainty of m = rho C_b L B d from the guessed and assumed factors (log-normal
+    sum: B = L / (L/B) and d = B / (B/d) carry the uncertainty of what they are scaled from)."""
+    sigma_L = math.log(FROUDE_RANGE[1] / FROUDE_RANGE[0]) if L_guessed else 0.0  # L ~ Fn^-2: half the range
+    # exponent of each factor in m: L (1 + 1 if B scaled + 1 if d scaled), 1/(L/B), 1/(B/d)
+    n_L = 1 + int(B_assumed) + int(d_assumed)
+    var = (n_L * sigma_L) ** 2 + (C_B_SPREAD if C_b_assumed else 0.0) ** 2
+    var += ((1 + int(d_assumed)) * RATIO_SPREAD) ** 2 if B_assumed else 0.0
+    var += RATIO_SPREAD**2 if d_assumed else 0.0
+    return math.expm1(math.sqrt(var))
+
+
+def ship_from_log(
+    info: VesselInfo | None,
+    sog_kn: np.ndarray,
+    min_speed_kn: float = 2.0,
+    *,
+    source: str,
+    given: dict | None = None,
+):
     """(pine.ship.Ship, notes, params): the ship of a log without a ship config (module docstring).
 
     ``info``: the vessel's AIS static data or None; ``sog_kn``: the log's SOG, for the cruising speed (U0) and,
-    when no length is known, the Froude-number guess of L; ``source``: the log file, named by a refusal.
+    when no length is known, the Froude-number guess of L; ``source``: the log file, named by a refusal;
+    ``given``: what the user knows (``voyage.ship_given``: L, B, d [m], C_b), which wins over AIS and the guess;
+    what it leaves out is scaled from it by the hull form and flagged GUESSED. The notes end with how uncertain
+    the guess is (the range of L, the relative spread of the mass).
     """
     info = info or VesselInfo()
+    given = _given(given, source)
     form = hull_form(info.ship_type)
     u_kn = cruising_speed(sog_kn, min_speed_kn)
     notes: list[str] = []
     where = info.source or "no AIS static data"
-    L, B, d = info.length, info.beam, info.draught
-    if L is None:
+    L, B, d = given.get("L", info.length), given.get("B", info.beam), given.get("d", info.draught)
+    L_guessed = L is None
+    basis = "the given L (ship.L)" if "L" in given else "L"
+    if "L" in given:
+        notes.append(f"L = {L:g} m GIVEN (ship.L); the rest of the ship is derived from it and the log")
+    elif L is None:
         if u_kn is None:
             raise VoyageInputError(
                 source,
@@ -152,24 +201,28 @@ def ship_from_log(info: VesselInfo | None, sog_kn: np.ndarray, min_speed_kn: flo
         notes.append(
             f"SHIP UNKNOWN (no ship= given, {where}): L = {L:.1f} m GUESSED from the cruising speed {u_kn:.1f} kn at "
             f"an ASSUMED Froude number {ASSUMED_FROUDE:g}; the forces scale with this guessed size: give ship=<option> "
-            "for real values"
+            "for real values (or ship.L=<m> alone: the rest is scaled from it)"
         )
     else:
         notes.append(f"ship from AIS static data ({where}): length overall {L:g} m used as L")
+    word = "GUESSED, scaled from " + basis if "L" in given else "ASSUMED"
+    B_assumed, d_assumed = B is None, d is None
     if B is None:
         B = L / form.L_over_B
-        notes.append(f"B = L / {form.L_over_B:g} = {B:.2f} m ASSUMED (usual L/B of hull form {form.name!r})")
+        notes.append(f"B = L / {form.L_over_B:g} = {B:.2f} m {word} (usual L/B of hull form {form.name!r})")
     else:
-        notes.append(f"B = {B:g} m from AIS")
+        notes.append(f"B = {B:g} m {'GIVEN (ship.B)' if 'B' in given else 'from AIS'}")
     if d is None:
         d = B / form.B_over_d
-        notes.append(f"d = B / {form.B_over_d:g} = {d:.2f} m ASSUMED (usual B/d of hull form {form.name!r})")
+        notes.append(f"d = B / {form.B_over_d:g} = {d:.2f} m {word} (usual B/d of hull form {form.name!r})")
     else:
-        notes.append(f"d = {d:g} m from AIS (the draught the crew entered)")
+        notes.append(
+            f"d = {d:g} m {'GIVEN (ship.d)' if 'd' in given else 'from AIS (the draught the crew entered)'}"
+        )
+    C_b = given.get("C_b", form.C_b)
     type_text = f"AIS ship type {info.ship_type}" if info.ship_type is not None else "ship type not broadcast"
-    notes.append(
-        f"C_b = {form.C_b:g} ASSUMED for hull form {form.name!r} ({type_text}); k_zz = {K_ZZ_OVER_L:g} L, x_G = 0 ASSUMED"
-    )
+    c_b_text = "GIVEN (ship.C_b)" if "C_b" in given else f"ASSUMED for hull form {form.name!r} ({type_text})"
+    notes.append(f"C_b = {C_b:g} {c_b_text}; k_zz = {K_ZZ_OVER_L:g} L, x_G = 0 ASSUMED")
     name = slug(info.name) if info.name else (f"mmsi{info.mmsi}" if info.mmsi else "log_vessel")
     label = f"{info.name or name} (from the log, estimated mass)"
     ship = Ship(
@@ -178,21 +231,40 @@ def ship_from_log(info: VesselInfo | None, sog_kn: np.ndarray, min_speed_kn: flo
         L=float(L),
         B=float(B),
         d=float(d),
-        C_b=form.C_b,
+        C_b=C_b,
         k_zz_over_L=K_ZZ_OVER_L,
         U0_kn=round(u_kn, 2) if u_kn is not None else None,
     )
     notes.append(f"mass {ship.notes.get('mass_assumption', '')}")
     if u_kn is not None:
         notes.append(f"U0 = {u_kn:.2f} kn: the median SOG underway")
+    spread = _mass_spread(L_guessed, B_assumed, d_assumed, "C_b" not in given)
+    uncertain = f"the mass is uncertain by about {100 * spread:.0f} % (1 sigma"
+    if L_guessed:
+        lo, hi = ((u_kn * KNOT) ** 2 / (fn**2 * G) for fn in reversed(FROUDE_RANGE))
+        uncertain = (
+            f"L could be {lo:.0f} .. {hi:.0f} m (Froude number {FROUDE_RANGE[0]:g}-{FROUDE_RANGE[1]:g}); "
+            + uncertain
+        )
+    parts = [("L/B", B_assumed), ("B/d", d_assumed)]
+    assumed = [f"{name} +-{100 * RATIO_SPREAD:.0f} %" for name, on in parts if on]
+    assumed += [f"C_b +-{100 * C_B_SPREAD:.0f} %"] if "C_b" not in given else []
+    notes.append(
+        f"uncertainty: {uncertain}{'; ' + ', '.join(assumed) if assumed else ''})"
+        if spread
+        else "uncertainty: the main dimensions are known; the mass is exact up to rho C_b L B d"
+    )
     params = {
         "ship_from_log.name": name,
-        "ship_from_log.source": where if info.length is not None else "guessed from the cruising speed",
+        "ship_from_log.source": "ship.L given"
+        if "L" in given
+        else (where if info.length is not None else "guessed from the cruising speed"),
         "ship_from_log.ship_type": info.ship_type if info.ship_type is not None else "unknown",
         "ship_from_log.L": round(float(L), 3),
         "ship_from_log.B": round(float(B), 3),
         "ship_from_log.d": round(float(d), 3),
-        "ship_from_log.C_b": form.C_b,
+        "ship_from_log.C_b": C_b,
+        "ship_from_log.m_rel_uncertainty": round(spread, 3),
         "ship_from_log.m": float(ship.m),
         "ship_from_log.I_zz": float(ship.I_zz),
     }
