@@ -155,7 +155,8 @@ def _given(given, source: str) -> dict[str, float]:
 def _mass_spread(L_guessed: bool, B_assumed: bool, d_assumed: bool, C_b_assumed: bool) -> float:
     """1-sigma relative uncertainty of m = rho C_b L B d from the guessed and assumed factors (log-normal
     sum: B = L / (L/B) and d = B / (B/d) carry the uncertainty of what they are scaled from)."""
-    sigma_L = math.log(FROUDE_RANGE[1] / FROUDE_RANGE[0]) if L_guessed else 0.0  # L ~ Fn^-2: half the range
+    # L ~ Fn^-2, the Froude range read as +-2 sigma: sigma of ln L = ln((hi/lo)^2) / 4
+    sigma_L = math.log((FROUDE_RANGE[1] / FROUDE_RANGE[0]) ** 2) / 4.0 if L_guessed else 0.0
     # exponent of each factor in m: L (1 + 1 if B scaled + 1 if d scaled), 1/(L/B), 1/(B/d)
     n_L = 1 + int(B_assumed) + int(d_assumed)
     var = (n_L * sigma_L) ** 2 + (C_B_SPREAD if C_b_assumed else 0.0) ** 2
@@ -239,7 +240,8 @@ def ship_from_log(
     if u_kn is not None:
         notes.append(f"U0 = {u_kn:.2f} kn: the median SOG underway")
     spread = _mass_spread(L_guessed, B_assumed, d_assumed, "C_b" not in given)
-    uncertain = f"the mass is uncertain by about {100 * spread:.0f} % (1 sigma"
+    size = f"about {100 * spread:.0f} %" if spread < 1.0 else f"a factor of about {1.0 + spread:.1f}"
+    uncertain = f"the mass is uncertain by {size} (1 sigma"
     if L_guessed:
         lo, hi = ((u_kn * KNOT) ** 2 / (fn**2 * G) for fn in reversed(FROUDE_RANGE))
         uncertain = (
