@@ -51,7 +51,8 @@ def _fixes_frame(fixes, asm: NmeaAssembler, report: ReadReport) -> pd.DataFrame:
         needs = {
             "pos": "no valid position (RMC, GGA, GLL; PGN 129025/129029)",
             "vel": "no speed and course over ground (RMC, VTG; PGN 129026)",
-            "hdg": "no heading (HDT, THS, HDG with variation; PGN 127250/127257): the heading is required",
+            "hdg": "no heading (HDT, THS, HDG; PGN 127250/127257; a magnetic one needs a position and a date for "
+            "data.declination=auto, or a number): the heading is required",
         }
         missing = [text for q, text in needs.items() if q not in asm.seen]
         cause = "; ".join(missing) or "no fix with a clock time (no logger stamp, tag block or RMC/ZDA date)"
