@@ -69,6 +69,10 @@ class VoyageConfig:
     min_train_samples: int = 600  # a training stretch shorter than this is an error (the model needs more)
     min_test_samples: int = 20
     smooth: Any = smoothing("offline smoothing of PINE's inputs (README 'PINE on 1 Hz logs')")
+    # what is known of a ship otherwise derived from the log (no ship config: pine.voyage.vessel.ship_from_log):
+    # {L: 40} [m] (also B, d [m], C_b); the rest is scaled from it by the hull form, flagged as guessed.
+    # `pine voyage data.path=LOG ship.L=40` (no ship=) sets it
+    ship_given: Any = None  # typed Any: OmegaConf cannot set a null typed dict from the command line
 
 
 @dataclass
@@ -92,8 +96,9 @@ class VoyageLog:
     reader: str = "auto"
     path: str = MISSING  # absolute or relative to the project root
     truth: str | None = None  # a file with time, X, Y, N (+ exact states): scores against the truth
-    # dma_ais, ais_nmea, table: the vessel (needed when the file holds several; the error lists them); with an
-    # NMEA 0183 stream that also carries AIS, data.mmsi reads that AIS target instead of the own ship
+    # the AIS vessel to read (dma_ais, ais_nmea, table with an MMSI column; needed when the file holds several
+    # and no !AIVDO names the own ship: the error lists them); with an NMEA 0183 or NMEA 2000 log that also
+    # carries AIS, data.mmsi reads that AIS target instead of the own ship; refused where the file has none of it
     mmsi: int | None = None
     # nmea: the options of pine.voyage.nmea.NmeaAssembler (readers.NMEA_OPTIONS), the parser pine estimate streams with
     max_age_s: float = 1.5  # HDT/VTG/ROT within this many seconds of the position fix
@@ -102,6 +107,12 @@ class VoyageLog:
     require_checksum: bool = True  # a sentence without *hh counts as bad
     max_sog_kn: float = 60.0  # sentinel limits: larger values count as bad
     max_rot_deg_min: float = 720.0
+    # nmea, n2k: a magnetic heading without variation (HDG without it when no RMC carries one; PGN 127250
+    # magnetic without it) made true with: auto = the IGRF declination at the fix's date and position
+    # (pine.voyage.declination; the range goes into the notes) | a number [deg, E positive]. A variation field
+    # (HDG, RMC) present wins. Here, beside the other reader options, since the readers see the data config.
+    # Typed Any for the word auto.
+    declination: Any = "auto"
     # nmea, n2k: the talker / NMEA 2000 source per quantity ({pos: GP, hdg: "52/yaw", clock: GP, ...}); a quantity
     # not named takes the talker with the most readings in the file (the others are counted, not mixed)
     sources: dict[str, str] | None = None

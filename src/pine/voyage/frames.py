@@ -28,7 +28,7 @@ from pine.config import typed
 from pine.config.voyage import HeadingRate, VoyageConfig
 from pine.errors import ConfigError, VoyageInputError
 from pine.physics import time_derivative
-from pine.schema import DEG, DEG_PER_MIN, KNOT, PROPELLER, RPS_PER_RPM, RUDDER, STW
+from pine.schema import AWA, AWS, DEG, DEG_PER_MIN, KNOT, PROPELLER, RPS_PER_RPM, RUDDER, STW
 from pine.voyage import segments as seg
 
 log = logging.getLogger("pine.voyage")
@@ -156,7 +156,13 @@ def _moving_average(a: np.ndarray, w: int) -> np.ndarray:
 
 
 # optional log columns -> (states column, factor to the dataset contract's unit: m/s, rad, rps)
-OPTIONAL_STATES = {"stw": (STW, KNOT), "rudder": (RUDDER, DEG), "rpm": (PROPELLER, RPS_PER_RPM)}
+OPTIONAL_STATES = {
+    "stw": (STW, KNOT),
+    "rudder": (RUDDER, DEG),
+    "rpm": (PROPELLER, RPS_PER_RPM),
+    "awa": (AWA, DEG),
+    "aws": (AWS, KNOT),
+}
 _NICE_STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
 
 
@@ -224,7 +230,7 @@ def rot_field_is_informative(r_field: np.ndarray, r_heading: np.ndarray) -> tupl
 
 
 def log_to_states(
-    log_df: pd.DataFrame, voyage_cfg: Mapping | None = None, source: str = "<log>"
+    log_df: pd.DataFrame, voyage_cfg: Mapping | None = None, source: str = seg.IN_MEMORY
 ) -> pd.DataFrame:
     """Transform a voyage log into body-frame states, per segment, on a fixed time step.
 
@@ -243,7 +249,8 @@ def log_to_states(
         DataFrame, one row per sample: ``t`` [s since the first fix], ``time`` (UTC), ``u``, ``v`` [m/s] (eq. 4-5),
         ``r`` [rad/s], ``x`` [m North], ``y`` [m East], ``psi`` [rad, unwrapped over the voyage], ``sog`` [m/s],
         ``low_speed`` (bool: SOG < min_speed_kn, COG meaningless, kept out of training), ``segment`` (int);
-        when the log has them, ``stw`` [m/s], ``delta`` [rad] (rudder) and ``n`` [rps] (propeller).
+        when the log has them, ``stw`` [m/s], ``delta`` [rad] (rudder), ``n`` [rps] (propeller) and the apparent
+        wind ``awa`` [rad, + from starboard] and ``aws`` [m/s] (carried for a later wind model).
         ``attrs`` holds ``crs``, ``dt`` (the sample time used), ``epoch`` (UTC of t = 0), ``r_source`` and ``report`` (counts, notes).
     """
     counts: dict[str, float] = {}

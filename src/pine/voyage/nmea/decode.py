@@ -95,8 +95,9 @@ def _status(msg, name: str, valid: tuple[str, ...], what: str) -> None:
 
 
 def _signed(msg, value_name: str, dir_name: str) -> float | None:
-    """An E/W-signed angle (E positive); None when the value field is empty."""
-    if getattr(msg, value_name) is None:
+    """An E/W-signed angle (E positive); None when the value field is empty (pynmea2: None, or '' where the
+    field has no type, as RMC's variation)."""
+    if getattr(msg, value_name) in (None, ""):
         return None
     value = _number(msg, value_name)
     side = (getattr(msg, dir_name) or "").strip().upper()
@@ -111,6 +112,9 @@ def _rmc(msg, limits):
     _status(msg, "status", ("A",), "status")
     tod, pos, vel = _time_of_day(msg), _position(msg), _velocity(msg, "spd_over_grnd", "true_course", limits)
     out = [("tod", tod), ("pos", pos), ("vel", vel)]
+    variation = _signed(msg, "mag_variation", "mag_var_dir")
+    if variation is not None:  # the receiver's magnetic variation: the HDG sentences without one take it
+        out.append(("variation", variation))
     if msg.datestamp is not None:
         if not isinstance(msg.datestamp, date):
             raise BadSentence("parse", f"RMC date {msg.datestamp!r}")
@@ -152,13 +156,15 @@ def _ths(msg, limits):
 
 
 def _hdg(msg, limits):
-    """Magnetic heading + deviation + variation (E +, W -) = true heading; zeros are values (``is not None``)."""
+    """Magnetic heading + deviation + variation (E +, W -) = true heading; zeros are values (``is not None``).
+    Without a variation: ``hdg_mag`` (magnetic + deviation), which the assembler makes true (its ``declination``)."""
     magnetic = _angle(msg, "heading")
     deviation = _signed(msg, "deviation", "dev_dir")
     variation = _signed(msg, "variation", "var_dir")
+    compass = magnetic + (deviation if deviation is not None else 0.0)
     if variation is None:
-        raise Ignored("hdg_without_variation")  # valid, but the true heading is unknown
-    return [("hdg", (magnetic + (deviation if deviation is not None else 0.0) + variation) % 360.0)]
+        return [("hdg_mag", compass % 360.0)]
+    return [("hdg", (compass + variation) % 360.0)]
 
 
 def _rot(msg, limits):
@@ -195,6 +201,32 @@ def _rpm(msg, limits):
     return [("rpm", _number(msg, "speed"))]
 
 
+# MWV wind speed units -> knots per unit
+_WIND_UNITS = {"N": 1.0, "M": 3600.0 / 1852.0, "K": 1000.0 / 1852.0, "S": 1609.344 / 1852.0}
+
+
+def apparent_wind(angle_deg: float, speed_kn: float) -> list:
+    """The ``awa`` [deg off the bow, + from starboard, (-180, 180]] and ``aws`` [kn] readings of an apparent wind
+    measured 0-360 clockwise from the bow."""
+    awa = angle_deg % 360.0
+    return [("awa", awa - 360.0 if awa > 180.0 else awa), ("aws", speed_kn)]
+
+
+def _mwv(msg, limits):
+    """Apparent wind (reference R, status A); the theoretical (true, T) wind needs a model: not read."""
+    if (msg.reference or "").strip().upper() != "R":
+        raise Ignored("mwv_true_wind")
+    _status(msg, "status", ("A",), "status")
+    angle = _angle(msg, "wind_angle")
+    unit = (msg.wind_speed_units or "").strip().upper()
+    if unit not in _WIND_UNITS:
+        raise BadSentence("parse", f"MWV: wind speed unit {unit!r}")
+    speed = _number(msg, "wind_speed") * _WIND_UNITS[unit]
+    if not 0.0 <= speed <= 250.0:
+        raise BadSentence("sentinel", f"MWV: wind speed {speed} kn")
+    return apparent_wind(angle, speed)
+
+
 def _zda(msg, limits):
     tod = _time_of_day(msg)
     try:
@@ -217,6 +249,7 @@ DECODERS: dict[str, Callable] = {
     "VHW": _vhw,
     "RSA": _rsa,
     "RPM": _rpm,
+    "MWV": _mwv,
     "ZDA": _zda,
 }
 

@@ -12,7 +12,15 @@ FIX_DROPS = ("stale", "repeated_time")
 REPAIRS = ("cog_from_heading", "clock_back")
 TIME_SOURCES = ("auto", "logger", "sentence")
 REQUIRED = ("pos", "vel", "hdg")  # a fix needs each of these refreshed since the previous fix
-OPTIONAL = ("rot", "stw", "rudder", "rpm")  # averaged since the last fix / within max_age_s of it, else None
+OPTIONAL = (
+    "rot",
+    "stw",
+    "rudder",
+    "rpm",
+    "awa",
+    "aws",
+)  # averaged since the last fix / within max_age_s, else None
+LATEST_ONLY = ("awa", "aws")  # not averaged: a mean of wind angles across +-180 deg would point ahead
 CLOCK = "clock"  # the source-selection name of the date and time-of-day readings
 STILL_KN = 0.05  # below this SOG, COG is undefined
 
@@ -20,8 +28,9 @@ STILL_KN = 0.05  # below this SOG, COG is undefined
 @dataclass(frozen=True)
 class Fix:
     """One navigation fix in voyage-log units: time [s POSIX UTC], lat/lon [deg], sog [kn], cog/hdg [deg true],
-    rot [deg/min, + to starboard]; optional stw [kn], rudder [deg, + to starboard], rpm [rev/min] (None when the
-    quantity did not arrive within max_age_s)."""
+    rot [deg/min, + to starboard]; optional stw [kn], rudder [deg, + to starboard], rpm [rev/min], apparent wind
+    awa [deg off the bow, + from starboard, -180..180] and aws [kn] (None when the quantity did not arrive within
+    max_age_s)."""
 
     time: float
     lat: float
@@ -33,6 +42,8 @@ class Fix:
     stw: float | None = None
     rudder: float | None = None
     rpm: float | None = None
+    awa: float | None = None
+    aws: float | None = None
 
     def as_dict(self) -> dict:
         """The fields, without the optional stw / rudder / rpm that did not arrive (rot is always there)."""
@@ -68,6 +79,16 @@ class Ignored(Exception):
         self.kind = kind
 
 
+MAGNETIC = "hdg_mag"  # a magnetic heading (+ deviation) without variation: true once the assembler adds one
+VARIATION = "variation"  # the magnetic variation an RMC carries [deg, E positive]
+DECLINATION_MODES = (
+    "auto",
+)  # or a number [deg, E positive]; None: a magnetic heading without variation is ignored
+
+
 def source_of(reading: Reading) -> str:
-    """The source-selection name of a reading's quantity (``clock`` for date and time of day)."""
+    """The source-selection name of a reading's quantity (``clock`` for date and time of day; ``hdg`` for a
+    magnetic heading, which becomes one)."""
+    if reading.quantity == MAGNETIC:
+        return "hdg"
     return CLOCK if reading.quantity in ("date", "tod") else reading.quantity

@@ -51,7 +51,8 @@ def _fixes_frame(fixes, asm: NmeaAssembler, report: ReadReport) -> pd.DataFrame:
         needs = {
             "pos": "no valid position (RMC, GGA, GLL; PGN 129025/129029)",
             "vel": "no speed and course over ground (RMC, VTG; PGN 129026)",
-            "hdg": "no heading (HDT, THS, HDG with variation; PGN 127250/127257): the heading is required",
+            "hdg": "no heading (HDT, THS, HDG; PGN 127250/127257; a magnetic one needs a position and a date for "
+            "data.declination=auto, or a number): the heading is required",
         }
         missing = [text for q, text in needs.items() if q not in asm.seen]
         cause = "; ".join(missing) or "no fix with a clock time (no logger stamp, tag block or RMC/ZDA date)"
@@ -63,7 +64,22 @@ def _fixes_frame(fixes, asm: NmeaAssembler, report: ReadReport) -> pd.DataFrame:
         df[col] = df[col].astype(float)  # None (not within max_age_s) -> NaN
     present = [c for c in LOG_OPTIONAL if df[c].notna().any()]
     if present:
-        report.note(f"optional quantities read: {present} (kept as states stw, delta, n)")
+        report.note(f"optional quantities read: {present} (kept as states stw, delta, n, awa, aws)")
+    if asm.declinations:
+        lo, hi = min(asm.declinations), max(asm.declinations)
+        how = (
+            "the IGRF declination at the fix's date and position (data.declination=auto)"
+            if asm.declination == "auto"
+            else f"data.declination={asm.declination:g} deg"
+        )
+        report.repaired["magnetic_heading_declination"] += len(asm.declinations)
+        report.note(
+            f"{len(asm.declinations)} magnetic headings without variation made true with {how}: "
+            f"{lo:+.2f} .. {hi:+.2f} deg (E positive)"
+        )
+    if asm.variations_used:
+        report.repaired["magnetic_heading_rmc_variation"] += asm.variations_used
+        report.note(f"{asm.variations_used} magnetic headings without variation took the RMC's variation")
     if df["rot"].isna().all():
         report.note("no rate of turn: the yaw rate will come from the heading (voyage.rot=auto/heading)")
     for name, what in (

@@ -21,6 +21,7 @@ from pine.schema import (
     LOG_UNITS,
     RPS_PER_RPM,
 )
+from pine.voyage.detect import header_map
 from pine.voyage.readers.finish import _finish
 from pine.voyage.readers.report import ReadReport
 from pine.voyage.vessel import VesselInfo, ship_type_code, vessel_list
@@ -61,6 +62,8 @@ _UNITS = {
     "stw": ("kn", "m/s", "km/h"),
     "rudder": ("deg", "rad"),
     "rpm": ("rev/min", "rev/s"),
+    "awa": ("deg", "rad"),
+    "aws": ("kn", "m/s", "km/h"),
 }
 _UNIT_FACTORS = {
     col: {u: _SI_PER_UNIT[u] / _SI_PER_UNIT[LOG_UNITS[col]] for u in units} for col, units in _UNITS.items()
@@ -181,8 +184,6 @@ def read_table(
     kn|m/s|km/h, cog/hdg/rudder deg|rad, rot deg/min|deg/s|rad/s, rpm rev/min|rev/s. With an MMSI column only
     the rows of ``mmsi`` are kept (others counted as ``other_mmsi``); a file of several vessels needs ``mmsi``.
     """
-    from pine.voyage.detect import header_map
-
     path = Path(path)
     source = str(path)
     report = ReadReport(source, reader_name)
@@ -198,6 +199,14 @@ def read_table(
         report.note(
             f"columns by the header map: {columns}" + (f", units {found.units}" if found.units else "")
         )
+    if mmsi is not None and not mmsi_column:
+        mmsi_column = found.mmsi
+        if mmsi_column is None:
+            raise VoyageInputError(
+                source,
+                f"data.mmsi={mmsi}: the table has no MMSI column to select that vessel by (data.mmsi_column); "
+                "without data.mmsi it is read as one vessel's log",
+            )
     columns = {k: v for k, v in columns.items() if v}
     units = {**LOG_UNITS, **(units or {})}  # a column without a unit is in the log's own
     need = [c for c in LOG_REQUIRED if c not in columns]
