@@ -34,15 +34,22 @@ LINEAR = ("Y_v", "Y_r", "N_v", "N_r")
 TARGETS = {"ideal": (0.5, 5.0, 10.0), "realistic": (1.5, 10.0, None)}
 
 
+def common(ship: str, sensors: str, labels: str) -> list[str]:
+    """The overrides every bench run has: ship, sensors, primary labels, the bench's own store, no figures."""
+    return [
+        f"ship={ship}",
+        f"sensors={sensors}",
+        f"identify.labels={labels}",
+        f"tracking.uri=sqlite:///{ROOT / 'outputs' / 'bench_identify' / 'mlruns' / 'mlflow.db'}",
+        "figures=false",
+    ]
+
+
 def run_case(ship: str, sensors: str, labels: list[str], quick: bool, extra: list[str]) -> dict:
     out = ROOT / "outputs" / "bench_identify" / f"{ship}-{sensors}"
     overrides = [
-        f"ship={ship}",
-        f"sensors={sensors}",
-        f"identify.labels={labels[0]}",
+        *common(ship, sensors, labels[0]),
         f"compare_labels=[{','.join(labels[1:])}]",
-        f"tracking.uri=sqlite:///{ROOT / 'outputs' / 'bench_identify' / 'mlruns' / 'mlflow.db'}",
-        "figures=false",
     ]
     if quick:
         overrides += [
@@ -116,14 +123,7 @@ def run_sets(ships, sensors_list, labels: str, quick: bool, extra: list[str]) ->
         for sensors in sensors_list:
             for name, maneuvers in SETS.items():
                 out = ROOT / "outputs" / "bench_identify" / f"{ship}-{sensors}-{name}"
-                overrides = [
-                    f"ship={ship}",
-                    f"sensors={sensors}",
-                    f"identify.labels={labels}",
-                    f"identify.maneuvers=[{maneuvers}]",
-                    f"tracking.uri=sqlite:///{ROOT / 'outputs' / 'bench_identify' / 'mlruns' / 'mlflow.db'}",
-                    "figures=false",
-                ]
+                overrides = [*common(ship, sensors, labels), f"identify.maneuvers=[{maneuvers}]"]
                 if quick:
                     overrides += ["simulator.dt=0.5", "identify.bootstrap=20"]
                 t0 = time.perf_counter()
