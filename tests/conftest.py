@@ -72,9 +72,10 @@ def compose():
 
 
 @pytest.fixture
-def mlflow_uri(tmp_path) -> str:
-    """A fresh SQLite MLflow store in tmp_path; pass as the override tracking.uri=<this>."""
-    return f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"
+def mlflow_uri(mlflow_template, tmp_path) -> str:
+    """A fresh SQLite MLflow store in tmp_path/mlruns (a copy of the session's migrated template, not a new
+    migration); pass as the override tracking.uri=<this>."""
+    return fresh_mlflow(mlflow_template, tmp_path)
 
 
 @pytest.fixture
@@ -104,20 +105,39 @@ def kvlcc2():
     return instantiate(group_option("ship", "kvlcc2"))
 
 
-_TEMPLATE: list[Path] = []
+def shared_tmp(tmp_path_factory) -> Path:
+    """A folder every pytest-xdist worker of this session sees (the workers' common base temp; the base temp
+    itself without xdist)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
 
 
-@pytest.fixture
+def build_once(tmp_path_factory, name: str, build) -> Path:
+    """``build(folder)`` run once per session for all xdist workers (a file lock; the first worker builds, the
+    others wait and reuse it): the folder. A build that raised is retried by the next caller."""
+    from filelock import FileLock
+
+    root = shared_tmp(tmp_path_factory) / name
+    with FileLock(f"{root}.lock"):
+        if not (root / ".built").exists():
+            shutil.rmtree(root, ignore_errors=True)
+            root.mkdir(parents=True)
+            build(root)
+            (root / ".built").touch()
+    return root
+
+
+def _migrated_store(folder: Path) -> None:
+    import mlflow
+
+    mlflow.MlflowClient(tracking_uri=f"sqlite:///{folder / 'mlflow.db'}").search_experiments()
+
+
+@pytest.fixture(scope="session")
 def mlflow_template(tmp_path_factory) -> Path:
-    """An empty MLflow SQLite store with its tables, created once per session for all search test modules
-    (MLflow's migrations take ~10 s per new file)."""
-    if not _TEMPLATE:
-        import mlflow
-
-        path = tmp_path_factory.mktemp("mlflow_template") / "mlflow.db"
-        mlflow.MlflowClient(tracking_uri=f"sqlite:///{path}").search_experiments()
-        _TEMPLATE.append(path)
-    return _TEMPLATE[0]
+    """An empty MLflow SQLite store with its tables, migrated once per session for every test and every xdist
+    worker (MLflow's migrations take ~5 s per new file): copy it with ``fresh_mlflow``."""
+    return build_once(tmp_path_factory, "mlflow_template", _migrated_store) / "mlflow.db"
 
 
 def fresh_mlflow(template: Path, directory: Path) -> str:
