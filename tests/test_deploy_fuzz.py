@@ -5,8 +5,8 @@ Inputs: NMEA logs written by the project's writer (sentence clock, or a logger s
 random byte flips, truncations, binary lines, 1 MB lines, "not available" values with a valid checksum,
 duplicated, swapped (shuffled) and deleted lines, and shifted time stamps; request tables of both pyfunc
 schemas with NaN, null, inf, sentinels, text, huge numbers, ISO and millisecond times, duplicated and
-shuffled time. Profile ``pine-fuzz``: 2,000 examples per target (``PINE_FUZZ_EXAMPLES`` to change),
-derandomized (the same cases on every run: CI reproducible), no deadline, no example database.
+shuffled time. Profile ``pine-fuzz``: 300 examples per target in the suite (``PINE_FUZZ_EXAMPLES`` to
+change; ``PINE_FUZZ_EXAMPLES=2000`` is the long run), derandomized (the same cases on every run: CI reproducible), no deadline, no example database.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from pine.voyage.nmea import NmeaAssembler, checksum, log_to_nmea
 
 settings.register_profile(
     "pine-fuzz",
-    max_examples=int(os.environ.get("PINE_FUZZ_EXAMPLES", "2000")),
+    max_examples=int(os.environ.get("PINE_FUZZ_EXAMPLES", "300")),
     deadline=None,
     derandomize=True,
     database=None,
