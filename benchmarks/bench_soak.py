@@ -7,8 +7,11 @@ in MB per hour of log (slope over the last two thirds of the run). Targets: late
 
 Model: a real 1 Hz PINE with a one-sample history window (the linear body-frame recipe of sim_recommended),
 fitted briefly on a KASS-proxy 10/10 zigzag sampled at 1 s (the weights do not change the cost).
-Usage: python benchmarks/bench_soak.py [--seconds 240] [--speed 50] [--backend onnx|torch]
-(240 s at 50x = 3.3 h of log; ``make test`` runs a 30 s version as tests/test_deploy_soak.py)
+Usage: python benchmarks/bench_soak.py [--quick] [--seconds 240] [--speed 50] [--backend onnx|torch]
+(240 s at 50x = 3.3 h of log; --quick: 30 s, 25 min of log; ``make test`` runs a 3 s version as
+tests/test_deploy_soak.py, which checks that nothing is lost; the flat memory is checked here, where the log is long
+enough for a slope).
+Checks (exit 1 when one fails): no line lost, memory growth < 5 MB per hour of log, latency p99 < 5 ms.
 """
 
 from __future__ import annotations
@@ -16,6 +19,10 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
+
+from checks import check, finish
+
+MAX_GROWTH_MB_PER_LOG_HOUR = 5.0  # a month at sea (720 h) would then stay below 3.6 GB: flat, not leaking
 
 
 def build_model():
@@ -46,9 +53,12 @@ def main() -> None:
     ap.add_argument(
         "--seconds", type=float, default=240.0, help="replay wall time [s] (log = seconds x speed)"
     )
+    ap.add_argument("--quick", action="store_true", help="30 s of replay (25 min of log)")
     ap.add_argument("--speed", type=float, default=50.0)
     ap.add_argument("--backend", default="onnx", choices=["onnx", "torch"])
     args = ap.parse_args()
+    if args.quick:
+        args.seconds = min(args.seconds, 30.0)
     import torch
 
     torch.set_num_threads(1)
@@ -77,6 +87,14 @@ def main() -> None:
         f"per hour of log (last two thirds of the run)"
     )
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
+    check("every line sent read and accounted for", r["lines"] == r["lines_sent"] == r["accounted"])
+    check(
+        f"memory flat: growth < {MAX_GROWTH_MB_PER_LOG_HOUR} MB per hour of log",
+        r["growth_mb_per_log_hour"] < MAX_GROWTH_MB_PER_LOG_HOUR,
+        f"{r['growth_mb_per_log_hour']:.3f}",
+    )
+    check("latency p99 < 5 ms", r["stream/latency_ms_p99"] < 5.0, f"{r['stream/latency_ms_p99']:.3f} ms")
+    finish()
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
-"""Issue 12, soak: a long synthetic log replayed over UDP on 127.0.0.1 at 50x by the replay tool (another
-process) into the real stream, bounded in time (``PINE_SOAK_S`` seconds of replay, default 30: 25 min of log;
-``PINE_SOAK_S=300`` replays 4.2 h). Memory stays flat, every line sent is read and accounted for, no estimate
-is lost or non-finite. The latency figures are printed (the 5 ms p99 target is measured by
-``benchmarks/bench_soak.py``: tests never assert wall times)."""
+"""Issue 12, soak: a synthetic log replayed over UDP on 127.0.0.1 at 50x by the replay tool (another process)
+into the real stream, bounded in time (``PINE_SOAK_S`` seconds of replay, default 3: 2.5 min of log;
+``PINE_SOAK_S=300`` replays 4.2 h). Every line sent is read and accounted for, no estimate is lost or
+non-finite. The memory slope needs a long log: it is asserted here from ``PINE_SOAK_S=30`` on and checked by
+``benchmarks/bench_soak.py`` (``make bench-quick``), with the 5 ms p99 latency target (tests never assert wall
+times); the figures are printed."""
 
 from __future__ import annotations
 
@@ -12,12 +13,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-SOAK_S = float(os.environ.get("PINE_SOAK_S", "30"))
+SOAK_S = float(os.environ.get("PINE_SOAK_S", "3"))
 MAX_GROWTH_MB_PER_LOG_HOUR = 5.0  # a month at sea (720 h) would then stay below 3.6 GB: flat, not leaking
 
 
 @pytest.mark.slow
-def test_udp_soak_at_50x_memory_flat_and_nothing_lost(stream_model, tmp_path):
+def test_udp_soak_at_50x_nothing_lost(stream_model, tmp_path):
     from pine.deploy.frame import FrameSpec
     from pine.deploy.soak import run_soak
 
@@ -42,7 +43,8 @@ def test_udp_soak_at_50x_memory_flat_and_nothing_lost(stream_model, tmp_path):
     assert result["stream/estimates"] == result["fixes"] - 1  # 1 s model on 1 s fixes; the first warms up
     assert result["stream/gaps"] == 0 and result["stream/nonfinite"] == 0
     assert result["log_hours"] >= SOAK_S * 50 / 3600 * 0.99
-    assert result["growth_mb_per_log_hour"] < MAX_GROWTH_MB_PER_LOG_HOUR, result["samples"]
+    if SOAK_S >= 30:  # 25 min of log or more: enough for a slope past the first calls' one-off allocations
+        assert result["growth_mb_per_log_hour"] < MAX_GROWTH_MB_PER_LOG_HOUR, result["samples"]
     written = pd.read_csv(result["estimates_file"])
     assert (
         len(written) == result["stream/estimates"] and np.isfinite(written[["X", "Y", "N"]].to_numpy()).all()
