@@ -1,6 +1,7 @@
-"""Multiruns through Hydra's launcher plugins: the same 4-job ablation with hydra/launcher=joblib (2 workers) and
-hydra/launcher=ray (a local Ray head on 127.0.0.1 started by the launching process). Each must give exactly one
-MLflow parent run with the four stage runs nested under it, each with its own EKF and training runs, every run
+"""Multiruns through Hydra's launcher plugins: the same 2-job sweep with hydra/launcher=joblib (2 workers) and
+hydra/launcher=ray (a local Ray head on 127.0.0.1 with two CPUs, started by the launching process): two jobs at
+once, the smallest sweep that runs jobs in parallel. Each must give exactly one MLflow parent run with both
+stage runs nested under it, each with its own EKF and training runs, every run
 FINISHED and the SQLite store intact (jobs in parallel processes write it at the same time)."""
 
 from __future__ import annotations
@@ -21,8 +22,9 @@ TINY = [
     "experiment=paper_sim",
     *tiny_study(60, 30, epochs=10, val_every=5, figures="false", log_models="false"),
 ]
-SWEEP = ["loss.lambda_d=0,1", "sensors=ideal,realistic"]
-COMBOS = {(0.0, "ideal"), (0.0, "realistic"), (1.0, "ideal"), (1.0, "realistic")}
+# two jobs on two workers at the same time (both write the one SQLite store)
+SWEEP = ["loss.lambda_d=0,1", "sensors=ideal"]
+COMBOS = {(0.0, "ideal"), (1.0, "ideal")}
 
 
 def run_sweep(tmp_path, mlflow_template, launcher: list[str], sweep_args=SWEEP) -> tuple[str, Path, str]:
@@ -84,7 +86,7 @@ def test_joblib_launcher_two_workers_nest_under_one_parent(tmp_path, mlflow_temp
 )
 def test_ray_launcher_on_a_local_head_nests_under_one_parent(tmp_path, mlflow_template):
     """The launching process starts a local Ray head on 127.0.0.1 (address=local: a new cluster, owned and shut
-    down by that process, in its own temp dir, no dashboard) with two CPUs; the four jobs run as Ray tasks."""
+    down by that process, in its own temp dir, no dashboard) with two CPUs; the two jobs run as Ray tasks."""
     ray_tmp = Path("/tmp") / f"pine-ray-{tmp_path.name[-12:]}"  # Ray needs a short path for its sockets
     launcher = [
         "hydra/launcher=ray",
