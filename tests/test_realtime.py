@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import compose_config, tiny_study
+from conftest import compose_config, fresh_mlflow, tiny_study
 from pine.schema import FORCES, STD, TIMED_STATE_COLUMNS
 
 LAGS = (0.0, 2.0)
@@ -20,13 +20,13 @@ pytestmark = pytest.mark.slow  # the module's lag study trains two window models
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
+def study(tmp_path_factory, mlflow_template):
     from pine.model import PineModel
     from pine.stages.lag_study import run
     from pine.tradeoff import prepare
 
     tmp = tmp_path_factory.mktemp("lag_study")
-    uri = f"sqlite:///{tmp / 'mlruns' / 'mlflow.db'}"
+    uri = fresh_mlflow(mlflow_template, tmp)
     cfg = compose_config(
         "lag_study",
         tiny_study(train_s=200, test_s=120, epochs=300, val_every=100)

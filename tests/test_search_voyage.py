@@ -13,7 +13,7 @@ from conftest import CONF_DIR, group_option
 
 
 @pytest.mark.slow
-def test_tiny_voyage_grid_through_the_voyage_stage(compose, tmp_path, kass):
+def test_tiny_voyage_grid_through_the_voyage_stage(compose, tmp_path, kass, mlflow_uri):
     from pine.model import train_model
     from pine.search import run_search
     from pine.voyage.prepare import prepare_voyage
@@ -47,7 +47,7 @@ def test_tiny_voyage_grid_through_the_voyage_stage(compose, tmp_path, kass):
             f"search.storage=sqlite:///{tmp_path / 'optuna.db'}",
             "search.study_name=voyage_tiny",
             "search.plots=false",
-            f"tracking.uri=sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}",
+            f"tracking.uri={mlflow_uri}",
         ],
     )
     out = tmp_path / "run"

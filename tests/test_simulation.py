@@ -8,14 +8,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import tiny_study
+from conftest import fresh_mlflow, tiny_study
 from pine.tracking import flatten
 
 
 @pytest.fixture(scope="module")
-def shared_store(tmp_path_factory):
-    """One MLflow store for this module's stage runs: creating a SQLite store costs seconds."""
-    uri = f"sqlite:///{tmp_path_factory.mktemp('mlruns') / 'mlflow.db'}"
+def shared_store(tmp_path_factory, mlflow_template):
+    """One MLflow store for this module's stage runs (a copy of the session's migrated template)."""
+    uri = fresh_mlflow(mlflow_template, tmp_path_factory.mktemp("store"))
     return uri, [f"tracking.uri={uri}", f"tracking.experiment=pine-simulation-{id(uri)}"]
 
 
