@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -138,6 +140,66 @@ def mlflow_template(tmp_path_factory) -> Path:
     """An empty MLflow SQLite store with its tables, migrated once per session for every test and every xdist
     worker (MLflow's migrations take ~5 s per new file): copy it with ``fresh_mlflow``."""
     return build_once(tmp_path_factory, "mlflow_template", _migrated_store) / "mlflow.db"
+
+
+EXPORTED_SWEEP = "loss.lambda_d=0,1"
+EXPORTED_JOBS = {"loss.lambda_d=0", "loss.lambda_d=1"}
+
+
+def _build_exported_run(template: Path, root: Path) -> None:
+    """``pine simulation-study -m loss.lambda_d=0,1`` (the paper's configuration, tiny, ideal sensors, 0.5 s,
+    figures on) as a subprocess into a copy of the template store, then ``pine export`` of its newest
+    PINE(L_p+L_d) as pine-kass@champion (ONNX and the pyfunc check on)."""
+    import sqlite3
+    import subprocess
+    import sys
+
+    from pine.stages import export
+
+    uri = fresh_mlflow(template, root)
+    common = [f"tracking.uri={uri}", f"tracking.artifact_root={root / 'mlruns' / 'artifacts'}"]
+    res = subprocess.run(
+        [sys.executable, "-m", "pine.cli", "simulation-study", "-m", EXPORTED_SWEEP, "experiment=paper_sim"]
+        + tiny_study(train_s=100, test_s=60, epochs=30, val_every=10, **{"simulator.dt": 0.5})
+        + [f"hydra.sweep.dir={root / 'sweep'}", *common],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    export.run(compose_config("export", ["source.stage=simulation", *common]), root / "export")
+    with contextlib.closing(sqlite3.connect(uri[len("sqlite:///") :])) as db:  # everything in the main file
+        db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+
+
+@pytest.fixture(scope="session")
+def exported_run(tmp_path_factory, mlflow_template) -> dict:
+    """One small trained and exported run for the deploy, serve and browser tests, built once per session for
+    every xdist worker: a 2-job sweep of the simulation study (paper_sim, 100 s / 60 s zigzags at 0.5 s, 30
+    epochs, figures) and ``pine export`` of its newest PINE(L_p+L_d) as models:/pine-kass@champion. Keys: ``db``
+    (the store, read-only: tests write to a copy, ``copy_store``), ``artifacts``, ``sweep``, ``export`` (the
+    export's run dir), ``info`` (its export.json), ``job`` (the run dir of the exported model), ``model_dir``."""
+    import json
+
+    root = build_once(tmp_path_factory, "exported_run", partial(_build_exported_run, mlflow_template))
+    info = json.loads((root / "export" / "export.json").read_text())
+    job = Path(info["provenance"]["run_dir"])
+    return {
+        "db": root / "mlruns" / "mlflow.db",
+        "artifacts": root / "mlruns" / "artifacts",
+        "sweep": root / "sweep",
+        "export": root / "export",
+        "info": info,
+        "job": job,
+        "model_dir": job / "models" / "pine_lp_ld",
+    }
+
+
+def copy_store(run: dict, directory: Path) -> str:
+    """A writable copy of ``exported_run``'s store at ``directory``/mlruns/mlflow.db (its artifacts stay where
+    they are, read through their absolute locations): its ``tracking.uri``."""
+    return fresh_mlflow(run["db"], directory)
 
 
 def fresh_mlflow(template: Path, directory: Path) -> str:

@@ -1,4 +1,5 @@
-"""What a person sees in the MLflow UI over a store made by a tiny sweep and a `pine export`, checked in a real
+"""What a person sees in the MLflow UI over a store made by a tiny sweep and a `pine export` (the session's
+``exported_run``, shared with the deploy and serve tests), checked in a real
 browser (Playwright for Python driving Debian's chromium package; Playwright's own browser download is not
 reachable here), and the same store checked through the MLflow API.
 
@@ -20,50 +21,18 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, fresh_mlflow, tiny_study
+from conftest import EXPORTED_JOBS as JOBS
+from conftest import ROOT, copy_store
 
 pytestmark = pytest.mark.slow
 
-SWEEP = "loss.lambda_d=0,1"
-JOBS = {"loss.lambda_d=0", "loss.lambda_d=1"}
-
-
-def _pine(*args: str, env=None) -> subprocess.CompletedProcess:
-    res = subprocess.run(
-        [sys.executable, "-m", "pine.cli", *args], capture_output=True, text=True, cwd=ROOT, env=env
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
-    return res
-
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory, mlflow_template_module):
-    """A store with a 2-job sweep of the simulation study (tiny, ideal sensors, sim_recommended) and the export
-    of its newest PINE(L_p+L_d) as pine-kass@champion."""
+def store(exported_run, tmp_path_factory):
+    """The session's shared store (conftest ``exported_run``: a 2-job sweep of the simulation study, tiny, ideal
+    sensors, and the export of its newest PINE(L_p+L_d) as pine-kass@champion), copied for this module."""
     tmp = tmp_path_factory.mktemp("ui_store")
-    uri = fresh_mlflow(mlflow_template_module, tmp)
-    art = tmp / "mlruns" / "artifacts"
-    common = [f"tracking.uri={uri}", f"tracking.artifact_root={art}"]
-    _pine(
-        "simulation-study",
-        "-m",
-        SWEEP,
-        "experiment=sim_recommended",
-        *tiny_study(train_s=100, test_s=60, epochs=30, val_every=10, **{"simulator.dt": 0.5}),
-        f"hydra.sweep.dir={tmp / 'sweep'}",
-        *common,
-    )
-    _pine("export", *common, f"hydra.run.dir={tmp / 'export'}", "onnx.enabled=false", "verify=false")
-    return {"uri": uri, "artifacts": art, "tmp": tmp}
-
-
-@pytest.fixture(scope="module")
-def mlflow_template_module(tmp_path_factory):
-    import mlflow
-
-    path = tmp_path_factory.mktemp("mlflow_template_ui") / "mlflow.db"
-    mlflow.MlflowClient(tracking_uri=f"sqlite:///{path}").search_experiments()
-    return path
+    return {"uri": copy_store(exported_run, tmp), "artifacts": exported_run["artifacts"], "tmp": tmp}
 
 
 def _runs(uri: str):
@@ -191,10 +160,21 @@ def _shots(tmp_path: Path) -> list[Path]:
     return [tmp_path, keep]
 
 
-def _visit(page, url: str, wait_ms: int = 2500) -> None:
-    # the UI keeps polling, so "networkidle" never comes: the page's load event plus a short wait
+def _visit(page, url: str) -> None:
+    # the UI keeps polling, so "networkidle" never comes: the page's load event, then each step waits for what
+    # it reads (wait_for, _until)
     page.goto(url, wait_until="load")
-    page.wait_for_timeout(wait_ms)
+
+
+def _until(page, probe, ok, timeout_s: float = 30.0):
+    """``probe()`` polled every 0.2 s until ``ok(value)`` or the timeout; the last value (the caller asserts
+    on it, so a page that never gets there fails with what it showed)."""
+    deadline = time.monotonic() + timeout_s
+    value = probe()
+    while not ok(value) and time.monotonic() < deadline:
+        page.wait_for_timeout(200)
+        value = probe()
+    return value
 
 
 def _snap(page, dirs, name: str) -> None:
@@ -205,21 +185,28 @@ def _snap(page, dirs, name: str) -> None:
 def _model_training(page) -> None:
     """MLflow 3 opens an experiment in GenAI mode; the runs table is under "Model training"."""
     button = page.get_by_text("Model training", exact=True)
+    grid = page.locator("[role=gridcell]")
+    button.or_(grid).first.wait_for(timeout=60000)  # the page is drawn: either the mode switch or the runs
     if button.count():
         button.first.click()
-        page.wait_for_timeout(1500)
 
 
 def test_mlflow_ui_in_a_real_browser(store, ui, page, tmp_path):
     client, exp, runs = _runs(store["uri"])
     dirs = _shots(tmp_path)
+
+    def body() -> str:
+        return page.inner_text("body")
+
     parent = next(r for r in runs if r.data.tags.get("pine.role") == "sweep")
     jobs = {r.info.run_name: r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent.info.run_id}
 
     _visit(page, f"{ui}/#/experiments")
     page.get_by_text("pine-simulation", exact=True).first.wait_for(timeout=60000)
     _snap(page, dirs, "1_experiments")
-    assert "pine simulation-study" in page.inner_text("body")  # the experiment's description
+    assert "pine simulation-study" in _until(
+        page, body, lambda t: "pine simulation-study" in t
+    )  # its description
 
     _visit(page, f"{ui}/#/experiments/{exp.experiment_id}/runs")
     _model_training(page)
@@ -227,9 +214,8 @@ def test_mlflow_ui_in_a_real_browser(store, ui, page, tmp_path):
     # the sweep parent's row: its expander (the button in the run-name cell) opens the jobs
     page.locator("[role=gridcell][col-id*='Run Name'] button").first.click()
     page.get_by_text(sorted(JOBS)[0], exact=True).first.wait_for(timeout=30000)
-    page.wait_for_timeout(1000)
+    text = _until(page, body, lambda t: parent.info.run_name in t and all(name in t for name in JOBS))
     _snap(page, dirs, "2_sweep_jobs")
-    text = page.inner_text("body")
     assert parent.info.run_name in text and all(name in text for name in JOBS), text[:2000]
 
     ids = [r.info.run_id for r in jobs.values()]
@@ -238,10 +224,13 @@ def test_mlflow_ui_in_a_real_browser(store, ui, page, tmp_path):
     page.get_by_text("Show diff only").first.wait_for(timeout=60000)
     for toggle in page.get_by_text("Show diff only").all()[:2]:  # parameters, metrics
         toggle.click()
-    page.wait_for_timeout(1500)
+
+    def params_of(text):
+        return text[text.find("Parameters") : text.find("Metrics", text.find("Show diff only"))]
+
+    text = _until(page, body, lambda t: "ekf.engine" not in params_of(t) and "pine_lp_ld/test/X/r2" in t)
     _snap(page, dirs, "3_compare_diff_only")
-    text = page.inner_text("body")
-    params = text[text.find("Parameters") : text.find("Metrics", text.find("Show diff only"))]
+    params = params_of(text)
     assert "loss.lambda_d" in params and "ekf.engine" not in params, params[:2000]
     assert "pine_lp_ld/test/X/r2" in text, text[:3000]
     # its parallel-coordinates plot by default: the differing params (sorted, at most 3) and the first metric
@@ -249,29 +238,27 @@ def test_mlflow_ui_in_a_real_browser(store, ui, page, tmp_path):
     page.get_by_text("Parallel Coordinates Plot", exact=True).first.click()
     titles = page.locator(".pcp-plot .parcoords .axis-title")
     titles.first.wait_for(timeout=30000)
-    page.wait_for_timeout(1000)
+    axes = ["loss.lambda_d", "pine_lp_ld/test/X/r2"]
+    shown = _until(page, titles.all_text_contents, lambda t: t == axes)
     _snap(page, dirs, "3b_parallel_coordinates")
-    assert titles.all_text_contents() == ["loss.lambda_d", "pine_lp_ld/test/X/r2"], titles.all_text_contents()
+    assert shown == axes, shown
 
     job = next(iter(jobs.values()))
-    _visit(
-        page, f"{ui}/#/experiments/{exp.experiment_id}/runs/{job.info.run_id}/artifacts/fig6_test.png", 4000
-    )
+    _visit(page, f"{ui}/#/experiments/{exp.experiment_id}/runs/{job.info.run_id}/artifacts/fig6_test.png")
     img = page.locator("img[src^='blob:']")  # the artifact viewer renders the PNG from a blob
     img.first.wait_for(timeout=60000)
-    page.wait_for_timeout(1000)
+    loaded = _until(page, lambda: img.first.evaluate("i => i.complete && i.naturalWidth > 100"), bool)
     _snap(page, dirs, "4_figure_artifact")
-    assert img.first.evaluate("i => i.complete && i.naturalWidth > 100")
+    assert loaded
 
     version = client.get_model_version_by_alias("pine-kass", "champion")
     _visit(page, f"{ui}/#/models/pine-kass")
     page.get_by_text("PINE force estimator", exact=False).first.wait_for(timeout=60000)
     _snap(page, dirs, "5_registered_model")
-    assert "champion" in page.inner_text("body")
+    assert "champion" in _until(page, body, lambda t: "champion" in t)
     _visit(page, f"{ui}/#/models/pine-kass/versions/{version.version}")
     page.get_by_text("Source Run").first.wait_for(timeout=60000)
-    page.wait_for_timeout(1500)
-    _snap(page, dirs, "6_model_version")
     trained = client.get_run(version.run_id)
-    text = page.inner_text("body")
+    text = _until(page, body, lambda t: "champion" in t and trained.info.run_name in t)
+    _snap(page, dirs, "6_model_version")
     assert "champion" in text and trained.info.run_name in text, text[:2000]
