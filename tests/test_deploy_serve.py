@@ -18,12 +18,11 @@ import pandas as pd
 import pytest
 
 from conftest import compose_config as _compose
-from conftest import tiny_study
+from conftest import copy_store, fresh_mlflow
 from pine.deploy.serve import free_port
 from test_deploy import VOYAGE
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = tiny_study(figures="false", **{"simulator.dt": 0.5})
 SERVE_STARTUP_S = (
     90.0  # bounded wait for the server (it answered after ~16-40 s on the loaded 2-core machine)
 )
@@ -95,9 +94,10 @@ SERVED_REFUSALS = [
 
 
 @pytest.mark.slow
-def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
-    """`pine simulation-study` -> `pine export` -> the README's own `mlflow models serve` line on 127.0.0.1 -> the
-    README's curl commands (HTTP 200, finite forces), the README's replay and stdin `pine estimate` commands; the
+def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path, exported_run):
+    """`pine simulation-study` -> `pine export` (the session's ``exported_run``, its store copied to the README's
+    $PWD/mlruns/mlflow.db) -> the README's own `mlflow models serve` line on 127.0.0.1 -> the README's curl
+    commands (HTTP 200, finite forces), the README's replay and stdin `pine estimate` commands; the
     issue's bad requests get an HTTP 400 whose top-level message names the row, the column and the rule."""
     import mlflow
 
@@ -106,19 +106,11 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
     from pine.deploy.serve import invocation, load, post, stop, wait_for_ping
     from pine.deploy.soak import synthetic_log
     from pine.model import PineModel
-    from pine.stages import export, simulation
+    from pine.stages import export
 
-    uri = (
-        f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"  # the README's $PWD/mlruns/mlflow.db, PWD = tmp_path
-    )
-    simulation.run(
-        _compose("simulation", TINY + ["experiment=paper_sim", f"tracking.uri={uri}"]), tmp_path / "sim"
-    )
-    result = export.run(
-        _compose("export", ["source.stage=simulation", f"tracking.uri={uri}"]), tmp_path / "export"
-    )
-    assert result["model_uri"] == "models:/pine-kass@champion"
-    info = json.loads((tmp_path / "export" / "export.json").read_text())
+    uri = copy_store(exported_run, tmp_path)  # the README's $PWD/mlruns/mlflow.db, PWD = tmp_path
+    info = exported_run["info"]  # pine export's export.json: the latest run of the simulation stage
+    assert info["alias_uri"] == "models:/pine-kass@champion" and info["provenance"]["stage"] == "simulation"
     mlflow.set_tracking_uri(uri)
     trained = mlflow.get_run(info["provenance"]["run_id"])
     assert (
@@ -128,9 +120,9 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
     assert (
         registry.locate_model(trained)[1] == "pine_model"
     )  # source.run_id=<that run> resolves to the same artifacts
-    model = PineModel.load(tmp_path / "sim" / "models" / "pine_lp_ld")  # the same model as in the run dir
+    model = PineModel.load(exported_run["model_dir"])  # the same model as in the run dir
     deploy = json.loads(
-        next(Path(mlflow.artifacts.download_artifacts(result["model_uri"])).rglob("deploy.json")).read_text()
+        next(Path(mlflow.artifacts.download_artifacts(info["alias_uri"])).rglob("deploy.json")).read_text()
     )
     assert deploy["ship"]["name"] == "kass" and deploy["dt"] == 0.5 and deploy["frame"]["origin"] == "first"
     assert deploy["trained_on"] == {"stage": "simulation", "data": "simulated", "history_window": 0}
@@ -201,7 +193,7 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
         _compose(
             "export",
             [
-                f"source.path={tmp_path / 'sim' / 'models' / 'pine_lp_ld'}",
+                f"source.path={exported_run['model_dir']}",
                 f"tracking.uri={uri}",
                 "name=pine-kass-voyage",
             ]
@@ -231,13 +223,13 @@ def test_simulation_run_to_served_model_and_the_readme_commands(tmp_path):
 
 
 @pytest.mark.slow
-def test_voyage_run_to_stream_reproduces_batch(tmp_path, shared_voyage):
+def test_voyage_run_to_stream_reproduces_batch(tmp_path, shared_voyage, mlflow_template):
     """`pine voyage` on the real Seapath NMEA log -> `pine export` -> `pine estimate` on the same file: the stream
     (heading rate centred as the voyage stage's Savitzky-Golay, 5 fixes late) gives the batch predictions again."""
     from pine.stages import estimate, export
     from pine.stages.voyage import run_voyage
 
-    uri = f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"
+    uri = fresh_mlflow(mlflow_template, tmp_path)
     run_voyage(
         _compose(
             "voyage", ["data=nbp1406_nmea", "trainer.epochs=100", "figures=false", f"tracking.uri={uri}"]
