@@ -1,8 +1,9 @@
 """Deployment (issue 7): NMEA stream with bad sentences, stream == batch, UDP, ONNX == torch, registry export and
 load round trip in both input schemas, fine-tuning vs. an equal-budget scratch run.
 
-One real KASS-proxy PINE (fit_pine on a short 10/10 zigzag) is trained per module and registered in a real
-MLflow store in tmp; every test uses that model.
+One real KASS-proxy PINE (the session's ``exported_run``: a tiny sweep of the simulation study, 0.5 s, exported
+and registered as pine-kass@champion in a real MLflow store in tmp, copied for this module); every test uses that
+model. The fine-tuning floors on a realistic budget are checked by ``benchmarks/bench_finetune.py``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import pandas as pd
 import pytest
 
 from conftest import compose_config as _compose
-from conftest import fit_small_pine
+from conftest import copy_store
 from pine.schema import KNOT
 from pine.voyage.nmea import NmeaAssembler, log_to_nmea, with_checksum
 from test_nmea import issue10_expected, issue10_lines
@@ -27,20 +28,24 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    """A real PINE(L_p) for the KASS-proxy: 600 s 10/10 zigzag at 0.2 s, 600 epochs; saved to a model dir."""
+def trained(exported_run):
+    """The exported PINE(L_p+L_d) of the KASS-proxy (100 s 10/10 zigzag at 0.5 s, 30 epochs) in its stage's run
+    dir (models/pine_lp_ld beside .hydra/config.yaml), with its training maneuver simulated again."""
+    from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    model, table, cfg = fit_small_pine(
-        ["experiment=paper_sim", "train_maneuver.duration=600", "simulator.dt=0.2"], 600, 300
+    from pine.model import PineModel
+    from pine.simulator import simulate_dataset
+
+    cfg = OmegaConf.load(exported_run["job"] / ".hydra" / "config.yaml")
+    table, _, _, _ = simulate_dataset(
+        instantiate(cfg.ship),
+        instantiate(cfg.train_maneuver),
+        instantiate(cfg.sensors),
+        OmegaConf.to_container(cfg.simulator),
     )
-    d = tmp_path_factory.mktemp("model")
-    model.save(d / "models" / "pine_lp")
-    (d / ".hydra").mkdir()
-    OmegaConf.save(
-        cfg, d / ".hydra" / "config.yaml"
-    )  # the run dir layout of a stage (Hydra writes this file)
-    return {"model": model, "dir": d / "models" / "pine_lp", "table": table}
+    model = PineModel.load(exported_run["model_dir"])
+    return {"model": model, "dir": exported_run["model_dir"], "table": table}
 
 
 @pytest.fixture(scope="module")
@@ -163,7 +168,7 @@ def test_stream_equals_batch_pyfunc_and_writes_lines(trained, voyage_log, tmp_pa
             "backend=torch",
             "dt=1.0",
             "log_run=false",
-            "check.on_mismatch=off",  # a 0.2 s simulation model on a 1 Hz log: the stream machinery only
+            "check.on_mismatch=off",  # a 0.5 s simulation model on a 1 Hz log: the stream machinery only
         ],
     )
     metrics = run(cfg, tmp_path / "est")
@@ -305,15 +310,12 @@ def test_onnx_equals_torch(trained, tmp_path):
 
 
 @pytest.fixture(scope="module")
-def exported(trained, tmp_path_factory):
-    """pine export of the trained model into a fresh MLflow store (registry, alias champion)."""
-    from pine.stages.export import run
-
-    root = tmp_path_factory.mktemp("export")
-    uri = f"sqlite:///{root / 'mlruns' / 'mlflow.db'}"
-    cfg = _compose("export", [f"source.path={trained['dir']}", f"tracking.uri={uri}"])
-    metrics = run(cfg, root / "run")
-    return {"uri": uri, "metrics": metrics, "out": root / "run"}
+def exported(exported_run, tmp_path_factory):
+    """pine export of the trained model (registry, alias champion): the session's export, in a copy of its store
+    (this module registers more)."""
+    uri = copy_store(exported_run, tmp_path_factory.mktemp("export"))
+    metrics = json.loads((exported_run["export"] / "metrics.json").read_text())
+    return {"uri": uri, "metrics": metrics, "out": exported_run["export"]}
 
 
 def test_export_registers_pyfunc_and_round_trips_both_schemas(trained, exported, voyage_log):
@@ -333,7 +335,7 @@ def test_export_registers_pyfunc_and_round_trips_both_schemas(trained, exported,
     assert (local / "artifacts" / "pine_model" / "weights.pt").exists() and list(local.rglob("model.onnx"))
     deploy = json.loads(next(local.rglob("deploy.json")).read_text())
     assert deploy["frame"]["origin"] == "first" and deploy["dt"] == pytest.approx(
-        0.2
+        0.5
     )  # simulation-trained, dt from the run's Hydra config
     reqs = (local / "requirements.txt").read_text()
     assert "torch==" in reqs and "mlflow==" in reqs
@@ -373,24 +375,27 @@ def test_estimate_from_registered_model(exported, voyage_log, tmp_path, capsys):
             f"source.path={nmea}",
             "output.path=est.csv",
             "backend=onnx",
-            "check.on_mismatch=warn",  # the 0.2 s model on 1 Hz fixes: warned, estimates go on
+            "check.on_mismatch=warn",  # the 0.5 s model on 1 Hz fixes: warned, estimates go on
+            "check.rate_tolerance=1.5",  # 1 s fixes are 2 x its dt: a mismatch from 1.5 x on
         ],
     )
     metrics = run(cfg, tmp_path / "e")
     text = (tmp_path / "e" / "est.csv").read_text().splitlines()
     # each estimate with its standard deviation beside it (the model's variance head, issue 14)
     assert text[0] == "time,X,Y,N,X_std,Y_std,N_std" and len(text) == 1 + metrics["stream/estimates"]
-    assert metrics["stream/estimates"] == 60 * 5 - 4  # 59 s of fixes on the model's 0.2 s grid, + the first
+    assert metrics["stream/estimates"] == 59 * 2 + 1  # 59 s of fixes on the model's 0.5 s grid, + the first
     assert metrics["nmea/bad_checksum"] == 1 and metrics["stream/backend"] == "onnx"
     assert metrics["check/rate_mismatch"] == 1 and metrics["check/fix_interval_s"] == 1.0
     assert "1 bad sentences (checksum 1)" in capsys.readouterr().err
 
 
 @pytest.mark.slow
-def test_finetune_beats_equal_budget_scratch(exported, tmp_path):
-    """KASS-proxy model fine-tuned on KVLCC2 zigzags vs. the same architecture from scratch, same 150 epochs.
-    Floor on the KVLCC2 test run: fine-tuned mean NRMSE < 0.8 (measured 0.680), at least 0.1 below the base
-    model as it is (measured 0.911) and below scratch (measured 0.720)."""
+def test_finetune_from_the_registry_compares_with_equal_budget_scratch(exported, tmp_path):
+    """The registered KASS-proxy model fine-tuned on KVLCC2 zigzags beside the same architecture from scratch,
+    both for the same 30 epochs: each is scored against the truth and the eq. 1-3 targets, the comparison and the
+    provenance are recorded, the fine-tuned model is registered and serves. The floors (fine-tuned NRMSE < 0.8,
+    below the base model and below scratch on a 600 s / 150-epoch budget) are checked by
+    ``benchmarks/bench_finetune.py``."""
     import mlflow
 
     from pine.stages.finetune import run
@@ -401,24 +406,30 @@ def test_finetune_beats_equal_budget_scratch(exported, tmp_path):
             "base_model=models:/pine-kass@champion",
             f"tracking.uri={exported['uri']}",
             "ship=kvlcc2",
-            "train_maneuver.duration=600",
-            "test_maneuver.duration=400",
-            "simulator.dt=0.2",
-            "trainer.epochs=150",
-            "trainer.val_every=50",
+            "train_maneuver.duration=150",
+            "test_maneuver.duration=100",
+            "simulator.dt=0.5",
+            "trainer.epochs=30",
+            "trainer.val_every=15",
             "loss.lambda_d=0",
             "register.name=pine-kvlcc2",
         ],
     )
     metrics = run(cfg, tmp_path / "ft")
     saved = json.loads((tmp_path / "ft" / "metrics.json").read_text())
-    assert saved["compare/epochs"] == 150
-    assert saved["finetune/val/nrmse_mean"] < saved["scratch/val/nrmse_mean"]  # vs. truth, SI
-    assert saved["finetune/val/nrmse_phys_mean"] < saved["scratch/val/nrmse_phys_mean"]  # vs. eq. 1-3 targets
+    assert saved["compare/epochs"] == 30
+    for run_ in ("base", "finetune", "scratch"):
+        assert np.isfinite(saved[f"{run_}/test/nrmse_mean"]) and saved[f"{run_}/test/nrmse_mean"] > 0, run_
+    for run_ in ("finetune", "scratch"):  # vs. truth, SI, and vs. the eq. 1-3 targets
+        assert np.isfinite(saved[f"{run_}/val/nrmse_mean"]) and np.isfinite(
+            saved[f"{run_}/val/nrmse_phys_mean"]
+        )
+    assert saved["compare/test/nrmse_mean"] == pytest.approx(
+        saved["finetune/test/nrmse_mean"] - saved["scratch/test/nrmse_mean"]
+    )
     assert saved["finetune/inputs_refit"] == 0  # same frame (simulations): the base standardization is kept
-    assert saved["finetune/test/nrmse_mean"] < saved["scratch/test/nrmse_mean"], saved
-    assert saved["compare/test/nrmse_mean"] < 0
-    assert saved["finetune/test/nrmse_mean"] < min(0.8, saved["base/test/nrmse_mean"] - 0.1), saved
+    # fine-tuning trains: better than the base model as it is on the new ship
+    assert saved["finetune/test/nrmse_mean"] < saved["base/test/nrmse_mean"], saved
     mlflow.set_tracking_uri(exported["uri"])
     runs = mlflow.search_runs(
         search_all_experiments=True, filter_string="tags.`pine.stage` = 'finetune'", output_format="list"
@@ -438,7 +449,7 @@ def test_finetune_beats_equal_budget_scratch(exported, tmp_path):
 
 
 @pytest.mark.slow
-def test_cli_stdin_answers_each_fix_before_the_next_arrives(trained, voyage_log):
+def test_cli_stdin_answers_each_fix_before_the_next_arrives(trained, voyage_log, tmp_path):
     """`pine estimate` reading stdin writes each estimate at once (flushed), while the stream is still open."""
     import os
     import subprocess
@@ -456,8 +467,8 @@ def test_cli_stdin_answers_each_fix_before_the_next_arrives(trained, voyage_log)
             "log_run=false",
             "backend=onnx",
             "dt=1.0",
-            "check.on_mismatch=off",  # a 0.2 s simulation model on a 1 Hz log: the flushing only
-            f"hydra.run.dir={trained['dir'].parent.parent / 'cli'}",
+            "check.on_mismatch=off",  # a 0.5 s simulation model on a 1 Hz log: the flushing only
+            f"hydra.run.dir={tmp_path / 'cli'}",
         ],
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
