@@ -7,7 +7,7 @@ RAY    := $(VENV)/.pine-ray-installed
 export MLFLOW_DISABLE_TELEMETRY := true
 export OMP_NUM_THREADS := 1
 
-.PHONY: install run test test-fast lint format bench ui clean
+.PHONY: install run test test-fast lint format bench bench-quick ui clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || python3 -m venv $(VENV)
@@ -40,16 +40,25 @@ format: $(STAMP)
 # fixtures built once); the slowest tests are listed so that a CI log shows where the time goes
 PYTEST := $(PY) -m pytest -q -n 2 --dist loadfile --durations=15
 
-## test: lint, then the whole suite (slow tests included; < 10 min on 2 cores)
+## test: lint, then the whole suite (slow tests included; about 2 min of pytest on a quiet 2-core machine)
 test: lint $(RAY)
 	$(PYTEST)
 
+## test-fast: the edit loop, without the tests marked slow
 test-fast: $(STAMP)
 	$(PYTEST) -m "not slow"
 
-## bench: every benchmark in benchmarks/ (figures printed; no test asserts wall time)
+# the benchmarks that check headline floors (exit 1 when one fails; the figures tests no longer assert on
+# realistic workloads) and take --quick
+CHECKED_BENCH := bench_finetune bench_simulation bench_soak
+
+## bench: every benchmark in benchmarks/ at full size (figures printed, floors checked; no test asserts wall time)
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+## bench-quick: the benchmarks with floor checks, in their --quick mode (minutes)
+bench-quick: $(STAMP)
+	@for b in $(CHECKED_BENCH); do echo "== benchmarks/$$b.py --quick"; $(PY) benchmarks/$$b.py --quick || exit 1; done
 
 ## ui: the MLflow UI on the local store
 ui: $(STAMP)

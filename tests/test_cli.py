@@ -78,11 +78,9 @@ def test_simulate_help_and_cfg_job_with_new_and_old_name():
     assert "'simulate' is now 'pine simulate-maneuver'" in old.stderr
 
 
-def test_an_input_error_is_one_line_and_exit_2(compose, tmp_path, capsys):
+def test_an_input_error_is_one_line_and_exit_2(compose, tmp_path, capsys, mlflow_uri):
     """The wrapper every stage runs in: a bad input file is one line on stderr and SystemExit(2), no traceback."""
-    cfg = compose(
-        "ekf", [f"data.path={tmp_path / 'missing.parquet'}", f"tracking.uri=sqlite:///{tmp_path}/m.db"]
-    )
+    cfg = compose("ekf", [f"data.path={tmp_path / 'missing.parquet'}", f"tracking.uri={mlflow_uri}"])
     with pytest.raises(SystemExit) as stop:
         run_stage(stage_named("ekf"), cfg, tmp_path / "run")
     assert stop.value.code == 2
@@ -114,11 +112,11 @@ def test_an_input_error_is_one_line_and_exit_2(compose, tmp_path, capsys):
     ],
 )
 def test_a_config_value_the_stage_cannot_use_is_one_line_and_exit_2(
-    compose, tmp_path, capsys, stage, overrides, line
+    compose, tmp_path, capsys, mlflow_uri, stage, overrides, line
 ):
     """A value that passes the schema but not the stage (a route too long for its duration, an unknown
     activation) is a ConfigError: one line naming the key, exit code 2, no traceback."""
-    cfg = compose(stage, [*overrides, f"tracking.uri=sqlite:///{tmp_path}/m.db"])
+    cfg = compose(stage, [*overrides, f"tracking.uri={mlflow_uri}"])
     with pytest.raises(SystemExit) as stop:
         run_stage(stage_named(stage), cfg, tmp_path / "run")
     assert stop.value.code == 2

@@ -103,12 +103,12 @@ def test_a_straight_run_names_the_coefficients_it_does_not_excite(short_run):
     assert "R0" not in str(info.value).split("excite")[1].split("(")[0]  # the resistance is excited
 
 
-def test_the_stage_bad_input_is_one_line_and_exit_2(short_run, tmp_path, capsys):
+def test_the_stage_bad_input_is_one_line_and_exit_2(short_run, tmp_path, capsys, mlflow_uri):
     from conftest import compose_config
 
     _, _, table = short_run
     path = write_dataset(table.drop(columns=["delta"]), tmp_path / "no_rudder.parquet")
-    cfg = compose_config("identify", [f"data.path={path}", f"tracking.uri=sqlite:///{tmp_path}/m.db"])
+    cfg = compose_config("identify", [f"data.path={path}", f"tracking.uri={mlflow_uri}"])
     with pytest.raises(SystemExit) as stop:
         run_stage(stage_named("identify"), cfg, tmp_path / "run")
     assert stop.value.code == 2
