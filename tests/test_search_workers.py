@@ -66,9 +66,10 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
         "[{name:layers,key:model.hidden_layers,grid:[1,2,3]},{name:neurons,key:model.width,grid:[3]},"
         "{name:activation,key:model.activation,grid:[tanh]}]"
     )
-    # 2000 epochs: a trial stays long enough between its first report (500) and its end for the 0.1 s poll to see
-    # it, also on a loaded machine (1000 epochs: missed once in a CI-like run beside a CPU-bound job)
-    common = dict(epochs=2000, val_every=500, report=(500, 2000), space=space)
+    # 1200 epochs reported from 300 on: a trial stays 900 epochs between its first report and its end, long
+    # enough for the 0.1 s poll to see it, also on a loaded machine (a 500-epoch window, 1000 epochs reported
+    # from 500, was missed once in a CI-like run beside a CPU-bound job)
+    common = dict(epochs=1200, val_every=300, report=(300, 1200), space=space)
     uri = fresh_mlflow(mlflow_template, tmp_path)
     ov = [
         *search_overrides(tmp_path / "a", mlflow_uri=uri, **common),
@@ -97,7 +98,7 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
             except Exception:  # not created yet
                 continue
             trials = study.get_trials(deepcopy=False)
-            # a trial half-way through its training (it reported epoch 500 of 1000)
+            # a trial part-way through its training (it reported epoch 300 of 1200)
             running = [t for t in trials if t.state == TrialState.RUNNING and t.intermediate_values]
             if sum(t.state == TrialState.COMPLETE for t in trials) >= 1 and running:
                 os.killpg(proc.pid, signal.SIGKILL)  # mid-training: no chance to clean up
