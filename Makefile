@@ -50,7 +50,7 @@ test-fast: $(STAMP)
 
 # the benchmarks that check headline floors (exit 1 when one fails; the figures tests no longer assert on
 # realistic workloads) and take --quick
-CHECKED_BENCH := bench_finetune bench_simulation bench_soak
+CHECKED_BENCH := bench_finetune bench_lag_study bench_soak
 
 ## bench: every benchmark in benchmarks/ at full size (figures printed, floors checked; no test asserts wall time)
 bench: $(STAMP)

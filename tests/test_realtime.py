@@ -1,7 +1,7 @@
 """Real-time PINE (issue 14): fixed-lag smoother, window models, causality, streaming equals training, uncertainty.
 
 One tiny ``pine lag-study`` (short 10/10 and 20/20 zigzags, realistic sensors, experiment=sim_realtime, lags 0 and
-2 s) runs per module into a real MLflow store; its saved window models are the ones every test streams and perturbs.
+2 s, 100 epochs) runs per module into a real MLflow store; its saved window models are the ones every test streams and perturbs.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def study(tmp_path_factory, mlflow_template):
     uri = fresh_mlflow(mlflow_template, tmp)
     cfg = compose_config(
         "lag_study",
-        tiny_study(train_s=200, test_s=120, epochs=300, val_every=100)
+        tiny_study(train_s=200, test_s=120, epochs=100, val_every=50)
         + [f"lags_s=[{','.join(f'{v:g}' for v in LAGS)}]", "figures=false", f"tracking.uri={uri}"],
     )
     metrics = run(cfg, tmp / "out")
@@ -49,9 +49,11 @@ def test_lag_study_scores_every_method_with_coverage(study):
         for f in FORCES:
             assert np.isfinite(m[f"{key}/{f}/r2"]) and np.isfinite(m[f"{key}/{f}/nrmse"]), key
             assert 0.0 < m[f"{key}/{f}/cov95"] <= 1.0, key
-    # floors on the headline figures of a 200 s training run (the full figures: README "Real-time PINE")
-    assert m["pine/lag_0/Y/r2"] > 0.95 and m["pine/lag_2/Y/r2"] > 0.95
+    # the smoothers: RTS Y R^2 > 0.99, the fixed-lag smoother at 2 s at least as good as the forward EKF; the
+    # window models learn (Y R^2 > 0.5 after 100 epochs). Their floors after 300 epochs (Y R^2 > 0.95) are checked
+    # by benchmarks/bench_lag_study.py (the full figures: README "Real-time PINE")
     assert m["rts/Y/r2"] > 0.99 and m["fixed_lag/lag_2/Y/r2"] >= m["ekf/Y/r2"]
+    assert m["pine/lag_0/Y/r2"] > 0.5 and m["pine/lag_2/Y/r2"] > 0.5
     text = (out / "tradeoff.md").read_text()
     assert "fixed-lag smoother" in text and "batch (RTS)" in text
     pred = pd.read_parquet(out / "predictions_test.parquet")
