@@ -40,7 +40,7 @@ format: $(STAMP)
 # fixtures built once); the slowest tests are listed so that a CI log shows where the time goes
 PYTEST := $(PY) -m pytest -q -n 2 --dist loadfile --durations=15
 
-## test: lint, then the whole suite (slow tests included; about 2 min of pytest on a quiet 2-core machine)
+## test: lint, then the whole suite (slow tests included; the issue's target: 2 min of pytest on a quiet 2-core machine)
 test: lint $(RAY)
 	$(PYTEST)
 
