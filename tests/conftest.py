@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -72,9 +74,10 @@ def compose():
 
 
 @pytest.fixture
-def mlflow_uri(tmp_path) -> str:
-    """A fresh SQLite MLflow store in tmp_path; pass as the override tracking.uri=<this>."""
-    return f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"
+def mlflow_uri(mlflow_template, tmp_path) -> str:
+    """A fresh SQLite MLflow store in tmp_path/mlruns (a copy of the session's migrated template, not a new
+    migration); pass as the override tracking.uri=<this>."""
+    return fresh_mlflow(mlflow_template, tmp_path)
 
 
 @pytest.fixture
@@ -104,20 +107,100 @@ def kvlcc2():
     return instantiate(group_option("ship", "kvlcc2"))
 
 
-_TEMPLATE: list[Path] = []
+def shared_tmp(tmp_path_factory) -> Path:
+    """A folder every pytest-xdist worker of this session sees (the workers' common base temp; the base temp
+    itself without xdist)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
 
 
-@pytest.fixture
+def build_once(tmp_path_factory, name: str, build) -> Path:
+    """``build(folder)`` run once per session for all xdist workers (a file lock; the first worker builds, the
+    others wait and reuse it): the folder. A build that raised is retried by the next caller."""
+    from filelock import FileLock
+
+    root = shared_tmp(tmp_path_factory) / name
+    with FileLock(f"{root}.lock"):
+        if not (root / ".built").exists():
+            shutil.rmtree(root, ignore_errors=True)
+            root.mkdir(parents=True)
+            build(root)
+            (root / ".built").touch()
+    return root
+
+
+def _migrated_store(folder: Path) -> None:
+    import mlflow
+
+    mlflow.MlflowClient(tracking_uri=f"sqlite:///{folder / 'mlflow.db'}").search_experiments()
+
+
+@pytest.fixture(scope="session")
 def mlflow_template(tmp_path_factory) -> Path:
-    """An empty MLflow SQLite store with its tables, created once per session for all search test modules
-    (MLflow's migrations take ~10 s per new file)."""
-    if not _TEMPLATE:
-        import mlflow
+    """An empty MLflow SQLite store with its tables, migrated once per session for every test and every xdist
+    worker (MLflow's migrations take ~5 s per new file): copy it with ``fresh_mlflow``."""
+    return build_once(tmp_path_factory, "mlflow_template", _migrated_store) / "mlflow.db"
 
-        path = tmp_path_factory.mktemp("mlflow_template") / "mlflow.db"
-        mlflow.MlflowClient(tracking_uri=f"sqlite:///{path}").search_experiments()
-        _TEMPLATE.append(path)
-    return _TEMPLATE[0]
+
+EXPORTED_SWEEP = "loss.lambda_d=0,1"
+EXPORTED_JOBS = {"loss.lambda_d=0", "loss.lambda_d=1"}
+
+
+def _build_exported_run(template: Path, root: Path) -> None:
+    """``pine simulation-study -m loss.lambda_d=0,1`` (the paper's configuration, tiny, ideal sensors, 0.5 s,
+    figures on) as a subprocess into a copy of the template store, then ``pine export`` of its newest
+    PINE(L_p+L_d) as pine-kass@champion (ONNX and the pyfunc check on)."""
+    import sqlite3
+    import subprocess
+    import sys
+
+    from pine.stages import export
+    from pine.stages.report import reported
+
+    uri = fresh_mlflow(template, root)
+    common = [f"tracking.uri={uri}", f"tracking.artifact_root={root / 'mlruns' / 'artifacts'}"]
+    res = subprocess.run(
+        [sys.executable, "-m", "pine.cli", "simulation-study", "-m", EXPORTED_SWEEP, "experiment=paper_sim"]
+        + tiny_study(train_s=100, test_s=60, epochs=30, val_every=10, **{"simulator.dt": 0.5})
+        + [f"hydra.sweep.dir={root / 'sweep'}", *common],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    reported(export.run)(compose_config("export", ["source.stage=simulation", *common]), root / "export")
+    with contextlib.closing(sqlite3.connect(uri[len("sqlite:///") :])) as db:  # everything in the main file
+        db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+
+
+@pytest.fixture(scope="session")
+def exported_run(tmp_path_factory, mlflow_template) -> dict:
+    """One small trained and exported run for the deploy, serve and browser tests, built once per session for
+    every xdist worker: a 2-job sweep of the simulation study (paper_sim, 100 s / 60 s zigzags at 0.5 s, 30
+    epochs, figures) and ``pine export`` of its newest PINE(L_p+L_d) as models:/pine-kass@champion. Keys: ``db``
+    (the store, read-only: tests write to a copy, ``copy_store``), ``artifacts``, ``sweep``, ``export`` (the
+    export's run dir), ``info`` (its export.json), ``job`` (the run dir of the exported model), ``model_dir``."""
+    import json
+
+    root = build_once(tmp_path_factory, "exported_run", partial(_build_exported_run, mlflow_template))
+    info = json.loads((root / "export" / "export.json").read_text())
+    job = Path(info["provenance"]["run_dir"])
+    return {
+        "db": root / "mlruns" / "mlflow.db",
+        "artifacts": root / "mlruns" / "artifacts",
+        "sweep": root / "sweep",
+        "export": root / "export",
+        "info": info,
+        "job": job,
+        "model_dir": job / "models" / "pine_lp_ld",
+    }
+
+
+def copy_store(run: dict, directory: Path) -> str:
+    """A writable copy of ``exported_run``'s store at ``directory``/mlruns/mlflow.db (its artifacts stay where
+    they are, read through their absolute locations): its ``tracking.uri``."""
+    return fresh_mlflow(run["db"], directory)
 
 
 def fresh_mlflow(template: Path, directory: Path) -> str:
