@@ -24,6 +24,8 @@ FAST = [
     "figures=false",
     "validation.zigzag_20_20.duration=300",
     "validation.turning_35.duration=300",
+    "validation.turning_m35.duration=300",
+    "validation.zigzag_m10_m10.duration=300",
 ]
 MANEUVERS = "identify.maneuvers=[zigzag_10_10,zigzag_m10_m10]"
 
@@ -67,7 +69,11 @@ def test_a_maneuver_list_and_the_same_runs_as_paths_give_the_same_fit(paths, by_
     assert by_name["fit/runs"] == by_path["fit/runs"] == 2.0
     assert by_name["fit/lambda"] == by_path["fit/lambda"]
     table = pd.read_csv(names / "predictions.csv").set_index("maneuver")
-    assert list(table.index) == ["zigzag_20_20", "turning_35"]
+    assert list(table.index) == [
+        "zigzag_20_20",
+        "turning_35",
+        "turning_m35",
+    ]  # zigzag_m10_m10 is a training run
     assert np.isfinite(table.loc["zigzag_20_20", ["overshoot_1_error_deg", "heading_rmse_deg"]]).all()
     assert np.isfinite(table.loc["turning_35", "advance_error_pct"])
     report = pd.read_csv(names / "identifiability.csv")
@@ -76,10 +82,11 @@ def test_a_maneuver_list_and_the_same_runs_as_paths_give_the_same_fit(paths, by_
 
 @pytest.mark.slow
 def test_the_validation_runs_never_reach_the_fit_or_the_choice_of_lambda(by_name, tmp_path, mlflow_uri):
-    """Other validation maneuvers, the same fit; a validation maneuver that is a training run is not predicted."""
+    """Other validation maneuvers, the same fit; a validation maneuver that is a training run is not predicted
+    (zigzag_m10_m10 here: the first run's notes say so)."""
     one, first = by_name
     other = _stage(
-        [MANEUVERS, "~validation.turning_35", "+maneuver@validation.zigzag_m10_m10=zigzag_m10_m10"],
+        [MANEUVERS, "~validation.turning_35", "~validation.turning_m35", "~validation.zigzag_m10_m10"],
         tmp_path / "b",
         mlflow_uri,
     )
@@ -90,7 +97,7 @@ def test_the_validation_runs_never_reach_the_fit_or_the_choice_of_lambda(by_name
         k: v for k, v in other.items() if k.startswith("fit/val_error")
     }
     assert list(pd.read_csv(tmp_path / "b" / "predictions.csv").maneuver) == ["zigzag_20_20"]
-    assert not any(k.startswith("predict/zigzag_m10_m10/") for k in other)
+    assert not any(k.startswith("predict/zigzag_m10_m10/") for k in one)  # a training run: not predicted
 
 
 def test_no_filter_state_crosses_from_one_run_to_the_next(paths, tmp_path):

@@ -80,4 +80,8 @@ def test_untracked_writes_the_files_then_raises_the_refusal(
             out,
         )
     assert (out / "metrics.json").exists() and (out / "t.csv").exists()
-    assert not (tmp_path / "mlruns").exists()
+    import mlflow
+
+    client = mlflow.MlflowClient(tracking_uri=mlflow_uri)  # the store (a copy of the template) got no run
+    experiments = [e.experiment_id for e in client.search_experiments()]
+    assert client.search_runs(experiments) == []
