@@ -25,10 +25,11 @@ def main(epochs: int = 3000) -> None:
 
     from pine.config import load_option
     from pine.data import chronological_split
-    from pine.model import build_network, fit_pine, physics_forces, total_loss
+    from pine.model import build_network, fit_pine, total_loss
     from pine.model.features import FeatureSpec, Normalization, force_scale, speed
     from pine.schema import EKF_COLUMNS, FORCES
     from pine.simulator import simulate_dataset
+    from pine.targets import physics_forces
 
     ship = instantiate(load_option("ship", "kass"))
     man = instantiate(load_option("maneuver", "zigzag_10_10"))

@@ -78,8 +78,9 @@ def main(argv: list[str]) -> None:
     from pine.config import compose, typed
     from pine.config.voyage import SmoothConfig, VoyageConfig
     from pine.metrics import force_metrics
-    from pine.model import physics_forces, train_model
+    from pine.model import train_model
     from pine.schema import FORCES
+    from pine.targets import physics_forces
     from pine.voyage.prepare import training_tables
 
     logging.disable(logging.INFO)

@@ -8,7 +8,7 @@ import pytest
 
 from pine import physics
 from pine.metrics import r2_score
-from pine.model import physics_forces
+from pine.targets import physics_forces
 
 
 def _analytic(dt=0.1, T=200.0):

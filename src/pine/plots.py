@@ -11,8 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from pine.schema import FORCES
-from pine.tradeoff import lag_key
+from pine.schema import FORCES, lag_key
 
 FORCE_LABELS = {"X": "X [kN]", "Y": "Y [kN]", "N": "N [MN m]"}
 FORCE_SCALE = {"X": 1e-3, "Y": 1e-3, "N": 1e-6}

@@ -67,3 +67,8 @@ KNOT = 1852.0 / 3600.0  # m/s per knot (one nautical mile, 1852 m, per hour)
 DEG = math.pi / 180.0  # rad per degree
 DEG_PER_MIN = DEG / 60.0  # rad/s per deg/min (rate of turn)
 RPS_PER_RPM = 1.0 / 60.0  # rev/s per rev/min (propeller speed n)
+
+
+def lag_key(lag_s: float) -> str:
+    """The name of a lag in metric keys and columns: ``lag_2`` for 2 s, ``lag_0.5`` for 0.5 s."""
+    return f"lag_{float(lag_s):g}"

@@ -23,16 +23,16 @@ from omegaconf import DictConfig
 
 from pine.config import typed
 from pine.config.model import PhysicsConfig
-from pine.data.dataset import chronological_split, forces_of, has_forces, read_dataset
+from pine.data.dataset import chronological_split, forces_of, has_forces, read_dataset, sample_interval
 from pine.data.labels import with_labels
 from pine.ekf import run_ekf
 from pine.ekf.model import resolve
-from pine.ekf.smoothing import sample_interval, smooth_config, smooth_states, with_rts_states
+from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
 from pine.ekf.tune import auto_tune
 from pine.metrics import force_metrics
-from pine.model import physics_forces
 from pine.schema import EKF, FORCES, RTS
 from pine.simulator import simulate_dataset
+from pine.targets import physics_forces
 
 log = logging.getLogger("pine.simulation")
 

@@ -20,22 +20,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pine.data.dataset import sample_interval
 from pine.ekf import run_ekf
 from pine.ekf.fixed_lag import fixed_lag_smooth
 from pine.errors import ConfigError
 from pine.metrics import nrmse, r2_score
-from pine.model.fit import sample_time
 from pine.model.uncertainty import VarianceHead, coverage
 from pine.model.window import lag_samples, measured
-from pine.schema import FORCES, STATE_COLUMNS, STD, TIMED_STATE_COLUMNS
+from pine.schema import FORCES, STATE_COLUMNS, STD, TIMED_STATE_COLUMNS, lag_key
 from pine.simulated import prepare_simulation
 from pine.voyage.prepare import prepare_voyage
 
 Estimate = dict  # force name -> (n,) array, and force name + "_std" -> (n,) array
-
-
-def lag_key(lag_s: float) -> str:
-    return f"lag_{float(lag_s):g}"
 
 
 def classical_estimates(piece: pd.DataFrame, ekf, lags_s: Sequence[float], dt: float) -> dict:
@@ -206,7 +202,7 @@ def prepare(cfg) -> Prepared:
             data,
             [data.test],
             meta.get("sensor_sigmas"),
-            sample_time(data.test, "test run"),
+            sample_interval(data.test, "test run"),
             name,
             data.train_full,
             data.meta["train"].get("sensor_sigmas"),

@@ -9,6 +9,7 @@ from pine.data.dataset import (
     has_forces,
     numeric_column,
     read_dataset,
+    sample_interval,
     validate_dataset,
     write_dataset,
 )
@@ -23,4 +24,5 @@ __all__ = [
     "chronological_split",
     "numeric_column",
     "check_time_axis",
+    "sample_interval",
 ]

@@ -132,6 +132,15 @@ def validate_dataset(df: pd.DataFrame, source: str = "<table>", require_forces: 
     _check_angle_units(df, source)
 
 
+def sample_interval(table: pd.DataFrame, source: str = "<table>") -> float:
+    """The sample interval dt [s] of a run: the median step of its time column ``t``. Raises DatasetError naming
+    ``source`` and the column when the times do not increase (the one home of a table's dt)."""
+    dt = float(pd.Series(table[TIME], dtype=float).diff().median())
+    if not dt > 0:
+        raise DatasetError(source, f"the times do not increase (median step {dt})", column=TIME)
+    return dt
+
+
 def numeric_column(df: pd.DataFrame, col: str, source: str, missing_ok: bool = False) -> np.ndarray:
     """Column ``col`` of ``df`` as float64 (n,); a value that is not a finite number raises DatasetError naming
     the first such row. ``missing_ok``: an empty value (NaN, None) passes as NaN, a missing measurement."""

@@ -17,7 +17,7 @@ import pandas as pd
 from pine.config import typed
 from pine.config.voyage import SmoothConfig
 from pine.errors import ConfigError
-from pine.schema import RAW, RTS, TIME
+from pine.schema import RAW, RTS
 from pine.schema import VELOCITIES as STATES  # the states smoothed
 
 
@@ -30,11 +30,6 @@ def with_rts_states(table: pd.DataFrame, res) -> pd.DataFrame:
     for c in STATES:
         out[c + RTS] = res.x_smooth[:, res.state_names.index(c)]
     return out
-
-
-def sample_interval(table: pd.DataFrame) -> float:
-    """The sample interval [s] of a regularly sampled run: the median step of its time column."""
-    return float(pd.Series(table[TIME]).diff().median())
 
 
 def smooth_config(smooth: SmoothConfig | Mapping[str, Any] | float) -> SmoothConfig:

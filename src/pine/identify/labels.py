@@ -14,9 +14,9 @@ import time
 
 import pandas as pd
 
-from pine.data.dataset import chronological_split
+from pine.data.dataset import chronological_split, sample_interval
 from pine.data.labels import with_labels
-from pine.ekf.smoothing import sample_interval, smooth_states
+from pine.ekf.smoothing import smooth_states
 from pine.errors import InputError
 from pine.model import train_model
 from pine.schema import FORCES, PINE, RTS

@@ -28,7 +28,7 @@ from torch import nn
 
 from pine import physics
 from pine.config.identify import IdentifyConfig, NeuralIdentifyConfig
-from pine.ekf.smoothing import sample_interval
+from pine.data.dataset import sample_interval
 from pine.errors import ConfigError
 from pine.identify import heading_of, labelled_run, open_loop_score, prior_coefficients
 from pine.identify.predict import predict_with

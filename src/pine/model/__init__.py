@@ -5,7 +5,7 @@
 """
 
 from pine.model.features import INPUTS, OUTPUTS, FeatureError, FeatureSpec, Normalization
-from pine.model.fit import FitResult, fit_pine, physics_forces, train_model
+from pine.model.fit import FitResult, fit_pine, train_model
 from pine.model.loss import data_loss, physics_loss, total_loss
 from pine.model.network import ForceExport, build_network
 from pine.model.pine_model import PineModel
@@ -20,7 +20,6 @@ __all__ = [
     "FeatureError",
     "INPUTS",
     "OUTPUTS",
-    "physics_forces",
     "data_loss",
     "physics_loss",
     "total_loss",

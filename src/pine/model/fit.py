@@ -14,9 +14,9 @@ import numpy as np
 import pandas as pd
 import torch
 
-from pine import physics
 from pine.config import ConfigError, plain, typed
 from pine.config.model import LossConfig, ModelConfig, PhysicsConfig, TrainerConfig
+from pine.data.dataset import sample_interval
 from pine.ekf.model import EKFSettings, resolve
 from pine.model import packed
 from pine.model.features import FeatureSpec, Normalization, force_scale, speed, stack_forces
@@ -26,6 +26,7 @@ from pine.model.uncertainty import KINDS as UNCERTAINTY
 from pine.model.uncertainty import label_std
 from pine.model.window import EKF_CHANNEL, EKF_RATES, filter_ship, is_window, window_spec
 from pine.schema import EKF_COLUMNS, FORCES, RAW, VELOCITIES
+from pine.targets import physics_forces
 
 log = logging.getLogger("pine.model")
 
@@ -39,35 +40,6 @@ class FitResult:
     metrics: dict[str, float]
     wall_s: float = 0.0
     info: dict[str, Any] = field(default_factory=dict)
-
-
-def sample_time(table: pd.DataFrame, source: str = "<table>") -> float:
-    """The dataset's sample time dt [s] (median step of ``t``)."""
-    t = table["t"].to_numpy(dtype=float)
-    dt = float(np.median(np.diff(t)))
-    if not dt > 0:
-        raise ValueError(f"{source}: column 't' does not increase (median step {dt})")
-    return dt
-
-
-def physics_forces(table: pd.DataFrame, ship, physics_cfg: Mapping | None = None) -> np.ndarray:
-    """X_k, Y_k, N_k of eq. 1-3 (pine.physics.physics_targets) from the table's u, v, r; array (n, 3) SI.
-    ``physics_cfg``: the ``physics`` node or a mapping (missing keys: pine.config.model.PhysicsConfig)."""
-    pc = typed(PhysicsConfig, physics_cfg)
-    mp = ship.mass_properties()
-    X, Y, N = physics.physics_targets(
-        mp["m"],
-        mp["I_zz"],
-        mp["x_G"],
-        table["u"].to_numpy(float),
-        table["v"].to_numpy(float),
-        table["r"].to_numpy(float),
-        sample_time(table),
-        method=pc.derivative,
-        window=pc.window,
-        order=pc.order,
-    )
-    return np.column_stack([X, Y, N])
 
 
 def ship_dict(ship) -> dict:
@@ -317,10 +289,10 @@ def model_spec(mc: ModelConfig, ship, train: pd.DataFrame, ekf_cfg=None, sensor_
         )
     uses_ekf = any(c in (EKF_CHANNEL, EKF_RATES) for c in mc.window_inputs)
     if not uses_ekf:
-        return window_spec(mc, filter_ship(ship, "si"), sample_time(train, "train table"), None)
+        return window_spec(mc, filter_ship(ship, "si"), sample_interval(train, "train table"), None)
 
     ekf = ekf_cfg if isinstance(ekf_cfg, EKFSettings) else resolve(ekf_cfg, ship, sensor_sigmas)
-    return window_spec(mc, filter_ship(ship, ekf.units), sample_time(train, "train table"), ekf, train)
+    return window_spec(mc, filter_ship(ship, ekf.units), sample_interval(train, "train table"), ekf, train)
 
 
 def split_features(
@@ -373,7 +345,7 @@ def run_info(
         "seed": int(seed),
         "n_train": len(train),
         "n_val": len(val),
-        "dt": sample_time(train) if len(train) > 1 else None,  # [s] the sample time it was trained at
+        "dt": sample_interval(train) if len(train) > 1 else None,  # [s] the sample time it was trained at
     }
 
 

@@ -30,10 +30,11 @@ from pine.data import forces_of, has_forces
 from pine.deploy.finetune import finetune_pine, scratch_config
 from pine.deploy.registry import dt_for, frame_for, load_model, register_model
 from pine.metrics import force_metrics, nrmse
-from pine.model import fit_pine, physics_forces
+from pine.model import fit_pine
 from pine.schema import EKF, FORCES
 from pine.simulated import prepare_simulation
 from pine.stages.report import StageResult
+from pine.targets import physics_forces
 from pine.voyage.prepare import prepare_voyage
 
 log = logging.getLogger("pine.finetune")

@@ -26,7 +26,7 @@ from pine import plots, tracking, tradeoff
 from pine.data import write_dataset
 from pine.errors import ConfigError
 from pine.model import train_model
-from pine.schema import FORCES, STD
+from pine.schema import FORCES, STD, lag_key
 from pine.stages.report import StageResult
 
 log = logging.getLogger("pine.lag_study")
@@ -58,7 +58,7 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
         est = _classical(cfg, prepared, lags, metrics)
         metrics["time/classical_s"] = time.perf_counter() - t0
         for lag in lags:
-            est[f"pine/{tradeoff.lag_key(lag)}"] = _window_model(cfg, prepared, lag, out, metrics)
+            est[f"pine/{lag_key(lag)}"] = _window_model(cfg, prepared, lag, out, metrics)
         rows = tradeoff.common_rows(truth, list(est.values()))
         metrics["eval/samples"] = float(rows.sum())
         metrics["eval/samples_total"] = float(len(rows))
@@ -116,7 +116,7 @@ def _classical(cfg: DictConfig, prepared, lags: list[float], metrics: dict) -> d
     }
     for lag in lags:
         if lag > 0:
-            est[f"fixed_lag/{tradeoff.lag_key(lag)}"] = tradeoff.concat(
+            est[f"fixed_lag/{lag_key(lag)}"] = tradeoff.concat(
                 [c["fixed_lag"][lag] for c in classical]
             )
     return est
@@ -127,7 +127,7 @@ def _window_model(cfg: DictConfig, prepared, lag: float, out: Path, metrics: dic
     ``out/models/lag_<lag>``; its estimate on the test pieces."""
     import mlflow
 
-    name = f"pine/{tradeoff.lag_key(lag)}"
+    name = f"pine/{lag_key(lag)}"
     with mlflow.start_run(
         run_name=f"pine_lag_{lag:g}",
         nested=True,
@@ -138,7 +138,7 @@ def _window_model(cfg: DictConfig, prepared, lag: float, out: Path, metrics: dic
         fit.model.save(out / "models" / f"lag_{lag:g}")
         mlflow.log_artifacts(str(out / "models" / f"lag_{lag:g}"), "pine_model")
         estimate = tradeoff.concat([fit.model.predict(p, "test piece") for p in prepared.pieces])
-    metrics[f"time/train_{tradeoff.lag_key(lag)}_s"] = fit.wall_s
+    metrics[f"time/train_{lag_key(lag)}_s"] = fit.wall_s
     return estimate
 
 
@@ -161,7 +161,7 @@ def _figures(cfg: DictConfig, metrics: dict, lags: list[float], name: str, pred,
     figs = {"tradeoff.png": plots.tradeoff_figure(metrics, lags, f"lag-accuracy trade-off, {name}")}
     t = pred["t"].to_numpy(float)
     for lag in (v for v in cfg.band_lags_s if float(v) in lags):
-        key = tradeoff.lag_key(lag)
+        key = lag_key(lag)
         classical_key = "ekf" if float(lag) == 0 else f"fixed_lag/{key}"
         sel = slice(0, min(len(t), int(cfg.band_samples)))
         figs[f"bands_lag_{float(lag):g}.png"] = plots.bands_figure(

@@ -22,10 +22,11 @@ from omegaconf import DictConfig
 from pine import plots, tracking
 from pine.data import forces_of, has_forces
 from pine.metrics import force_metrics
-from pine.model import physics_forces, train_model
+from pine.model import train_model
 from pine.progress import Progress
 from pine.schema import EKF, FORCES, PHYS, PINE, RAW, RTS, STATE_COLUMNS, TIME, VELOCITIES, suffixed
 from pine.stages.report import StageResult
+from pine.targets import physics_forces
 from pine.voyage.prepare import load_ship, prepare_voyage
 
 log = logging.getLogger("pine.voyage")
