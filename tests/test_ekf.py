@@ -181,8 +181,8 @@ def test_chunked_passes_equal_one_call_to_the_bit(zz_realistic, kass, monkeypatc
     z = tab[list(STATE_COLUMNS)].to_numpy()
     dts = np.concatenate([[0.0], np.diff(tab["t"].to_numpy())])
     c = model.settings(ekf_cfg(smoother="rts"))
-    mass, scale = model.ship_numbers(kass, c["units"])
-    P0 = np.diag(model.p0_sigma(c, one.r_sigma, scale) ** 2)
+    mass, _ = model.ship_numbers(kass, c["units"])
+    P0 = np.diag(one.info["P0_sigma"] ** 2)
     status, _ = ekf_filter(z, dts, one.info["x0"], P0, one.q_density, one.r_sigma, mass, 3, True, True, out)
     assert status == 0 and np.array_equal(out.xs, one.x) and np.array_equal(out.Ps, one.filtered.Ps)
 
@@ -227,8 +227,10 @@ def test_ekf_tracks_truth_and_smoother_improves(zz_ideal, kass):
 
 
 def test_initial_forces_from_eq_1_3(zz_ideal, kass):
+    """init.method=savgol (the start before init.method=fit): the mean of eq. 1-3 over the first samples."""
     table, meta = zz_ideal
-    res = run_ekf(table.iloc[:50], kass, ekf_cfg(), sensor_sigmas=meta["sensor_sigmas"])
+    cfg = ekf_cfg(init={"method": "savgol", "samples": 21})
+    res = run_ekf(table.iloc[:50], kass, cfg, sensor_sigmas=meta["sensor_sigmas"])
     x0 = res.info["x0"]
     np.testing.assert_allclose(x0[:6], table[["u", "v", "r", "x", "y", "psi"]].iloc[0].to_numpy())
     from pine.physics import physics_targets
@@ -245,6 +247,63 @@ def test_initial_forces_from_eq_1_3(zz_ideal, kass):
     )
     assert x0[6:9] == pytest.approx([X.mean(), Y.mean(), N.mean()])
     assert np.all(x0[9:] == 0)
+
+
+def test_start_up_fit_gives_eq_1_3_forces_and_a_noisy_start_a_larger_force_p0(zz_ideal, kass):
+    """init.method=fit: lines through u, v, r over the first samples; eq. 1-3 at their intercepts and slopes
+    give x0's forces, and the lines' standard errors a force std that widens P0 (a noisy start is not trusted)."""
+    table, meta = zz_ideal
+    k = 101
+    cfg = ekf_cfg()
+    assert cfg["init"]["method"] == "fit" and cfg["init"]["samples"] == k
+    head = table.iloc[:k]
+    tau = head["t"].to_numpy() - head["t"].iloc[0]
+    (a_u, b_u), (a_v, b_v), (a_r, b_r) = (np.polyfit(tau, head[c].to_numpy(), 1)[::-1] for c in "uvr")
+    from pine.physics import forces_from_motion
+
+    expected = forces_from_motion(kass.m, kass.I_zz, kass.x_G, a_u, a_v, a_r, b_u, b_v, b_r)
+    clean = run_ekf(table.iloc[:300], kass, cfg, sensor_sigmas=meta["sensor_sigmas"])
+    np.testing.assert_allclose(clean.info["x0"][6:9], expected, rtol=1e-6)
+    np.testing.assert_allclose(clean.info["x0"][:3], [a_u, a_v, a_r], rtol=1e-9, atol=1e-12)
+    rng = np.random.default_rng(0)
+    noisy = table.iloc[:300].copy()
+    for c, sig in (("u", 0.15), ("v", 0.15), ("r", 2.6e-3)):
+        noisy[c] += rng.normal(0.0, sig, len(noisy))
+    sigmas = {**meta["sensor_sigmas"], "u": 0.15, "v": 0.15, "r": 2.6e-3}
+    loud = run_ekf(noisy, kass, cfg, sensor_sigmas=sigmas)
+    p0_cfg = model.p0_sigma(model.settings(cfg), clean.r_sigma, model.PrimeScale.of(kass))[6:9]
+    # the force prior: at least the config's, wider for the noisy start, and by its own std
+    assert np.all(clean.info["P0_sigma"][6:9] >= p0_cfg)
+    assert np.all(loud.info["P0_sigma"][6:9] > clean.info["P0_sigma"][6:9])
+    assert loud.info["P0_sigma"][6] > 1.5 * clean.info["P0_sigma"][6]  # X: the config's P0 is the smallest
+    # std_factor=0: the config's P0 alone, whatever the start
+    off = run_ekf(noisy, kass, ekf_cfg(init={"std_factor": 0.0}), sensor_sigmas=sigmas)
+    np.testing.assert_allclose(off.info["P0_sigma"][6:9], p0_cfg)
+    with pytest.raises(EKFConfigError, match="ekf.init.method must be one of fit, savgol, central"):
+        run_ekf(table.iloc[:300], kass, ekf_cfg(init={"method": "mean"}))
+
+
+def test_warm_up_rows_are_flagged_until_the_force_std_settles(zz_realistic, kass):
+    """EKFResult.valid: false from the start until the force std has settled (ekf.warmup), true after; the
+    time it took is warmup_s (and the metric ekf/warmup_s); the labelled table carries it as ekf_valid."""
+    table, meta = zz_realistic
+    tab = table.iloc[:1200]  # 120 s at 10 Hz
+    res = run_ekf(tab, kass, ekf_cfg(), sensor_sigmas=meta["sensor_sigmas"])
+    t = tab["t"].to_numpy()
+    w = ekf_cfg()["warmup"]
+    assert w["window_s"] <= res.warmup_s < 60.0 and res.metrics["ekf/warmup_s"] == res.warmup_s
+    np.testing.assert_array_equal(res.valid, t - t[0] >= res.warmup_s - 1e-9)
+    # at the first valid row the std of X, Y, N moved less than the ratio over the window; not so a row before
+    std = np.sqrt(res.P_diag[:, 6:9])
+    i = int(np.argmax(res.valid))
+    span = std[(t >= t[i] - w["window_s"]) & (t <= t[i])]
+    assert np.all(span.max(axis=0) <= w["ratio"] * span.min(axis=0))
+    span = std[(t >= t[i - 1] - w["window_s"]) & (t <= t[i - 1])]
+    assert not np.all(span.max(axis=0) <= w["ratio"] * span.min(axis=0))
+    np.testing.assert_array_equal(res.label(tab)["ekf_valid"].to_numpy(), res.valid)
+    # a rule the covariance cannot meet: nothing valid, warmup_s NaN
+    never = run_ekf(tab, kass, ekf_cfg(warmup={"ratio": 1.0 + 1e-12}), sensor_sigmas=meta["sensor_sigmas"])
+    assert not never.valid.any() and math.isnan(never.warmup_s)
 
 
 def test_missing_measurements_skip_update(zz_realistic, kass):

@@ -88,12 +88,35 @@ class ForceLevels:
 
 @dataclass
 class InitialForces:
-    """Initial forces: mean of eq. 1-3 (pine.physics.physics_targets) over the first ``samples`` samples."""
+    """The filter's start (pine.ekf.model.start_up) from the first ``samples`` samples (a stream buffers them).
 
-    samples: int = 21
-    method: str = "savgol"  # central | savgol (noisy data)
-    window: int = 21
-    order: int = 2
+    ``method``: ``fit`` = least-squares lines through u, v, r, whose accelerations give the forces (eq. 1-3)
+    and whose standard errors give the start's own force std; ``savgol`` | ``central`` = the mean of eq. 1-3
+    on derivatives of ``window`` and ``order`` over those samples, with no std of its own (the start before
+    ``fit``). ``std_factor``: the force P0 is sqrt(P0^2 + (std_factor std)^2), so a noisy start is not trusted
+    (0 = ``P0`` alone)."""
+
+    # 101 = 10 s at 10 Hz: on the 20/20 zigzag of four ships at 1x and 3x the realistic sensor noise, 10 s
+    # of lines halve the first-100 s force error of 2 s (21) where 20 s (201) gains little more and the
+    # manoeuvre bends the lines (benchmarks/bench_startup.py)
+    samples: int = 101
+    method: str = "fit"  # fit | savgol | central
+    window: int = 21  # savgol only
+    order: int = 2  # savgol only
+    std_factor: float = 1.0
+
+
+@dataclass
+class WarmUpRule:
+    """``ekf.warmup``: an estimate is valid once the filter's force std has settled (pine.ekf.warmup.WarmUp):
+    at least ``window_s`` seconds after the start, and over the last ``window_s`` seconds the largest std of
+    each of X, Y, N within ``ratio`` times its smallest. Valid rows are the headline metrics' rows, and
+    the warm-up rows are left out where the forward filter's output trains a model. The defaults flag
+    25-47 s of the 20/20 zigzag at 10 Hz on four ships at 1x and 3x the realistic noise, after which the
+    std stays within 1 % of its settled value (benchmarks/bench_startup.py)."""
+
+    window_s: float = 10.0
+    ratio: float = 1.1
 
 
 @dataclass
@@ -125,4 +148,5 @@ class EKFConfig:
     R: MeasurementNoise = field(default_factory=MeasurementNoise)
     P0: ForceLevels = field(default_factory=ForceLevels)
     init: InitialForces = field(default_factory=InitialForces)
+    warmup: WarmUpRule = field(default_factory=WarmUpRule)
     tune: AutoTune = field(default_factory=AutoTune)

@@ -23,8 +23,9 @@ from pine.ekf.kernel import (
     filter_arrays,
     rts_chunked,
 )
+from pine.ekf.warmup import WarmUp
 from pine.progress import Progress
-from pine.schema import EKF, FORCES, RTS, STATE_COLUMNS, STD, TIME, TIMED_STATE_COLUMNS
+from pine.schema import EKF, EKF_VALID, FORCES, RTS, STATE_COLUMNS, STD, TIME, TIMED_STATE_COLUMNS
 
 CHUNK_STEPS = 25_000  # steps per kernel call of the fast engine (x, P carried between calls: bit-identical)
 PROGRESS_STEPS = 100_000  # a pass over more steps draws a progress line (at a terminal only)
@@ -41,7 +42,10 @@ class EKFResult:
     ``forces``: "X", "Y" [N], "N" [N m] -> (T,) filtered estimates; ``smoothed_forces``: same from the RTS
     smoother or None; ``x``, ``P_diag``: (T, n) filtered state and covariance diagonal (``state_names``
     orders the columns); ``x_smooth``, ``P_diag_smooth`` likewise or None; ``innovations`` (T, 6)
-    (NaN where the update was skipped), ``nis`` (T,); ``metrics``: innovation statistics and counts.
+    (NaN where the update was skipped), ``nis`` (T,); ``metrics``: innovation statistics and counts (and
+    ``ekf/warmup_s``); ``valid`` (T,) bool: false while the filter warms up (its force std not yet settled,
+    :mod:`pine.ekf.warmup`), ``warmup_s`` [s] the time from the first sample to the first valid one (NaN if
+    the covariance never settled).
     """
 
     forces: dict[str, np.ndarray]
@@ -62,6 +66,8 @@ class EKFResult:
     # for the fixed-lag smoother (pine.ekf.fixed_lag)
     filtered: FilterArrays | None = None
     dts: np.ndarray | None = None
+    valid: np.ndarray | None = None
+    warmup_s: float = math.nan
 
     def force_std(self, smoothed: bool = False) -> dict[str, np.ndarray]:
         """Standard deviation [N, N, N m] of each filtered (or RTS-smoothed) force: sqrt of P's diagonal."""
@@ -72,7 +78,8 @@ class EKFResult:
 
     def label(self, table: pd.DataFrame) -> pd.DataFrame:
         """Copy of ``table`` with pseudo-label columns X_ekf, Y_ekf, N_ekf (+ X_rts, Y_rts, N_rts), each with its
-        standard deviation beside it (X_ekf_std, ..., X_rts_std, ...: sqrt of the covariance's diagonal)."""
+        standard deviation beside it (X_ekf_std, ..., X_rts_std, ...: sqrt of the covariance's diagonal), and
+        ``ekf_valid`` (bool): false on the forward filter's warm-up rows, which a trainer should not fit."""
         if len(table) != len(self.x):
             raise ValueError(f"table has {len(table)} rows, the EKF ran on {len(self.x)}")
         out = table.copy()
@@ -80,6 +87,8 @@ class EKFResult:
         for f in FORCES:
             out[f + EKF] = self.forces[f]
             out[f + EKF + STD] = std[f]
+        if self.valid is not None:
+            out[EKF_VALID] = self.valid
         if self.smoothed_forces is not None:
             std = self.force_std(smoothed=True)
             for f in FORCES:
@@ -147,8 +156,8 @@ def run_ekf(
         dts = np.full(T, dt)
     q = s.q
     rs, r_source = s.r_for(z)
-    x0 = s.x0(z, t)
-    P0 = np.diag(s.p0(rs) ** 2)
+    x0, p0 = s.start(z, t, rs)
+    P0 = np.diag(p0**2)
     smooth = s.smoother == "rts"
     check_pd = bool(s["check_pd"])
     mass, scale = s.mass, s.scale
@@ -179,6 +188,9 @@ def run_ekf(
     metrics = innovation_metrics(out.innov, out.nis, out.nll, out.updated, rs, prefix="ekf")
     metrics["ekf/steps"] = float(T)
     metrics["ekf/missing_updates"] = float(n_missing)
+    warm = WarmUp(s["warmup"])
+    valid = warm.update(t, out.Pd[:, 6:9])
+    metrics["ekf/warmup_s"] = warm.warmup_s
     metrics.update(r_metrics(rs, r_source))
     return EKFResult(
         forces={f: out.xs[:, 6 + i].copy() for i, f in enumerate(FORCES)},
@@ -201,9 +213,12 @@ def run_ekf(
             "engine": s.engine,
             "order": order,
             "x0": x0,
+            "P0_sigma": p0,
         },
         filtered=out if keep_filtered else None,
         dts=dts,
+        valid=valid,
+        warmup_s=warm.warmup_s,
     )
 
 

@@ -33,7 +33,7 @@ import numpy as np
 from pine.config import plain, typed
 from pine.config.ekf import EKFConfig
 from pine.errors import UserError
-from pine.physics import physics_targets
+from pine.physics import forces_from_motion, physics_targets
 from pine.schema import FORCES, KNOT, STATE_COLUMNS
 from pine.ship import ShipConfigError
 
@@ -308,9 +308,12 @@ def check_mass(mass: Mapping) -> tuple[float, float, float]:
     return vals["m"], vals["I_zz"], x_G
 
 
-def p0_sigma(cfg: Mapping, rs: np.ndarray, scale: PrimeScale | None = None) -> np.ndarray:
+def p0_sigma(
+    cfg: Mapping, rs: np.ndarray, scale: PrimeScale | None = None, force_std: np.ndarray | None = None
+) -> np.ndarray:
     """(n,) SI prior sigmas: the R sigmas ``rs`` (SI) for the kinematic states, ``ekf.P0`` (in ``ekf.units``)
-    converted for the force levels."""
+    converted for the force levels; with the start's own ``force_std`` (3,) [N, N, N m] (:func:`start_up`), the
+    forces' sigma is sqrt(P0^2 + (``ekf.init.std_factor`` force_std)^2): a noisy start is not trusted."""
     order = get_order(cfg)
     P0 = cfg["P0"]
     s = np.empty(n_states(order))
@@ -319,40 +322,89 @@ def p0_sigma(cfg: Mapping, rs: np.ndarray, scale: PrimeScale | None = None) -> n
         for j, v in enumerate(_levels(P0, "ekf.P0", f, order)):
             s[6 + 3 * j + c] = v
     s[6:] *= unit_scales(cfg, scale)[6:]
+    if force_std is not None:
+        s[6:9] = np.hypot(s[6:9], float(cfg["init"]["std_factor"]) * np.asarray(force_std))
     return s
 
 
-def initial_state(z: np.ndarray, t: np.ndarray, mass: tuple[float, float, float], cfg: Mapping) -> np.ndarray:
-    """x0: kinematics from the first measurement, forces from eq. 1-3 on the first samples.
+INIT_METHODS = ("fit", "savgol", "central")
 
-    ``ekf.init``: ``samples`` (how many leading samples), ``method`` (central | savgol) and ``window``;
-    the force is the mean of ``physics_targets`` over those samples (the runs start near steady
-    motion, so the mean beats the noisy end-point derivative); its derivatives start at 0.
+
+def initial_state(z: np.ndarray, t: np.ndarray, mass: tuple[float, float, float], cfg: Mapping) -> np.ndarray:
+    """x0 (n,) [SI] from the measurements z (T, 6) at times t (T,) [s]: the mean of :func:`start_up`."""
+    return start_up(z, t, mass, cfg, None)[0]
+
+
+def start_up(
+    z: np.ndarray, t: np.ndarray, mass: tuple[float, float, float], cfg: Mapping, rs: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The filter's start from the first ``ekf.init.samples`` samples: (x0 (n,) [SI], force std (3,) [N, N, N m]).
+
+    ``ekf.init.method``:
+
+    - ``fit`` (default): a least-squares line a + b (t - t_0) through each of u, v, r over those samples; x0
+      takes the intercepts a (the measurement at t_0 without its noise) for u, v, r, the first measurement for
+      x, y, psi, and eq. 1-3 at (a, b) for X, Y, N (b are the accelerations). The force std propagates the
+      lines' covariance (residual variance, at least the R variance ``rs``^2 [SI] when given) through eq. 1-3:
+      what the start itself does not know, which :func:`p0_sigma` adds to ``ekf.P0``;
+    - ``savgol`` / ``central``: the mean of eq. 1-3 (``physics_targets``, derivative ``window`` and ``order``)
+      over those samples, u ... psi from the first measurement, force std 0 (the P0 of ``ekf.P0`` alone: the
+      start before ``fit`` existed).
+
+    The derivative levels start at 0. Too few finite samples (fewer than 3, or than ``window`` for savgol):
+    zero forces with std 0.
     """
     order = get_order(cfg)
     init = cfg["init"]
-    k, method, window = int(init["samples"]), init["method"], int(init["window"])
+    k, method = int(init["samples"]), init["method"]
+    if method not in INIT_METHODS:
+        raise EKFConfigError(f"ekf.init.method must be one of {', '.join(INIT_METHODS)}, got {method!r}")
     x0 = np.zeros(n_states(order))
     x0[:6] = z[0]
-    head = z[:k]
-    head = head[np.isfinite(head).all(axis=1)]
-    if len(head) >= max(3, window if method == "savgol" else 3):
+    std = np.zeros(3)
+    ok = np.isfinite(z[:k]).all(axis=1)
+    head, th = z[:k][ok], t[:k][ok]
+    if method == "fit" and len(head) >= 3:
+        x0[:3], x0[6:9], std = _line_start(head[:, :3], th - t[0], mass, None if rs is None else rs[:3])
+    elif method != "fit" and len(head) >= max(3, int(init["window"]) if method == "savgol" else 3):
         dt = float(np.median(np.diff(t[: k + 1]))) if len(t) > 1 else 1.0
         m, I_zz, x_G = mass
+        uvr = (head[:, 0], head[:, 1], head[:, 2])
         X, Y, N = physics_targets(
-            m,
-            I_zz,
-            x_G,
-            head[:, 0],
-            head[:, 1],
-            head[:, 2],
-            dt,
-            method=method,
-            window=window,
-            order=int(init["order"]),
+            m, I_zz, x_G, *uvr, dt, method=method, window=int(init["window"]), order=int(init["order"])
         )
         x0[6:9] = [float(np.mean(X)), float(np.mean(Y)), float(np.mean(N))]
-    return x0
+    return x0, std
+
+
+def _line_start(
+    uvr: np.ndarray, tau: np.ndarray, mass: tuple[float, float, float], sigma: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least-squares lines through u, v, r (k, 3) at times tau (k,) [s] from the start -> (intercepts (3,),
+    forces (3,), force std (3,)) [SI]: eq. 1-3 at p = (a_u, a_v, a_r, b_u, b_v, b_r) and sqrt diag(J C J^T),
+    C the lines' (independent) parameter covariance from the residual variance (floored at ``sigma``^2),
+    J = d(X, Y, N)/dp by central differences (exact: eq. 1-3 are at most quadratic in p)."""
+    A = np.column_stack([np.ones_like(tau), tau])
+    coef, *_ = np.linalg.lstsq(A, uvr, rcond=None)  # (2, 3): intercepts, slopes
+    dof = max(len(tau) - 2, 1)
+    var = np.sum((uvr - A @ coef) ** 2, axis=0) / dof
+    if sigma is not None:
+        var = np.maximum(var, np.asarray(sigma) ** 2)
+    AtA_inv = np.linalg.pinv(A.T @ A)
+    p = np.concatenate([coef[0], coef[1]])
+    C = np.zeros((6, 6))
+    for c in range(3):
+        idx = [c, 3 + c]
+        C[np.ix_(idx, idx)] = var[c] * AtA_inv
+
+    def forces(q: np.ndarray) -> np.ndarray:
+        return np.array(forces_from_motion(*mass, *q))
+
+    h = np.sqrt(np.diag(C)) + 1e-12
+    J = np.column_stack(
+        [(forces(p + h[i] * e) - forces(p - h[i] * e)) / (2 * h[i]) for i, e in enumerate(np.eye(6))]
+    )
+    return coef[0], forces(p), np.sqrt(np.maximum(np.diag(J @ C @ J.T), 0.0))
 
 
 def _check_switches(c: Mapping) -> None:
@@ -447,6 +499,13 @@ class EKFSettings:
     def x0(self, z: np.ndarray, t: np.ndarray) -> np.ndarray:
         """(n,) initial state from the measurements z (T, 6) at times t (T,) [s] (:func:`initial_state`)."""
         return initial_state(z, t, self.mass, self.values)
+
+    def start(self, z: np.ndarray, t: np.ndarray, rs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The filter's start on the measurements z (T, 6) at times t (T,) [s] with R sigmas ``rs`` (6,) [SI]:
+        (x0 (n,), prior sigmas (n,)) [SI], P0 = diag(sigma^2), the start's own force std in the forces'
+        sigma (:func:`start_up`, :func:`p0_sigma`)."""
+        x0, force_std = start_up(z, t, self.mass, self.values, rs)
+        return x0, p0_sigma(self.values, rs, self.scale, force_std)
 
     def on_table(self, table) -> EKFSettings:
         """These settings with R resolved on the measured states of ``table`` (the contract columns u ... psi):

@@ -60,8 +60,8 @@ class OnlineEKF:
             if len(self._t) < self.k_init:
                 return np.empty((0, self.n))
             tt, zz = np.asarray(self._t), np.vstack(self._z)
-            x0 = self.settings.x0(zz, tt)
-            P0 = np.diag(self.settings.p0(self.rs) ** 2)
+            x0, p0 = self.settings.start(zz, tt, self.rs)
+            P0 = np.diag(p0**2)
             self.t_last = float(tt[-1])
             return self._run(tt, zz, x0, P0)
         tt = np.array([self.t_last, float(t)])
