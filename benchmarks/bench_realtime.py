@@ -55,6 +55,7 @@ def main() -> None:
     from pine.deploy.frame import FrameSpec, log_from_states
     from pine.deploy.onnx_export import export_onnx
     from pine.deploy.streaming import StreamingEstimator
+    from pine.ekf.model import start_samples
     from pine.model.window import measured
     from pine.schema import TIMED_STATE_COLUMNS
     from pine.voyage.nmea import NmeaAssembler, log_to_nmea
@@ -81,7 +82,10 @@ def main() -> None:
                 per_fix.append(time.perf_counter() - t0)
                 cpu.append(time.thread_time() - c0)
                 counts.append(len(out))
-            warm = int(model.spec.ekf["init"]["samples"]) + 2 + model.spec.k_lag  # the filter's start
+            start = start_samples(
+                np.array([float(f.time) for f in fixes]), model.spec.filter_settings["init"]
+            )
+            warm = start + 1 + model.spec.k_lag  # the filter's start
             lat, lat_cpu = np.array(per_fix[warm:]) * 1e3, np.array(cpu[warm:]) * 1e3
             one_each = bool(np.all(np.array(counts[warm:]) == 1))
             print(

@@ -255,7 +255,8 @@ def test_start_up_fit_gives_eq_1_3_forces_and_a_noisy_start_a_larger_force_p0(zz
     table, meta = zz_ideal
     k = 101
     cfg = ekf_cfg()
-    assert cfg["init"]["method"] == "fit" and cfg["init"]["samples"] == k
+    assert cfg["init"]["method"] == "fit" and cfg["init"]["fit_s"] == 10.0  # 101 samples at 10 Hz
+    assert model.start_samples(table["t"].to_numpy(), cfg["init"]) == k
     head = table.iloc[:k]
     tau = head["t"].to_numpy() - head["t"].iloc[0]
     (a_u, b_u), (a_v, b_v), (a_r, b_r) = (np.polyfit(tau, head[c].to_numpy(), 1)[::-1] for c in "uvr")

@@ -88,22 +88,23 @@ class ForceLevels:
 
 @dataclass
 class InitialForces:
-    """The filter's start (pine.ekf.model.start_up) from the first ``samples`` samples (a stream buffers them).
+    """The filter's start (pine.ekf.model.start_up) from its first samples (a stream buffers them).
 
-    ``method``: ``fit`` = least-squares lines through u, v, r, whose accelerations give the forces (eq. 1-3)
-    and whose standard errors give the start's own force std; ``savgol`` | ``central`` = the mean of eq. 1-3
-    on derivatives of ``window`` and ``order`` over those samples, with no std of its own (the start before
-    ``fit``). ``std_factor``: the force P0 is sqrt(P0^2 + (std_factor std)^2), so a noisy start is not trusted
-    (0 = ``P0`` alone)."""
+    ``method``: ``fit`` = least-squares lines through u, v, r over the first ``fit_s`` seconds, whose slopes
+    give the forces (eq. 1-3) and whose standard errors the start's own force std; ``savgol`` | ``central`` =
+    the mean of eq. 1-3 on derivatives of ``window`` and ``order`` over the first ``samples`` samples, with no
+    std of its own (the start before ``fit``). ``std_factor``: the force P0 is sqrt(P0^2 + (std_factor std)^2),
+    so a noisy start is not trusted (0 = ``P0`` alone)."""
 
-    # 101 = 10 s at 10 Hz: on the 20/20 zigzag of four ships at 1x and 3x the realistic sensor noise, 10 s
-    # of lines halve the first-100 s force error of 2 s (21) where 20 s (201) gains little more and the
-    # manoeuvre bends the lines (benchmarks/bench_startup.py)
-    samples: int = 101
     method: str = "fit"  # fit | savgol | central
+    # 10 s: on the 20/20 zigzag of four ships at 1x and 3x the realistic sensor noise (10 Hz), lines over 10 s
+    # halve the first-100 s force error of 2 s, where 20 s gains little more and the manoeuvre bends the lines
+    # (benchmarks/bench_startup.py); in seconds, so a 1 Hz log fits the same stretch as a 10 Hz simulation
+    fit_s: float = 10.0
+    std_factor: float = 1.0
+    samples: int = 21  # savgol | central only
     window: int = 21  # savgol only
     order: int = 2  # savgol only
-    std_factor: float = 1.0
 
 
 @dataclass

@@ -335,30 +335,44 @@ def initial_state(z: np.ndarray, t: np.ndarray, mass: tuple[float, float, float]
     return start_up(z, t, mass, cfg, None)[0]
 
 
+def start_samples(t: np.ndarray, init: Mapping) -> int | None:
+    """How many leading samples of the times ``t`` (m,) [s] the start reads (``ekf.init``; a stream buffers
+    them): for ``fit`` up to the first sample ``fit_s`` after the first, else ``samples`` + 1 (the last for the
+    sample time); None while ``t`` is shorter than that."""
+    t = np.asarray(t, dtype=float)
+    if init["method"] == "fit":
+        far = np.flatnonzero(t - t[0] >= float(init["fit_s"]) * (1.0 - 1e-9)) if len(t) else []
+        return int(far[0]) + 1 if len(far) else None
+    k = int(init["samples"]) + 1
+    return k if len(t) >= k else None
+
+
 def start_up(
     z: np.ndarray, t: np.ndarray, mass: tuple[float, float, float], cfg: Mapping, rs: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The filter's start from the first ``ekf.init.samples`` samples: (x0 (n,) [SI], force std (3,) [N, N, N m]).
+    """The filter's start from its first samples: (x0 (n,) [SI], force std (3,) [N, N, N m]).
 
     ``ekf.init.method``:
 
-    - ``fit`` (default): a least-squares line a + b (t - t_0) through each of u, v, r over those samples; x0
-      takes the intercepts a (the measurement at t_0 without its noise) for u, v, r, the first measurement for
-      x, y, psi, and eq. 1-3 at (a, b) for X, Y, N (b are the accelerations). The force std propagates the
-      lines' covariance (residual variance, at least the R variance ``rs``^2 [SI] when given) through eq. 1-3:
-      what the start itself does not know, which :func:`p0_sigma` adds to ``ekf.P0``;
+    - ``fit`` (default): a least-squares line a + b (t - t_0) through each of u, v, r over the first ``fit_s``
+      seconds (:func:`start_samples`); x0 takes the intercepts a (the measurement at t_0 without its noise) for
+      u, v, r, the first measurement for x, y, psi, and eq. 1-3 at (a, b) for X, Y, N (b are the
+      accelerations). The force std propagates the lines' covariance (residual variance, at least the R
+      variance ``rs``^2 [SI] when given) through eq. 1-3: what the start itself does not know, which
+      :func:`p0_sigma` adds to ``ekf.P0``;
     - ``savgol`` / ``central``: the mean of eq. 1-3 (``physics_targets``, derivative ``window`` and ``order``)
-      over those samples, u ... psi from the first measurement, force std 0 (the P0 of ``ekf.P0`` alone: the
-      start before ``fit`` existed).
+      over the first ``samples`` samples, u ... psi from the first measurement, force std 0 (the P0 of
+      ``ekf.P0`` alone: the start before ``fit`` existed).
 
     The derivative levels start at 0. Too few finite samples (fewer than 3, or than ``window`` for savgol):
     zero forces with std 0.
     """
     order = get_order(cfg)
     init = cfg["init"]
-    k, method = int(init["samples"]), init["method"]
+    method = init["method"]
     if method not in INIT_METHODS:
         raise EKFConfigError(f"ekf.init.method must be one of {', '.join(INIT_METHODS)}, got {method!r}")
+    k = (start_samples(t, init) or len(t)) if method == "fit" else int(init["samples"])
     x0 = np.zeros(n_states(order))
     x0[:6] = z[0]
     std = np.zeros(3)

@@ -1,8 +1,8 @@
 """The forward EKF one sample at a time, for a stream: the same numbers as :func:`pine.ekf.run_ekf` over the record.
 
 ``OnlineEKF.push(t, z)`` returns the filtered states of the samples the push completes. The initial state of
-``run_ekf`` comes from eq. 1-3 on its first ``ekf.init.samples`` samples, so the stream buffers that many (plus
-one, for the sample time) and then filters them at once: the first push after the buffer returns all of them,
+``run_ekf`` comes from its first samples (``ekf.init``: the first ``fit_s`` seconds, or ``samples`` + 1;
+:func:`pine.ekf.model.start_samples`), so the stream buffers those and then filters them at once: the first push after the buffer returns all of them,
 every later push exactly one. Each step calls the batch kernel (:func:`pine.ekf.kernel.ekf_filter`) on two rows,
 a skipped update carrying the previous x_k-1|k-1, P_k-1|k-1 and the new measurement: the same arithmetic as the
 batch loop, so a stream and a batch run agree to the bit (tested).
@@ -17,6 +17,7 @@ import numpy as np
 from pine.ekf import model
 from pine.ekf.filter import _raise_on
 from pine.ekf.kernel import ekf_filter, filter_arrays
+from pine.ekf.warmup import WarmUp
 
 
 class OnlineEKF:
@@ -29,7 +30,7 @@ class OnlineEKF:
         self.settings = s
         self.mass, self.scale, self.order, self.n, self.q = s.mass, s.scale, s.order, s.n, s.q
         self.rs, _ = s.r_for(None)
-        self.k_init = int(s["init"]["samples"]) + 1
+        self.warmup = WarmUp(s["warmup"])
         self.reset()
 
     def reset(self) -> None:
@@ -39,8 +40,12 @@ class OnlineEKF:
         self.x: np.ndarray | None = None
         self.P: np.ndarray | None = None
         self.t_last: float | None = None
+        self.warmup.reset()
 
-    def _run(self, t: np.ndarray, z: np.ndarray, x0: np.ndarray, P0: np.ndarray) -> np.ndarray:
+    def _run(
+        self, t: np.ndarray, z: np.ndarray, x0: np.ndarray, P0: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(states (m, n), P diagonals (m, n)) of the m rows of ``z`` at ``t``."""
         dts = np.concatenate([[0.0], np.diff(t)])
         out = filter_arrays(len(t), self.n, store_full=True)
         status, step = ekf_filter(
@@ -48,23 +53,30 @@ class OnlineEKF:
         )
         _raise_on(status, step, t, "EKF (stream)")
         self.x, self.P = out.xs[-1].copy(), out.Ps[-1].copy()
-        return out.xs
+        return out.xs, out.Pd
 
     def push(self, t: float, z) -> np.ndarray:
         """Filtered states (m, n) of the samples completed by the measurement ``z`` = [u, v, r, x, y, psi] [SI]
         at ``t`` [s]: (0, n) while the initial samples are buffered."""
+        return self.push_flagged(t, z)[0]
+
+    def push_flagged(self, t: float, z) -> tuple[np.ndarray, np.ndarray]:
+        """(states (m, n), valid (m,) bool) of the samples completed by ``z`` at ``t``, as :meth:`push`;
+        ``valid`` false while the filter warms up (:mod:`pine.ekf.warmup`: the flags of ``run_ekf``)."""
         z = np.asarray(z, dtype=float)
         if self.x is None:
             self._t.append(float(t))
             self._z.append(z)
-            if len(self._t) < self.k_init:
-                return np.empty((0, self.n))
+            if model.start_samples(self._t, self.settings["init"]) is None:
+                return np.empty((0, self.n)), np.empty(0, bool)
             tt, zz = np.asarray(self._t), np.vstack(self._z)
             x0, p0 = self.settings.start(zz, tt, self.rs)
-            P0 = np.diag(p0**2)
             self.t_last = float(tt[-1])
-            return self._run(tt, zz, x0, P0)
-        tt = np.array([self.t_last, float(t)])
-        zz = np.vstack([np.full(len(z), np.nan), z])  # row 0: no update, it only carries x, P
-        self.t_last = float(t)
-        return self._run(tt, zz, self.x, self.P)[1:]
+            xs, Pd = self._run(tt, zz, x0, np.diag(p0**2))
+        else:
+            tt = np.array([self.t_last, float(t)])
+            zz = np.vstack([np.full(len(z), np.nan), z])  # row 0: no update, it only carries x, P
+            self.t_last = float(t)
+            xs, Pd = (a[1:] for a in self._run(tt, zz, self.x, self.P))
+            tt = tt[1:]
+        return xs, self.warmup.update(tt, Pd[:, 6:9])
