@@ -36,13 +36,20 @@ def nrmse(truth, estimate) -> float:
     return rmse(truth, estimate) / std
 
 
-def force_metrics(truth: dict, estimate: dict, prefix: str) -> dict[str, float]:
+def force_metrics(truth: dict, estimate: dict, prefix: str, valid=None) -> dict[str, float]:
     """``{prefix}/{X,Y,N}/{r2,nrmse}`` for mappings force name -> array (n,), on the samples where the estimate
-    exists (a fixed-lag estimator has none yet for the last lag seconds of a record: NaN there)."""
+    exists (a fixed-lag estimator has none yet for the last lag seconds of a record: NaN there).
+
+    ``valid`` (n,) bool (a forward filter's flags, false while it warms up: pine.ekf.warmup): ``r2``, ``nrmse``
+    are over the valid samples (the headline), and ``r2_all``, ``nrmse_all`` over every sample beside them."""
     out = {}
+    keep = np.ones(len(np.asarray(truth[FORCES[0]])), bool) if valid is None else np.asarray(valid, bool)
     for f in FORCES:
         t, e = np.asarray(truth[f], dtype=float), np.asarray(estimate[f], dtype=float)
         rows = np.isfinite(e)
-        out[f"{prefix}/{f}/r2"] = r2_score(t[rows], e[rows])
-        out[f"{prefix}/{f}/nrmse"] = nrmse(t[rows], e[rows])
+        out[f"{prefix}/{f}/r2"] = r2_score(t[rows & keep], e[rows & keep]) if (rows & keep).any() else np.nan
+        out[f"{prefix}/{f}/nrmse"] = nrmse(t[rows & keep], e[rows & keep]) if (rows & keep).any() else np.nan
+        if valid is not None:
+            out[f"{prefix}/{f}/r2_all"] = r2_score(t[rows], e[rows])
+            out[f"{prefix}/{f}/nrmse_all"] = nrmse(t[rows], e[rows])
     return out

@@ -146,8 +146,9 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
         labelled, res = label_with_ekf(ekf, table, meta)
         metrics[f"time/ekf_{which}_s"] = time.perf_counter() - t0
         truth = truth_of(labelled)
-        if truth is not None:
-            metrics.update(force_metrics(truth, forces_of(labelled, EKF), f"ekf/{which}"))
+        metrics[f"ekf/{which}/warmup_s"] = res.warmup_s
+        if truth is not None:  # the forward filter past its warm-up (ekf/<which>/<f>/r2_all: every row)
+            metrics.update(force_metrics(truth, forces_of(labelled, EKF), f"ekf/{which}", res.valid))
             if has_forces(labelled, RTS):
                 metrics.update(force_metrics(truth, forces_of(labelled, RTS), f"rts/{which}"))
         if smooth:  # the EKF saw the measured states; PINE's inputs and L_p targets are smoothed

@@ -27,7 +27,7 @@ from pine.metrics import nrmse, r2_score
 from pine.model.fit import sample_time
 from pine.model.uncertainty import VarianceHead, coverage
 from pine.model.window import lag_samples, measured
-from pine.schema import FORCES, STATE_COLUMNS, STD, TIMED_STATE_COLUMNS
+from pine.schema import EKF_VALID, FORCES, STATE_COLUMNS, STD, TIMED_STATE_COLUMNS
 from pine.simulated import prepare_simulation
 from pine.voyage.prepare import prepare_voyage
 
@@ -50,7 +50,7 @@ def classical_estimates(piece: pd.DataFrame, ekf, lags_s: Sequence[float], dt: f
     fl = fixed_lag_smooth(res, lags)
     std, std_s = res.force_std(), res.force_std(smoothed=True)
     out = {
-        "ekf": {**res.forces, **{f + STD: std[f] for f in FORCES}},
+        "ekf": {**res.forces, **{f + STD: std[f] for f in FORCES}, EKF_VALID: res.valid},
         "rts": {**res.smoothed_forces, **{f + STD: std_s[f] for f in FORCES}},
         "fixed_lag": {float(lag_s): fl[k] for lag_s, k in zip(lags_s, lags)},
         "chain": res.x[:, len(STATE_COLUMNS) :].copy(),  # (T, m) the forward filter's force chain at t
@@ -124,11 +124,14 @@ def concat(estimates: Sequence[Estimate]) -> Estimate:
 
 
 def common_rows(truth: Estimate, estimates: Sequence[Estimate]) -> np.ndarray:
-    """Mask of the samples where the truth and every estimate exist (finite)."""
+    """Mask of the samples where the truth and every estimate exist (finite), past the forward filter's warm-up
+    where an estimate carries its flags (``ekf_valid``, :mod:`pine.ekf.warmup`): the scored rows."""
     ok = np.ones(len(truth[FORCES[0]]), dtype=bool)
     for e in [truth, *estimates]:
         for f in FORCES:
             ok &= np.isfinite(np.asarray(e[f], dtype=float))
+        if EKF_VALID in e:
+            ok &= np.asarray(e[EKF_VALID], dtype=float) > 0
     return ok
 
 

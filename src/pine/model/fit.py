@@ -114,8 +114,11 @@ def table_targets(
     training, from scratch (:func:`fit_pine`) and from a base model (``pine.deploy.finetune``). ``features``:
     computed by the caller (:func:`split_features`), else from ``tab``."""
     scale = force_scale(outputs, sd, speed(tab), U_floor)
-    feats = spec.features(tab, f"{name} table") if features is None else features
-    rows = np.isfinite(feats).all(axis=1)  # a window model has no features where its lag is still to come
+    if features is None:
+        features = without_warm_up(spec, tab, spec.features(tab, f"{name} table"), f"{name} table")
+    feats = features
+    # a window model has no features where its lag is still to come, none to learn from in its filter's warm-up
+    rows = np.isfinite(feats).all(axis=1)
     return TableTargets(
         features=feats[rows],
         scale=scale[rows],
@@ -323,6 +326,17 @@ def model_spec(mc: ModelConfig, ship, train: pd.DataFrame, ekf_cfg=None, sensor_
     return window_spec(mc, filter_ship(ship, ekf.units), sample_time(train, "train table"), ekf, train)
 
 
+def without_warm_up(spec, table: pd.DataFrame, feats: np.ndarray, source: str) -> np.ndarray:
+    """``feats`` (T, k) of ``table`` with NaN on the rows whose window reads the in-model EKF's warm-up
+    (:meth:`pine.model.window.WindowSpec.warm_rows`): its states there rest on the start-up, not on the data,
+    and no loss should fit them (the rows are left out like those whose lag is still to come)."""
+    if not is_window(spec) or not spec.uses_ekf:
+        return feats
+    out = np.array(feats, copy=True)
+    out[~spec.warm_rows(table, source)] = np.nan
+    return out
+
+
 def split_features(
     spec, train: pd.DataFrame, val: pd.DataFrame
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -335,7 +349,8 @@ def split_features(
     t_tr, t_va = train["t"].to_numpy(float), val["t"].to_numpy(float)
     if abs(t_va[0] - t_tr[-1] - spec.dt) > 1e-6 * spec.dt:
         return None, None
-    feats = spec.features(pd.concat([train, val], ignore_index=True), "train+val table")
+    joined = pd.concat([train, val], ignore_index=True)
+    feats = without_warm_up(spec, joined, spec.features(joined, "train+val table"), "train+val table")
     f_tr, f_va = feats[: len(train)].copy(), feats[len(train) :]
     if spec.k_lag:
         f_tr[-spec.k_lag :] = np.nan

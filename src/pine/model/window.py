@@ -201,8 +201,25 @@ class WindowSpec:
 
     def filter_states(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
         """(T, n) the in-model EKF's state x_k|k at each sample (causal)."""
+        return self.filter_run(table, source).x
+
+    def filter_run(self, table: pd.DataFrame, source: str = "<table>"):
+        """The in-model EKF over ``table`` (a :class:`pine.ekf.EKFResult`: states, covariance, warm-up flags)."""
         z = pd.DataFrame({c: measured(table, c) for c in TIMED_STATE_COLUMNS})
-        return run_ekf(z, self.filter_settings, source=source).x
+        return run_ekf(z, self.filter_settings, source=source)
+
+    def warm_rows(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
+        """(T,) bool: the rows whose features read only in-model EKF states past the filter's warm-up
+        (:mod:`pine.ekf.warmup`: the oldest sample of the row's window, lag included, is valid) and whose lag
+        is in ``table``; every row without an in-model filter. Training drops the others; a stream and the
+        served model flag them (``valid``)."""
+        T = len(table)
+        rows = np.arange(T)
+        if not self.uses_ekf:
+            return np.ones(T, bool)
+        valid = self.filter_run(table, source).valid
+        oldest = np.clip(rows + self.k_lag - (self.n_points - 1) * self.k_step, 0, max(T - 1, 0))
+        return valid[oldest] & (rows + self.k_lag < T)
 
     def derive(self, now: np.ndarray, back: np.ndarray) -> np.ndarray:
         """(m, C) channel values from the base values (m, B) of samples i (``now``) and i - step (``back``)."""
@@ -372,7 +389,7 @@ class WindowStream:
     the data channels) -> [(t_j, feature row (k,))] for each estimate the sample completes, t_j = t - lag.
 
     Equal to ``spec.features`` over the record (tested): the in-model EKF runs online
-    (:class:`pine.ekf.online.OnlineEKF`, which returns its first ``ekf.init.samples + 1`` states at once), the
+    (:class:`pine.ekf.online.OnlineEKF`, which returns the states of its start's samples at once), the
     last window of channel rows is kept, and the first rows repeat the first sample as the batch pads them."""
 
     def __init__(self, spec: WindowSpec):
@@ -390,6 +407,7 @@ class WindowStream:
         self._first_base: np.ndarray | None = None
         self._rows: deque = deque(maxlen=self.size)  # channel values of the latest samples
         self._times: deque = deque(maxlen=self.size)
+        self._valid: deque = deque(maxlen=self.size)  # the in-model filter past its warm-up, per sample
         self._seen = 0
         if self.ekf is not None:
             self.ekf.reset()
@@ -413,17 +431,24 @@ class WindowStream:
         return out
 
     def push(self, row: Mapping) -> list[tuple[float, np.ndarray]]:
+        return [(t, feats) for t, feats, _ in self.push_flagged(row)]
+
+    def push_flagged(self, row: Mapping) -> list[tuple[float, np.ndarray, bool]]:
+        """As :meth:`push`, each estimate with ``valid``: its window reads no in-model filter state of the
+        filter's warm-up (:meth:`WindowSpec.warm_rows` of the batch)."""
         if self.ekf is None:
-            done = [(row, None)]
+            done = [(row, None, True)]
         else:
             self._pending.append(row)
-            states = self.ekf.push(row[TIME], [row[c] for c in STATE_COLUMNS])
-            done = [(self._pending.popleft(), s) for s in states]
+            states, valid = self.ekf.push_flagged(row[TIME], [row[c] for c in STATE_COLUMNS])
+            done = [(self._pending.popleft(), s, bool(v)) for s, v in zip(states, valid)]
         out = []
-        for r, state in done:
+        for r, state, ok in done:
             self._rows.append(self._channels(r, state))
             self._times.append(float(r[TIME]))
+            self._valid.append(ok)
             self._seen += 1
             if self._seen > self.spec.k_lag:
-                out.append((self._times[-1 - self.spec.k_lag], self._window()))
+                oldest = max(len(self._valid) - 1 - (self.spec.n_points - 1) * self.spec.k_step, 0)
+                out.append((self._times[-1 - self.spec.k_lag], self._window(), self._valid[oldest]))
         return out

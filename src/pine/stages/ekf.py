@@ -42,10 +42,11 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
 
 
 def _truth_metrics(truth, res) -> dict:
-    """EKF (and RTS) forces against the true ones, when the dataset has them."""
+    """EKF (and RTS) forces against the true ones, when the dataset has them: the forward filter's ``ekf/*/r2``
+    past its warm-up (``r2_all`` over every row); the smoother's over every row (it sees the whole record)."""
     if truth is None:
         return {}
-    metrics = force_metrics(truth, res.forces, "ekf")
+    metrics = force_metrics(truth, res.forces, "ekf", res.valid)
     if res.smoothed_forces is not None:
         metrics.update(force_metrics(truth, res.smoothed_forces, "rts"))
     return metrics

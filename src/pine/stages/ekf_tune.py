@@ -100,5 +100,7 @@ def _evaluate(table, ship, sigmas, filters: dict) -> dict:
         res = run_ekf(table, ship, {**c, "smoother": "none"}, sensor_sigmas=sigmas)
         metrics[f"{tag}/ekf/innovation/nll"] = res.metrics["ekf/innovation/nll"]
         if truth is not None:
-            metrics.update({f"{tag}/{k}": v for k, v in force_metrics(truth, res.forces, "ekf").items()})
+            metrics.update(
+                {f"{tag}/{k}": v for k, v in force_metrics(truth, res.forces, "ekf", res.valid).items()}
+            )
     return metrics
