@@ -391,7 +391,9 @@ def test_estimate_from_registered_model(exported, voyage_log, tmp_path, capsys):
     metrics = run(cfg, tmp_path / "e")
     text = (tmp_path / "e" / "est.csv").read_text().splitlines()
     # each estimate with its standard deviation beside it (the model's variance head, issue 14)
-    assert text[0] == "time,X,Y,N,X_std,Y_std,N_std" and len(text) == 1 + metrics["stream/estimates"]
+    assert text[0] == "time,X,Y,N,X_std,Y_std,N_std,valid" and len(text) == 1 + metrics["stream/estimates"]
+    # a pointwise model has no filter to warm up: every line valid
+    assert {line.rsplit(",", 1)[1] for line in text[1:]} == {"true"}
     assert metrics["stream/estimates"] == 60 * 5 - 4  # 59 s of fixes on the model's 0.2 s grid, + the first
     assert metrics["nmea/bad_checksum"] == 1 and metrics["stream/backend"] == "onnx"
     assert metrics["check/rate_mismatch"] == 1 and metrics["check/fix_interval_s"] == 1.0
@@ -447,7 +449,9 @@ def test_finetune_beats_equal_budget_scratch(exported, tmp_path):
     got = loaded.predict(
         pd.DataFrame({"u": [7.9], "v": [0.1], "r": [0.001], "x": [0.0], "y": [0.0], "psi": [0.0]})
     )
-    assert list(got.columns) == ["row", "X", "Y", "N"] and len(got) == 1  # 'row': the input row (issue 12)
+    # 'row': the input row (issue 12); 'valid': false only in a window model's filter warm-up (issue 21)
+    assert list(got.columns) == ["row", "X", "Y", "N", "valid"] and len(got) == 1
+    assert got["valid"].dtype == bool and got["valid"].all()  # a pointwise model has no filter to warm up
     assert np.isfinite(got[["X", "Y", "N"]].to_numpy()).all()
     assert metrics["finetune/test/nrmse_mean"] == saved["finetune/test/nrmse_mean"]
 

@@ -52,8 +52,11 @@ def test_lag_study_scores_every_method_with_coverage(study):
         for f in FORCES:
             assert np.isfinite(m[f"{key}/{f}/r2"]) and np.isfinite(m[f"{key}/{f}/nrmse"]), key
             assert 0.0 < m[f"{key}/{f}/cov95"] <= 1.0, key
-    # floors on the headline figures of a 200 s training run (the full figures: docs/realtime.md)
-    assert m["pine/lag_0/Y/r2"] > 0.95 and m["pine/lag_2/Y/r2"] > 0.95
+    # floors on the headline figures of a 200 s training run (the full figures: docs/realtime.md), scored past the
+    # forward filter's warm-up; the window models train without their in-model filter's warm-up rows (~40 s of
+    # the 160 s training split: lag 2 s Y 0.941 where it was 0.958 training on them, lag 0 0.989 for 0.984)
+    assert m["pine/lag_0/Y/r2"] > 0.95 and m["pine/lag_2/Y/r2"] > 0.93
+    assert 0 < m["eval/samples"] < m["eval/samples_total"]  # the warm-up rows are not scored
     assert m["rts/Y/r2"] > 0.99 and m["fixed_lag/lag_2/Y/r2"] >= m["ekf/Y/r2"]
     text = (out / "tradeoff.md").read_text()
     assert "fixed-lag smoother" in text and "batch (RTS)" in text
@@ -217,15 +220,19 @@ def test_window_stream_equals_batch_features_for_every_channel(study):
     batch = spec.features(test)
     stream = WindowStream(spec)
     fed = pd.DataFrame({c: measured(test, c) for c in spec.columns})  # a stream carries the measured values
-    got = {}
+    got, flags = {}, {}
     for row in fed.to_dict("records"):
-        for t_est, feats in stream.push(row):
-            got[round(t_est, 6)] = feats
+        for t_est, feats, valid in stream.push_flagged(row):
+            got[round(t_est, 6)], flags[round(t_est, 6)] = feats, valid
     rows = np.isfinite(batch).all(axis=1)
     assert len(got) == rows.sum() == len(test) - spec.k_lag
     t = test["t"].to_numpy(float)
     streamed = np.array([got[round(v, 6)] for v in t[rows]])
     np.testing.assert_allclose(streamed, batch[rows], rtol=1e-9, atol=1e-9)
+    # the stream flags the in-model filter's warm-up as the batch does: false at the start, true after
+    warm = np.array([flags[round(v, 6)] for v in t[rows]])
+    np.testing.assert_array_equal(warm, spec.warm_rows(test)[rows])
+    assert not warm[0] and warm[-1]
 
 
 @pytest.mark.parametrize("lag", LAGS)
@@ -233,6 +240,7 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
     from pine.deploy.frame import FrameSpec, log_from_states
     from pine.deploy.pyfunc import predict_frame
     from pine.deploy.streaming import StreamingEstimator
+    from pine.ekf.model import start_samples
     from pine.metrics import r2_score
     from pine.model.window import measured
     from pine.voyage.nmea import NmeaAssembler, log_to_nmea
@@ -247,7 +255,7 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
             emitted.append((fix.time - t0, est))
     batch = model.predict(test)
     t = test["t"].to_numpy(float)
-    k_init = int(model.spec.ekf["init"]["samples"]) + 1 + model.spec.k_lag
+    k_init = start_samples(t, model.spec.filter_settings["init"]) + model.spec.k_lag
     assert len(emitted) == len(t) - model.spec.k_lag
     for arrival, est in emitted[k_init:]:  # after the filter's initial samples: one estimate per sample
         assert abs(arrival - lag - (est[0] - t0)) < 1e-3
@@ -260,7 +268,11 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
         np.testing.assert_allclose(std, batch[f + STD][: len(std)], rtol=0.05)
     # the served model's response (pyfunc, voyage schema): the same estimates, each with its std beside it
     served = predict_frame(model, {"frame": FrameSpec(origin="first").to_dict()}, log)
-    assert list(served.columns) == ["row", *FORCES, *(f + STD for f in FORCES)]
+    assert list(served.columns) == ["row", *FORCES, *(f + STD for f in FORCES), "valid"]
+    # the in-model filter's warm-up flagged (valid false), never left out, in the stream and the served model
+    flags = np.array([e[-1] for _, e in emitted])
+    assert not flags[0] and flags[-1] and flags.dtype == bool
+    np.testing.assert_array_equal(served["valid"].to_numpy(), flags[served["row"].to_numpy()])
     rows = served["row"].to_numpy()
     assert len(rows) == np.isfinite(batch["X"]).sum()
     assert served.attrs["dropped"].get("lag", 0) == model.spec.k_lag  # the last rows wait for their future

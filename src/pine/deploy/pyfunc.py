@@ -15,7 +15,9 @@ Inputs are validated first (:mod:`pine.deploy.validate`: sentinels, NaN/inf, tim
 an HTTP 400 naming the row, the column and the rule); params ``{"on_invalid": "skip"}`` leaves invalid rows
 out instead. Output: a DataFrame ``row`` (input row position), ``X, Y`` [N], ``N`` [N m], one row per
 estimate: every valid row but the first history x stride rows (of each segment) of a history model; and
-``X_std, Y_std, N_std`` (one standard deviation of each estimate) for a model with an uncertainty head. A window
+``X_std, Y_std, N_std`` (one standard deviation of each estimate) for a model with an uncertainty head, then
+``valid`` (bool): false on the rows whose estimate reads the warm-up of a window model's in-model EKF
+(:mod:`pine.ekf.warmup`; flagged, never left out; true for every row of a model without a filter). A window
 model (real-time PINE, ``lag_s``) estimates row j from the rows up to t_j + lag: the last rows of a request (or
 of a segment), whose future is not in it, have no estimate yet (counted as ``lag`` in ``attrs["dropped"]``).
 """
@@ -40,6 +42,7 @@ from pine.schema import FORCES, LOG_COLUMNS, STATE_COLUMNS, STD, TIME
 
 ARTIFACT = "pine_model"
 ROW = "row"  # output column: the 0-based position of the input row an estimate belongs to
+VALID = "valid"  # output column: false while a window model's in-model EKF warms up (pine.ekf.warmup)
 
 
 def load_deployed(directory: str | Path):
@@ -51,21 +54,24 @@ def load_deployed(directory: str | Path):
     return model, deploy
 
 
-def model_forces(model, states: pd.DataFrame, checked) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+def model_forces(model, states: pd.DataFrame, checked) -> tuple:
     """The model call for the estimable rows of ``checked`` (history windows never reach across a left-out row:
     the features are computed per segment). ``states``: one row per kept row. Returns the forces (n, 3)
-    [N, N, N m], their standard deviations (n, 3) or None (no uncertainty head), and the mask (n,) of the rows
-    a window model cannot estimate yet (their lag reaches past the segment's end; forces NaN there)."""
+    [N, N, N m], their standard deviations (n, 3) or None (no uncertainty head), the mask (n,) of the rows
+    a window model cannot estimate yet (their lag reaches past the segment's end; forces NaN there), and
+    ``valid`` (n,) bool: false where a window model's in-model filter still warms up (``PineModel.valid``)."""
     import torch
 
     estimable = checked.estimable()
-    feats = []
+    feats, valid = [], []
     with np.errstate(over="ignore", invalid="ignore"):  # absurd values: a non-finite force, refused after
         for seg in np.unique(checked.segments):
             part = np.flatnonzero(checked.segments == seg)
-            f = model.features(states.iloc[part].reset_index(drop=True), "request")
+            seg_states = states.iloc[part].reset_index(drop=True)
+            f = model.features(seg_states, "request")
             feats.append(f[estimable[part]])
-    feats = np.concatenate(feats)
+            valid.append(model.valid(seg_states, "request")[estimable[part]])
+    feats, valid = np.concatenate(feats), np.concatenate(valid)
     pending = (
         np.isnan(feats).any(axis=1)
         if getattr(model, "lag_s", None) is not None
@@ -76,7 +82,7 @@ def model_forces(model, states: pd.DataFrame, checked) -> tuple[np.ndarray, np.n
         F[~pending] = model.export_module()(torch.from_numpy(feats[~pending])).double().numpy()
     std = getattr(model, "std", None)
     S = std(feats) if std is not None else None
-    return F, S, pending
+    return F, S, pending, valid
 
 
 def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refuse") -> pd.DataFrame:
@@ -90,11 +96,11 @@ def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refu
         states = states_from_log(checked.table, FrameSpec.from_dict(deploy.get("frame")), "request")
     else:
         states = checked.table
-    F, S, pending = model_forces(model, states, checked)
+    F, S, pending, valid = model_forces(model, states, checked)
     rows = checked.rows[checked.estimable()]
     if pending.any():  # a window model's last rows: their future is not in the request
         checked.dropped["lag"] += int(pending.sum())
-        F, rows = F[~pending], rows[~pending]
+        F, rows, valid = F[~pending], rows[~pending], valid[~pending]
         S = S[~pending] if S is not None else None
     finite = np.isfinite(F).all(axis=1)
     if not finite.all():
@@ -107,12 +113,13 @@ def predict_frame(model, deploy: dict, df: pd.DataFrame, on_invalid: str = "refu
                 rule="non_finite_estimate",
             )
         checked.dropped["non_finite_estimate"] += int((~finite).sum())
-        F, rows = F[finite], rows[finite]
+        F, rows, valid = F[finite], rows[finite], valid[finite]
         S = S[finite] if S is not None else None
     out = pd.DataFrame({k: F[:, i] for i, k in enumerate(FORCES)})
     if S is not None:  # each estimate's standard deviation beside it
         for i, k in enumerate(FORCES):
             out[k + STD] = S[:, i]
+    out[VALID] = valid.astype(bool)  # false: the in-model filter's warm-up (an estimate, not yet to trust)
     out.insert(0, ROW, rows.astype(np.int64))
     # the rows without an estimate, per rule, and the repairs made
     out.attrs.update(dropped=dict(checked.dropped), repaired=dict(checked.repaired))
@@ -158,6 +165,7 @@ def signature_and_example(model, example_states: pd.DataFrame):
         [
             ColSpec("long", ROW),
             *(ColSpec("double", f) for f in (*FORCES, *((f + STD for f in FORCES) if with_std else ()))),
+            ColSpec("boolean", VALID),
         ]
     )
     params = ParamSchema([ParamSpec("on_invalid", "string", "refuse")])

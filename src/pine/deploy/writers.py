@@ -1,5 +1,5 @@
 """Estimate writers: one line per estimate, flushed at once (CSV or JSON lines: time, X, Y, N and, for a model with
-an uncertainty head, X_std, Y_std, N_std beside them)."""
+an uncertainty head, X_std, Y_std, N_std beside them, then ``valid``: false while the model's filter warms up)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from pine.errors import ConfigError
 
 FIELDS = ("time", "X", "Y", "N")
 STD_FIELDS = ("X_std", "Y_std", "N_std")
+VALID = "valid"  # last field: false while a window model's in-model EKF warms up (pine.ekf.warmup)
 
 
 def format_time(t: float, time_format: str) -> str | float:
@@ -30,6 +31,7 @@ class EstimateWriter:
 
     ``fmt``: ``csv`` (header first) or ``jsonl``. Every line is flushed so a reader downstream sees it at once.
     ``with_std``: the columns X_std, Y_std, N_std [N, N, N m] follow (one standard deviation of each estimate).
+    Every line ends with ``valid`` (csv ``true``/``false``, jsonl a boolean): false on a warm-up estimate.
     """
 
     def __init__(
@@ -49,18 +51,20 @@ class EstimateWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh: IO[str] = open(self.path, "w", encoding="utf-8") if self.path else sys.stdout
         self.count = 0
-        self.fields = FIELDS + (STD_FIELDS if with_std else ())
+        self.fields = FIELDS + (STD_FIELDS if with_std else ()) + (VALID,)
         if fmt == "csv":
             self._fh.write(",".join(self.fields) + "\n")
             self._fh.flush()
 
-    def write(self, t: float, X: float, Y: float, N: float, *std: float) -> None:
+    def write(self, t: float, X: float, Y: float, N: float, *std: float, valid: bool = True) -> None:
         ts = format_time(t, self.time_format)
-        values = (X, Y, N, *std)[: len(self.fields) - 1]
+        values = (X, Y, N, *std)[: len(self.fields) - 2]
         if self.fmt == "csv":
-            self._fh.write(f"{ts}," + ",".join(f"{v:.9g}" for v in values) + "\n")
+            flag = "true" if valid else "false"
+            self._fh.write(f"{ts}," + ",".join(f"{v:.9g}" for v in values) + f",{flag}\n")
         else:
-            self._fh.write(json.dumps(dict(zip(self.fields, (ts, *(float(v) for v in values))))) + "\n")
+            row = dict(zip(self.fields, (ts, *(float(v) for v in values))))
+            self._fh.write(json.dumps({**row, VALID: bool(valid)}) + "\n")
         self._fh.flush()
         self.count += 1
 

@@ -81,6 +81,13 @@ class PineModel:
         """Raw (unnormalized) features, float32 (n, k)."""
         return self.spec.features(table, source).astype(np.float32)
 
+    def valid(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
+        """(n,) bool: the rows whose estimate reads no state of a window model's in-model EKF in its warm-up
+        (:meth:`pine.model.window.WindowSpec.warm_rows`); every row of a model without that filter."""
+        if is_window(self.spec):
+            return self.spec.warm_rows(table, source)
+        return np.ones(len(table), bool)
+
     def export_module(self) -> torch.nn.Module:
         """nn.Module: features (n, k) float32 -> SI forces (n, 3), normalization baked in (for ONNX)."""
         # the speed is read from the features only by the prime system (a window model's outputs are standard)

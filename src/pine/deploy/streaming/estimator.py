@@ -22,9 +22,11 @@ from pine.voyage.nmea.assemble import NmeaAssembler
 class StreamingEstimator:
     """Fixes -> estimates on the model's grid. ``dt``: grid step [s] (None: one estimate per fix).
 
-    ``on_estimate(t, X, Y, N[, X_std, Y_std, N_std])`` is called for every estimate the moment it exists (the
-    standard deviations when the model has an uncertainty head); ``check`` compares the model with the stream
-    (:class:`ModelCheck`; None: no comparison).
+    ``on_estimate(t, X, Y, N[, X_std, Y_std, N_std], valid=...)`` is called for every estimate the moment it
+    exists (the standard deviations when the model has an uncertainty head; ``valid`` false while a window
+    model's in-model EKF warms up, :mod:`pine.ekf.warmup`); ``check`` compares the model with the stream
+    (:class:`ModelCheck`; None: no comparison). The estimates returned are tuples
+    (t, X, Y, N[, X_std, Y_std, N_std], valid): warm-up estimates are flagged, never left out.
     """
 
     def __init__(
@@ -96,7 +98,7 @@ class StreamingEstimator:
                 yield from self.push_fix(fix)
 
     def push_fix(self, fix) -> list[tuple]:
-        """Consume one fix; return the estimates (t, X, Y, N[, X_std, Y_std, N_std]) it completes (0, 1 or a
+        """Consume one fix; return the estimates (t, X, Y, N[, X_std, Y_std, N_std], valid) it completes (0, 1 or a
         few; a window model's estimate is for t - lag, and its first ones come together once its filter has its
         initial samples)."""
         self.stats.fixes += 1
@@ -160,7 +162,7 @@ class StreamingEstimator:
         except (AttributeError, TypeError):  # a feature code that needs a real DataFrame
             feats = self.model.features(pd.DataFrame(window, columns=list(TIMED_STATE_COLUMNS)))[-1:]
         X, Y, N = self.step(feats)[0]
-        est = self._finish((float(row["t"]), float(X), float(Y), float(N), *self._std(feats)), t0)
+        est = self._finish((float(row["t"]), float(X), float(Y), float(N), *self._std(feats), True), t0)
         return [] if est is None else [est]
 
     def _std(self, feats: np.ndarray) -> tuple:
@@ -173,22 +175,22 @@ class StreamingEstimator:
         """The estimates for t - lag that the state ``row`` at t completes (with their standard deviations)."""
         t0 = time.perf_counter()
         out = []
-        for t_est, feats in self.window_stream.push(row):
+        for t_est, feats, valid in self.window_stream.push_flagged(row):
             F = self.step(feats[None, :].astype(np.float32))[0]
-            est = self._finish((t_est, *(float(v) for v in F), *self._std(feats)), t0)
+            est = self._finish((t_est, *(float(v) for v in F), *self._std(feats), valid), t0)
             if est is not None:
                 out.append(est)
             t0 = time.perf_counter()
         return out
 
     def _finish(self, est: tuple, t0: float) -> tuple | None:
-        """Count, time and hand on one estimate (t, X, Y, N[, std]); None for a non-finite force (counted)."""
+        """Count, time and hand on one estimate (t, X, Y, N[, std], valid); None for a non-finite force (counted)."""
         self.stats.step.add(time.perf_counter() - t0)
         if not all(math.isfinite(v) for v in est[1:4]):
             self.stats.nonfinite += 1
             return None
         self.stats.estimates += 1
         if self.on_estimate is not None:
-            self.on_estimate(*est)
+            self.on_estimate(*est[:-1], valid=est[-1])
         self.stats.latency.add(time.perf_counter() - self._received)
         return est
