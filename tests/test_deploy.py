@@ -172,6 +172,7 @@ def test_stream_equals_batch_pyfunc_and_writes_lines(trained, voyage_log, tmp_pa
     metrics = run(cfg, tmp_path / "est")
     rows = [json.loads(line) for line in (tmp_path / "est" / "est.jsonl").read_text().splitlines()]
     assert len(rows) == len(voyage_log) == metrics["stream/estimates"]
+    assert all(row["valid"] is True for row in rows)  # jsonl: a boolean; a pointwise model has no warm-up
     assert metrics["nmea/bad_total"] == sum(expected.values())
     fixes = list(NmeaAssembler().feed_many(noisy))
     log = pd.DataFrame([f.as_dict() for f in fixes])

@@ -307,6 +307,29 @@ def test_warm_up_rows_are_flagged_until_the_force_std_settles(zz_realistic, kass
     assert not never.valid.any() and math.isnan(never.warmup_s)
 
 
+def test_online_filter_flags_the_warm_up_as_the_batch_does(zz_realistic, kass):
+    """OnlineEKF.push_flagged, one sample at a time: the batch run's states and valid flags (false at the start,
+    true after); a reset (a gap in the stream) warms up again."""
+    from pine.ekf.online import OnlineEKF
+
+    table, meta = zz_realistic
+    tab = table.iloc[:700]
+    settings = model.resolve(ekf_cfg(), kass, meta["sensor_sigmas"])
+    batch = run_ekf(tab, settings)
+    stream = OnlineEKF(settings)
+    z = tab[list(STATE_COLUMNS)].to_numpy()
+    t = tab["t"].to_numpy()
+    got = [stream.push_flagged(t[k], z[k]) for k in range(len(t))]
+    xs = np.concatenate([x for x, _ in got])
+    valid = np.concatenate([v for _, v in got])
+    np.testing.assert_array_equal(xs, batch.x)
+    np.testing.assert_array_equal(valid, batch.valid)
+    assert not valid[0] and valid[-1] and stream.warmup.warmup_s == batch.warmup_s
+    stream.reset()
+    again = np.concatenate([stream.push_flagged(t[k], z[k])[1] for k in range(200)])
+    assert not again.any()  # 20 s after the restart: still warming up
+
+
 def test_missing_measurements_skip_update(zz_realistic, kass):
     table, meta = zz_realistic
     tab = table.iloc[:1000].copy()
