@@ -55,6 +55,9 @@ def test_lag_study_scores_every_method_with_coverage(study):
     # the smoothers: RTS Y R^2 > 0.99, the fixed-lag smoother at 2 s at least as good as the forward EKF; the
     # window models learn (Y R^2 > 0.5 after 100 epochs). Their floors after 300 epochs (Y R^2 > 0.95) are checked
     # by benchmarks/bench_lag_study.py (the full figures: docs/realtime.md)
+    # scored past the forward filter's warm-up; the window models train without their in-model filter's warm-up
+    # rows (bench_lag_study.py's 300-epoch floor: lag 2 s Y 0.941 where it was 0.958 training on them)
+    assert 0 < m["eval/samples"] < m["eval/samples_total"]  # the warm-up rows are not scored
     assert m["rts/Y/r2"] > 0.99 and m["fixed_lag/lag_2/Y/r2"] >= m["ekf/Y/r2"]
     assert m["pine/lag_0/Y/r2"] > 0.5 and m["pine/lag_2/Y/r2"] > 0.5
     text = (out / "tradeoff.md").read_text()
@@ -219,15 +222,19 @@ def test_window_stream_equals_batch_features_for_every_channel(study):
     batch = spec.features(test)
     stream = WindowStream(spec)
     fed = pd.DataFrame({c: measured(test, c) for c in spec.columns})  # a stream carries the measured values
-    got = {}
+    got, flags = {}, {}
     for row in fed.to_dict("records"):
-        for t_est, feats in stream.push(row):
-            got[round(t_est, 6)] = feats
+        for t_est, feats, valid in stream.push_flagged(row):
+            got[round(t_est, 6)], flags[round(t_est, 6)] = feats, valid
     rows = np.isfinite(batch).all(axis=1)
     assert len(got) == rows.sum() == len(test) - spec.k_lag
     t = test["t"].to_numpy(float)
     streamed = np.array([got[round(v, 6)] for v in t[rows]])
     np.testing.assert_allclose(streamed, batch[rows], rtol=1e-9, atol=1e-9)
+    # the stream flags the in-model filter's warm-up as the batch does: false at the start, true after
+    warm = np.array([flags[round(v, 6)] for v in t[rows]])
+    np.testing.assert_array_equal(warm, spec.warm_rows(test)[rows])
+    assert not warm[0] and warm[-1]
 
 
 @pytest.mark.parametrize("lag", LAGS)
@@ -235,6 +242,7 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
     from pine.deploy.frame import FrameSpec, log_from_states
     from pine.deploy.pyfunc import predict_frame
     from pine.deploy.streaming import StreamingEstimator
+    from pine.ekf.model import start_samples
     from pine.metrics import r2_score
     from pine.model.window import measured
     from pine.voyage.nmea import NmeaAssembler, log_to_nmea
@@ -249,7 +257,7 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
             emitted.append((fix.time - t0, est))
     batch = model.predict(test)
     t = test["t"].to_numpy(float)
-    k_init = int(model.spec.ekf["init"]["samples"]) + 1 + model.spec.k_lag
+    k_init = start_samples(t, model.spec.filter_settings["init"]) + model.spec.k_lag
     assert len(emitted) == len(t) - model.spec.k_lag
     for arrival, est in emitted[k_init:]:  # after the filter's initial samples: one estimate per sample
         assert abs(arrival - lag - (est[0] - t0)) < 1e-3
@@ -262,7 +270,11 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
         np.testing.assert_allclose(std, batch[f + STD][: len(std)], rtol=0.05)
     # the served model's response (pyfunc, voyage schema): the same estimates, each with its std beside it
     served = predict_frame(model, {"frame": FrameSpec(origin="first").to_dict()}, log)
-    assert list(served.columns) == ["row", *FORCES, *(f + STD for f in FORCES)]
+    assert list(served.columns) == ["row", *FORCES, *(f + STD for f in FORCES), "valid"]
+    # the in-model filter's warm-up flagged (valid false), never left out, in the stream and the served model
+    flags = np.array([e[-1] for _, e in emitted])
+    assert not flags[0] and flags[-1] and flags.dtype == bool
+    np.testing.assert_array_equal(served["valid"].to_numpy(), flags[served["row"].to_numpy()])
     rows = served["row"].to_numpy()
     assert len(rows) == np.isfinite(batch["X"]).sum()
     assert served.attrs["dropped"].get("lag", 0) == model.spec.k_lag  # the last rows wait for their future

@@ -88,12 +88,36 @@ class ForceLevels:
 
 @dataclass
 class InitialForces:
-    """Initial forces: mean of eq. 1-3 (pine.physics.physics_targets) over the first ``samples`` samples."""
+    """The filter's start (pine.ekf.model.start_up) from its first samples (a stream buffers them).
 
-    samples: int = 21
-    method: str = "savgol"  # central | savgol (noisy data)
-    window: int = 21
-    order: int = 2
+    ``method``: ``fit`` = least-squares lines through u, v, r over the first ``fit_s`` seconds, whose slopes
+    give the forces (eq. 1-3) and whose standard errors the start's own force std; ``savgol`` | ``central`` =
+    the mean of eq. 1-3 on derivatives of ``window`` and ``order`` over the first ``samples`` samples, with no
+    std of its own (the start before ``fit``). ``std_factor``: the force P0 is sqrt(P0^2 + (std_factor std)^2),
+    so a noisy start is not trusted (0 = ``P0`` alone)."""
+
+    method: str = "fit"  # fit | savgol | central
+    # 10 s: on the 20/20 zigzag of four ships at 1x and 3x the realistic sensor noise (10 Hz), lines over 10 s
+    # halve the first-100 s force error of 2 s, where 20 s gains little more and the manoeuvre bends the lines
+    # (benchmarks/bench_startup.py); in seconds, so a 1 Hz log fits the same stretch as a 10 Hz simulation
+    fit_s: float = 10.0
+    std_factor: float = 1.0
+    samples: int = 21  # savgol | central only
+    window: int = 21  # savgol only
+    order: int = 2  # savgol only
+
+
+@dataclass
+class WarmUpRule:
+    """``ekf.warmup``: an estimate is valid once the filter's force std has settled (pine.ekf.warmup.WarmUp):
+    at least ``window_s`` seconds after the start, and over the last ``window_s`` seconds the largest std of
+    each of X, Y, N within ``ratio`` times its smallest. Valid rows are the headline metrics' rows, and
+    the warm-up rows are left out where the forward filter's output trains a model. The defaults flag
+    25-47 s of the 20/20 zigzag at 10 Hz on four ships at 1x and 3x the realistic noise, after which the
+    std stays within 1 % of its settled value (benchmarks/bench_startup.py)."""
+
+    window_s: float = 10.0
+    ratio: float = 1.1
 
 
 @dataclass
@@ -125,4 +149,5 @@ class EKFConfig:
     R: MeasurementNoise = field(default_factory=MeasurementNoise)
     P0: ForceLevels = field(default_factory=ForceLevels)
     init: InitialForces = field(default_factory=InitialForces)
+    warmup: WarmUpRule = field(default_factory=WarmUpRule)
     tune: AutoTune = field(default_factory=AutoTune)

@@ -116,9 +116,7 @@ def _classical(cfg: DictConfig, prepared, lags: list[float], metrics: dict) -> d
     }
     for lag in lags:
         if lag > 0:
-            est[f"fixed_lag/{lag_key(lag)}"] = tradeoff.concat(
-                [c["fixed_lag"][lag] for c in classical]
-            )
+            est[f"fixed_lag/{lag_key(lag)}"] = tradeoff.concat([c["fixed_lag"][lag] for c in classical])
     return est
 
 
