@@ -33,6 +33,11 @@ class ModelConfig:
     # window channels: ekf (the force chain of a causal EKF run inside the model) and measured u, v, r, delta, n
     window_inputs: list[str] = field(default_factory=lambda: ["ekf"])
     window_net: str = "mlp"  # mlp (hidden_layers=0: linear FIR) | conv (1-D convolution) | gru
+    # residual form: the estimate = the in-model filter's forces at t - lag_s + the network (a correction that
+    # starts at zero), so the worst case is the filter itself; needs ekf in window_inputs
+    residual: bool = False
+    # L2 penalty toward zero on the correction's weights (Adam's coupled weight decay, added to the optimizer's)
+    residual_l2: float = 1e-3
     # uncertainty of each estimate (pine.model.uncertainty): variance (a variance head fitted on held-out
     # residuals and scaled to their 95 % band, plus the labels' own variance) | none
     uncertainty: str = "variance"

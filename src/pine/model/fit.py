@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import sys
@@ -24,7 +25,15 @@ from pine.model.module import PineLightning, fit_lightning
 from pine.model.pine_model import PineModel, network_for
 from pine.model.uncertainty import KINDS as UNCERTAINTY
 from pine.model.uncertainty import label_std
-from pine.model.window import EKF_CHANNEL, EKF_RATES, filter_ship, is_window, window_spec
+from pine.model.window import (
+    EKF_CHANNEL,
+    EKF_RATES,
+    filter_ship,
+    is_window,
+    residual_index,
+    window_spec,
+    zero_correction,
+)
 from pine.schema import EKF_COLUMNS, FORCES, RAW, VELOCITIES
 
 log = logging.getLogger("pine.model")
@@ -79,23 +88,32 @@ def ship_dict(ship) -> dict:
     return {**mp, "L": float(ship.L), "d": float(ship.d), "rho": float(ship.rho), "name": ship.name}
 
 
-def _optimizer_factory(trainer_cfg: TrainerConfig) -> Callable:
+def _optimizer_factory(trainer_cfg: TrainerConfig, weight_decay: float = 0.0) -> Callable:
+    """The ``trainer.optimizer`` partial; ``weight_decay`` (an L2 penalty, :func:`correction_decay`) added to
+    the optimizer's own."""
     from hydra.utils import instantiate
 
-    return instantiate(plain(trainer_cfg.optimizer))
+    factory = instantiate(plain(trainer_cfg.optimizer))
+    if not weight_decay:
+        return factory
+    kw = dict(factory.keywords)
+    kw["weight_decay"] = float(kw.pop("weight_decay", 0.0)) + float(weight_decay)  # torch's own default: 0
+    return functools.partial(factory.func, *factory.args, **kw)
 
 
 @dataclass
 class TableTargets:
     """One table as training sees it, before standardization: ``features`` (n, k) of the model's FeatureSpec,
     the per-sample prime-system ``scale`` (n, 3) [N, N, N m], the eq. 1-3 targets ``phys`` and the EKF labels
-    ``ekf`` (or None without L_d) divided by that scale, and the truth forces (n, 3) SI or None."""
+    ``ekf`` (or None without L_d) divided by that scale, the truth forces (n, 3) SI or None, and a residual model's
+    ``base`` (the in-model filter's forces, :func:`pine.model.window.residual_index`) or None."""
 
     features: np.ndarray
     scale: np.ndarray
     phys: np.ndarray
     ekf: np.ndarray | None
     truth: np.ndarray | None
+    base: np.ndarray | None = None  # (n, 3) SI a residual window model's filter forces, its correction's base
 
 
 def table_targets(
@@ -116,29 +134,43 @@ def table_targets(
     scale = force_scale(outputs, sd, speed(tab), U_floor)
     feats = spec.features(tab, f"{name} table") if features is None else features
     rows = np.isfinite(feats).all(axis=1)  # a window model has no features where its lag is still to come
+    base = residual_index(spec)
     return TableTargets(
         features=feats[rows],
         scale=scale[rows],
         phys=(physics_forces(tab, ship, physics_cfg) / scale)[rows],
         ekf=(stack_forces(tab, EKF_COLUMNS) / scale)[rows] if lambda_d > 0 else None,
         truth=stack_forces(tab, FORCES)[rows] if all(f in tab.columns for f in FORCES) else None,
+        base=None if base is None else feats[rows][:, base],
     )
 
 
 def training_tensors(train: TableTargets, val: TableTargets, norm: Normalization) -> tuple[tuple, dict]:
     """(batch, val_data) for :func:`train_full_batch`: inputs and targets standardized by ``norm`` as float32
-    tensors; ``val_data`` also holds the validation truth and ``to_si`` (standardized prime -> SI forces)."""
+    tensors; ``val_data`` also holds the validation truth and ``to_si`` (standardized prime -> SI forces). A
+    residual model's network is the correction: its targets are the standardized targets less its base's."""
     t32 = lambda a: None if a is None else torch.as_tensor(np.asarray(a, dtype=np.float32))  # noqa: E731
-    zf = lambda F: None if F is None else (F - norm.out_mean) / norm.out_std  # noqa: E731
-    batch = (t32((train.features - norm.in_mean) / norm.in_std), t32(zf(train.phys)), t32(zf(train.ekf)))
+
+    def offset(tt: TableTargets) -> np.ndarray | float:
+        return 0.0 if tt.base is None else (tt.base / tt.scale - norm.out_mean) / norm.out_std
+
+    def zf(F, tt):
+        return None if F is None else (F - norm.out_mean) / norm.out_std - offset(tt)
+
+    batch = (
+        t32((train.features - norm.in_mean) / norm.in_std),
+        t32(zf(train.phys, train)),
+        t32(zf(train.ekf, train)),
+    )
+    val_offset = offset(val)
 
     def to_si(z: np.ndarray) -> np.ndarray:
-        return (z * norm.out_std + norm.out_mean) * val.scale
+        return ((z + val_offset) * norm.out_std + norm.out_mean) * val.scale
 
     val_data = {
         "x": t32((val.features - norm.in_mean) / norm.in_std),
-        "F_phys": t32(zf(val.phys)),
-        "F_ekf": t32(zf(val.ekf)),
+        "F_phys": t32(zf(val.phys, val)),
+        "F_ekf": t32(zf(val.ekf, val)),
         "truth": val.truth,
         "to_si": to_si,
     }
@@ -183,7 +215,8 @@ def fit_setup(
 
 def seeded_network(mc: ModelConfig, spec, seed: int) -> tuple[dict, torch.nn.Module]:
     """(net_cfg, network) of ``model`` for the input representation ``spec`` (:func:`network_for`: an MLP,
-    or a window network), initialized after seeding torch and numpy."""
+    or a window network), initialized after seeding torch and numpy; a residual model's correction starts at
+    zero (its output layers zeroed: the model starts as its filter)."""
     torch.manual_seed(int(seed))
     np.random.seed(int(seed) % 2**32)
     net_cfg = {
@@ -193,7 +226,14 @@ def seeded_network(mc: ModelConfig, spec, seed: int) -> tuple[dict, torch.nn.Mod
         "skip": mc.skip,
         **({"arch": mc.window_net} if is_window(spec) else {}),
     }
-    return net_cfg, network_for(spec, net_cfg)
+    net = network_for(spec, net_cfg)
+    return net_cfg, zero_correction(net) if residual_index(spec) is not None else net
+
+
+def correction_decay(spec) -> float:
+    """The L2 penalty toward zero of a residual model's correction (``model.residual_l2``, Adam's coupled
+    weight decay, added to the optimizer's); 0 for any other model."""
+    return float(spec.residual_l2) if residual_index(spec) is not None else 0.0
 
 
 def fit_pine(
@@ -254,7 +294,9 @@ def reference(tt: TableTargets, lambda_d: float) -> np.ndarray:
 
 def subset(tt: TableTargets, rows: np.ndarray) -> TableTargets:
     pick = lambda a: None if a is None else a[rows]  # noqa: E731
-    return TableTargets(tt.features[rows], tt.scale[rows], tt.phys[rows], pick(tt.ekf), pick(tt.truth))
+    return TableTargets(
+        tt.features[rows], tt.scale[rows], tt.phys[rows], pick(tt.ekf), pick(tt.truth), pick(tt.base)
+    )
 
 
 def guard_samples(spec) -> int:
@@ -277,6 +319,7 @@ def cross_fitted_residuals(
         np.concatenate([st.tr.phys, st.va.phys]),
         None if st.tr.ekf is None else np.concatenate([st.tr.ekf, st.va.ekf]),
         None,
+        None if st.tr.base is None else np.concatenate([st.tr.base, st.va.base]),
     )
     n, guard = len(whole.features), guard_samples(st.spec)
     edges = np.linspace(0, n, int(folds) + 1).astype(int)
@@ -288,7 +331,16 @@ def cross_fitted_residuals(
         _, net = seeded_network(st.mc, st.spec, seed)
         batch, val_data = training_tensors(subset(whole, fit_rows), held, st.norm)
         train_full_batch(
-            net, st.tc, st.lc.lambda_d, st.lc.lambda_p, st.tc.epochs, st.tc.val_every, val_data, (), batch
+            net,
+            st.tc,
+            st.lc.lambda_d,
+            st.lc.lambda_p,
+            st.tc.epochs,
+            st.tc.val_every,
+            val_data,
+            (),
+            batch,
+            correction_decay(st.spec),
         )
         model = PineModel(st.spec, st.norm, net_cfg, st.sd, net=net)
         resid[lo:hi] = reference(held, st.lc.lambda_d) - model.forces(held.features)
@@ -395,7 +447,16 @@ def train_network(
     (:func:`fit_pine`) and from a base model (``pine.deploy.finetune``)."""
     batch, val_data = training_tensors(*tables, norm)
     module, wall = train_full_batch(
-        net, tc, lc.lambda_d, lc.lambda_p, tc.epochs, tc.val_every, val_data, callbacks, batch
+        net,
+        tc,
+        lc.lambda_d,
+        lc.lambda_p,
+        tc.epochs,
+        tc.val_every,
+        val_data,
+        callbacks,
+        batch,
+        correction_decay(spec),
     )
     result = fit_result(net, net_cfg, spec, norm, sd, module, wall, info)
     if log_to_mlflow:
@@ -456,17 +517,19 @@ def train_full_batch(
     val_data: dict,
     callbacks: Sequence[Callable[[int, dict], None]],
     batch: tuple,
+    weight_decay: float = 0.0,
 ) -> tuple[Any, float]:
     """Run the Lightning loop: one full-batch Adam step per epoch on whole tensors ``batch`` =
     (x, F_phys, F_ekf or None), validation inside the module every ``val_every`` epochs, no checkpoints.
     Returns (module with its history and last validation, wall time [s]); the network is left in eval mode.
-    ``trainer_cfg``: the ``trainer`` node or a mapping (pine.config.model.TrainerConfig).
+    ``trainer_cfg``: the ``trainer`` node or a mapping (pine.config.model.TrainerConfig); ``weight_decay``:
+    an L2 penalty added to the optimizer's (:func:`correction_decay`).
 
     A plain MLP with Adam trains as a pack of one (:mod:`pine.model.packed`: feature-major products, manual
     backpropagation, one Lightning step per validation interval); other networks or optimizers, and
     ``trainer.engine=autograd``, through :class:`PineLightning` (autograd, one Lightning step per epoch)."""
     tc = typed(TrainerConfig, trainer_cfg)
-    factory = _optimizer_factory(tc)
+    factory = _optimizer_factory(tc, weight_decay)
     adam = packed.adam_settings(factory)
     if tc.engine == "auto" and adam is not None and packed.mlp_structure(net) is not None:
         member = packed.Member.from_net(net, lambda_d, lambda_p, adam[0], batch[2] is not None)

@@ -45,11 +45,24 @@ class ForceExport(nn.Module):
     """Raw features (n, k) float32 -> SI forces (n, 3) [N, N, N m], normalization baked in (ONNX-ready).
 
     U for the prime system is read from the features: column ``U`` (nondim inputs) or sqrt(u^2 + v^2).
+    ``base_index``: a residual model's feature columns of SI forces the network's (standardized) output corrects
+    (standard outputs only): F = features[:, base_index] + z out_std, the base itself where z = 0.
     """
 
-    def __init__(self, net: nn.Module, norm, ship: dict, speed_index: tuple[str, tuple[int, ...]]):
+    def __init__(
+        self,
+        net: nn.Module,
+        norm,
+        ship: dict,
+        speed_index: tuple[str, tuple[int, ...]],
+        base_index: list[int] | None = None,
+    ):
         super().__init__()
         self.net = net
+        self.residual = base_index is not None
+        if self.residual and norm.outputs == "prime":
+            raise ValueError("a residual model corrects SI forces: it needs standard outputs")
+        self.register_buffer("base_index", torch.as_tensor(list(base_index or []), dtype=torch.long))
         f32 = lambda a: torch.as_tensor(np.asarray(a, dtype=np.float32))  # noqa: E731
         self.register_buffer("in_mean", f32(norm.in_mean))
         self.register_buffer("in_std", f32(norm.in_std))
@@ -66,6 +79,8 @@ class ForceExport(nn.Module):
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         z = self.net((features - self.in_mean) / self.in_std)
+        if self.residual:
+            return features.index_select(1, self.base_index) + z * self.out_std
         F = z * self.out_std + self.out_mean
         if self.prime:
             if self.speed_kind == "U":

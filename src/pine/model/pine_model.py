@@ -14,7 +14,7 @@ from pine.model.features import FeatureSpec, Normalization
 from pine.model.network import ForceExport, build_network
 from pine.model.uncertainty import VarianceHead
 from pine.model.window import KIND as WINDOW
-from pine.model.window import WindowSpec, build_window_network, is_window
+from pine.model.window import WindowSpec, build_window_network, is_window, residual_index
 from pine.schema import FORCES, STD
 
 FORMAT = "pine-model/1"
@@ -85,7 +85,7 @@ class PineModel:
         """nn.Module: features (n, k) float32 -> SI forces (n, 3), normalization baked in (for ONNX)."""
         # the speed is read from the features only by the prime system (a window model's outputs are standard)
         index = self.spec.speed_index() if self.norm.outputs == "prime" else ("U", (0,))
-        mod = ForceExport(self.net, self.norm, self.ship, index)
+        mod = ForceExport(self.net, self.norm, self.ship, index, residual_index(self.spec))
         return mod.eval()
 
     def forces(self, feats: np.ndarray) -> np.ndarray:

@@ -25,6 +25,12 @@ Networks over the window (``model.window_net``): ``mlp`` (build_network on the f
 ``hidden_layers=0`` is a linear FIR filter bank), ``conv`` (1-D convolutions along time) and ``gru`` (a GRU run
 from the oldest sample to the newest). Outputs are standardized SI forces (``model.outputs=standard``): the
 prime system needs the speed at t - lag, which the window does not carry.
+
+The residual form (``model.residual``): the estimate is the in-model filter's own force estimate at t - lag
+(the ``ekf`` channel's X, Y, N at window sample lag, the forward filter's x_{t-lag|t-lag}) plus the network's
+output, a correction whose output layer starts at zero and whose weights carry an L2 penalty toward zero
+(``model.residual_l2``, Adam's coupled weight decay): untrained, or where the data give it nothing to learn, the
+model is the filter it runs on (:func:`residual_index`, ``pine.model.network.ForceExport``).
 """
 
 from __future__ import annotations
@@ -44,8 +50,8 @@ from pine.ekf.model import PrimeScale, resolve, state_names
 from pine.ekf.online import OnlineEKF
 from pine.errors import ConfigError, InputError
 from pine.model.features import FeatureError
-from pine.model.network import ACTIVATIONS, build_network
-from pine.schema import RAW, STATE_COLUMNS, TIME, TIMED_STATE_COLUMNS, VELOCITIES
+from pine.model.network import ACTIVATIONS, SkipMLP, build_network
+from pine.schema import FORCES, RAW, STATE_COLUMNS, TIME, TIMED_STATE_COLUMNS, VELOCITIES
 
 EKF_CHANNEL = "ekf"  # the in-model EKF's force chain: X, Y, N and their Gauss-Markov derivatives
 EKF_RATES = "ekf_rates"  # rates of its kinematics: u, v, r and the products v r, u r of eq. 1-2
@@ -82,6 +88,10 @@ class WindowSpec:
     dt: float = 0.1  # [s] sample time of the training data: the window and the lag are counted in its samples
     ekf: dict | None = None  # pine.ekf settings (R resolved) of the in-model filter, for the ekf channel
     mass: dict | None = None  # m, I_zz, x_G of the ship, for the in-model filter
+    residual: bool = (
+        False  # the estimate = the in-model filter's forces at t - lag + the network's correction
+    )
+    residual_l2: float = 0.0  # the correction's L2 penalty toward zero in training (model.residual_l2)
     channels: list = field(default_factory=list)  # expanded channel names (filled in __post_init__)
     kind: str = KIND
 
@@ -116,6 +126,12 @@ class WindowSpec:
             else:
                 chans.append(c)
         self.channels = chans
+        if self.residual and (EKF_CHANNEL not in self.inputs or self.k_lag % self.k_step):
+            raise ConfigError(
+                f"model.residual=true corrects the in-model filter's forces at t - lag: model.window_inputs "
+                f"must hold {EKF_CHANNEL!r} (have {self.inputs}) and model.lag_s={self.lag_s:g} must be a "
+                f"multiple of model.window_step_s={self.step_s:g}"
+            )
         # the base values each sample contributes (the filter's whole state, the data columns) before the rates
         self.base = [*(("ekf",) if self.uses_ekf else ()), *self.data_columns]
         self._filter = None  # the in-model filter's settings, resolved from ekf and mass on first use
@@ -149,6 +165,8 @@ class WindowSpec:
             "dt": float(self.dt),
             "ekf": self.ekf,
             "mass": self.mass,
+            "residual": bool(self.residual),
+            "residual_l2": float(self.residual_l2),
         }
 
     @classmethod
@@ -165,6 +183,12 @@ class WindowSpec:
         """Dataset columns needed: the timed states for the in-model EKF, plus the data channels."""
         need = list(TIMED_STATE_COLUMNS) if self.uses_ekf else [TIME]
         return list(dict.fromkeys([*need, *self.data_columns]))
+
+    @property
+    def base_index(self) -> list[int]:
+        """Feature columns of the in-model filter's X, Y, N at t - lag (the window sample ``lag``)."""
+        names = self.names
+        return [names.index(f"{EKF_CHANNEL}:{f}[{self.k_lag}]") for f in FORCES]
 
     @property
     def history_samples(self) -> int:
@@ -319,6 +343,31 @@ def is_window(spec) -> bool:
     return isinstance(spec, WindowSpec)
 
 
+def residual_index(spec) -> list[int] | None:
+    """The feature columns a residual window model adds its correction to (:attr:`WindowSpec.base_index`);
+    None for any other model, whose network's output is the estimate."""
+    return spec.base_index if is_window(spec) and spec.residual else None
+
+
+def output_layers(net: nn.Module) -> list[nn.Linear]:
+    """The linear layers whose outputs sum to the network's output (a window network's head and skip, an MLP's
+    last layer and its skip path): zeroed, they make the network's output zero."""
+    if isinstance(net, nn.Sequential):
+        return [net[-1]]
+    if isinstance(net, SkipMLP):
+        return [net.mlp[-1], net.linear]
+    return [m for m in (net.head, net.skip) if m is not None]  # WindowConv, WindowGRU
+
+
+def zero_correction(net: nn.Module) -> nn.Module:
+    """``net`` with its output layers (:func:`output_layers`) set to zero: a residual model's correction
+    before training."""
+    for layer in output_layers(net):
+        nn.init.zeros_(layer.weight)
+        nn.init.zeros_(layer.bias)
+    return net
+
+
 def window_spec(mc, mass: Mapping, dt: float, ekf=None, train: pd.DataFrame | None = None) -> WindowSpec:
     """The WindowSpec of a ``model`` config with ``lag_s`` set, for data sampled every ``dt`` s; ``mass``: the
     ship as the in-model filter needs it (:func:`filter_ship`); ``ekf``: the EKF settings of the training
@@ -338,6 +387,8 @@ def window_spec(mc, mass: Mapping, dt: float, ekf=None, train: pd.DataFrame | No
         dt=float(dt),
         ekf=stored,
         mass={k: float(v) for k, v in mass.items()},
+        residual=bool(mc.residual),
+        residual_l2=float(mc.residual_l2),
     )
     if ekf is not None:
         spec._filter = ekf.with_values(stored)  # what resolving the stored settings would give, without it
