@@ -7,6 +7,7 @@ One tiny ``pine lag-study`` (short 10/10 and 20/20 zigzags, realistic sensors, e
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -180,16 +181,21 @@ def test_fixed_lag_smoother_is_filter_at_lag_0_rts_at_full_lag_and_causal(study)
 
 
 @pytest.mark.parametrize("lag", LAGS)
-def test_window_model_is_causal(study, lag):
-    """Change the measurements after t*: no estimate for a time before t* - lag changes, later ones do."""
+@pytest.mark.parametrize("columns", [("u", "v", "r", "x", "y", "psi"), ("delta",), ("n",)])
+def test_window_model_is_causal(study, lag, columns):
+    """Change the measurements (the states; the rudder, which its rate also reads; the revolutions) after t*: no
+    estimate for a time before t* - lag changes, later ones do."""
     model, test = study["models"][lag], study["test"]
+    assert {"delta_rate", "n"} <= set(model.spec.inputs)  # the recipe took them from the data
     t = test["t"].to_numpy(float)
     t_star = t[len(t) // 2]
     changed = test.copy()
     after = changed["t"] >= t_star
-    for c in ("u", "v", "r", "x", "y", "psi"):
+    for c in columns:
         col = c + "_raw" if c + "_raw" in changed.columns else c
-        changed.loc[after, col] += 0.05 * changed[col].std()
+        level = 0.4 * changed[col].abs().mean()
+        spread = changed[col].std() if changed[col].std() > 1e-6 * level else level  # n: constant in a zigzag
+        changed.loc[after, col] += 0.05 * spread
     a, b = model.predict(test), model.predict(changed)
     before = t < t_star - lag - 1e-9
     for f in FORCES:
@@ -237,8 +243,12 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
     from pine.model.window import measured
     from pine.voyage.nmea import NmeaAssembler, log_to_nmea
 
-    model, test = study["models"][lag], study["test"]
-    log = log_from_states(pd.DataFrame({c: measured(test, c) for c in TIMED_STATE_COLUMNS}))
+    model, test = study["models"][lag], study["test"].copy()
+    # the rudder and the revolutions as RSA and RPM carry them (0.1 deg, 0.1 rev/min)
+    test["delta"] = np.radians(np.round(np.degrees(test["delta"]), 1))
+    test["n"] = np.round(test["n"] * 60.0, 1) / 60.0
+    log = log_from_states(pd.DataFrame({c: measured(test, c) for c in model.spec.columns}))
+    assert {"rudder", "rpm"} <= set(log.columns)
     stream = StreamingEstimator(model, FrameSpec(origin="first"), dt=model.spec.dt, backend="torch")
     t0 = log["time"].iloc[0].timestamp()
     emitted = []  # (arrival time of the fix, estimate)
@@ -267,6 +277,55 @@ def test_nmea_stream_of_the_test_run_equals_batch_and_emits_t_minus_lag_at_t(stu
     for f in FORCES:
         assert r2_score(batch[f][rows], served[f].to_numpy()) > 0.9999, f
         assert np.isfinite(served[f + STD]).all()
+
+
+def test_estimate_refuses_a_stream_without_a_channel_the_model_reads(study, tmp_path, capsys):
+    """A window model that reads the rudder (delta, its rate) and the revolutions is refused, one line and exit 2,
+    by a stream that carries no RSA / RPM; a stream that does carry them is estimated."""
+    from conftest import CONF_DIR
+    from pine.config import compose
+    from pine.config.stages import stage_named
+    from pine.deploy.frame import log_from_states
+    from pine.model.window import measured
+    from pine.runtime import run_stage
+    from pine.voyage.nmea import log_to_nmea
+
+    model, test = study["models"][0.0], study["test"].iloc[:200]
+    model.save(tmp_path / "model")
+
+    def estimate(columns, name):
+        log = log_from_states(pd.DataFrame({c: measured(test, c) for c in columns}))
+        (tmp_path / f"{name}.nmea").write_text("\n".join(log_to_nmea(log)) + "\n")
+        cfg = compose(
+            "estimate",
+            [
+                f"model_uri={tmp_path / 'model'}",
+                "source.kind=file",
+                f"source.path={tmp_path / name}.nmea",
+                "backend=torch",
+                "log_run=false",
+                f"dt={model.spec.dt}",
+                f"output.path={tmp_path / name}.csv",
+                f"tracking.uri=sqlite:///{tmp_path}/m.db",
+            ],
+            CONF_DIR,
+        )
+        return run_stage(stage_named("estimate"), cfg, tmp_path / name)
+
+    estimate(model.spec.columns, "with")
+    assert len(pd.read_csv(tmp_path / "with.csv")) > 100
+    capsys.readouterr()
+    for columns, lacking in (
+        (TIMED_STATE_COLUMNS, ("delta", "n")),
+        ((*TIMED_STATE_COLUMNS, "delta"), ("n",)),
+    ):
+        with pytest.raises(SystemExit) as stop:
+            estimate(columns, "without")
+        assert stop.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()  # the stream's summary, then the refusal
+        refusal = [line for line in err if "[rule channel_missing]" in line]
+        named = re.search(r"the model reads \[([^\]]*)\]", err[-1])
+        assert refusal == [err[-1]] and sorted(re.findall(r"'(\w+)'", named.group(1))) == list(lacking), err
 
 
 def test_window_model_config_errors(study):

@@ -14,6 +14,7 @@ model:
   window_s: 2.0
   window_step_s: 0.5
   window_inputs: [ekf]
+  window_inputs_if_data: [delta_rate, n]  # the rudder rate and revolutions when the data carry them (the angle: no, docs/realtime.md)
   window_net: mlp
   hidden_layers: 0
   outputs: standard

@@ -32,6 +32,9 @@ class ModelConfig:
     window_step_s: float = 0.5  # [s] spacing of the window's samples (a multiple of the data's dt)
     # window channels: ekf (the force chain of a causal EKF run inside the model) and measured u, v, r, delta, n
     window_inputs: list[str] = field(default_factory=lambda: ["ekf"])
+    # channels added to window_inputs when the training table has their columns (delta_rate, delta: the rudder
+    # angle; n: the propeller revolutions), in this order: the real-time recipe takes what the data carries
+    window_inputs_if_data: list[str] = field(default_factory=list)
     window_net: str = "mlp"  # mlp (hidden_layers=0: linear FIR) | conv (1-D convolution) | gru
     # residual form: the estimate = the in-model filter's forces at t - lag_s + the network (a correction that
     # starts at zero), so the worst case is the filter itself; needs ekf in window_inputs

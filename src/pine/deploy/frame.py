@@ -28,6 +28,8 @@ from pine.physics import time_derivative
 from pine.schema import KNOT, LOG_COLUMNS, LOG_REQUIRED
 from pine.voyage import frames
 
+STREAM_CHANNELS = ("rudder", "rpm")  # the optional fix readings a model may read as its delta and n
+
 
 def _frames():
     return frames
@@ -96,7 +98,8 @@ def _unwrap_start(psi0: float, ref_deg: float | None) -> float:
 
 def states_from_log(log: pd.DataFrame, spec: FrameSpec, source: str = "<request>") -> pd.DataFrame:
     """Voyage-log rows (time, lat, lon, sog [kn], cog, hdg [deg], rot [deg/min] or NaN) -> states
-    t [s], u, v [m/s], r [rad/s], x, y [m], psi [rad, unwrapped], one row per input row (same order)."""
+    t [s], u, v [m/s], r [rad/s], x, y [m], psi [rad, unwrapped], one row per input row (same order); delta
+    [rad] and n [rev/s] where the log has ``rudder`` and ``rpm``."""
     missing = [c for c in LOG_REQUIRED if c not in log.columns]
     if missing:
         raise ValueError(f"{source}: column {missing[0]!r} is missing (voyage schema: {list(LOG_COLUMNS)})")
@@ -146,9 +149,14 @@ def states_from_log(log: pd.DataFrame, spec: FrameSpec, source: str = "<request>
                 f"{source}: column 'rot' is missing and 'time' does not increase: the yaw rate cannot come from the heading"
             )
         r = np.where(gap, r_hdg, r)
-    return pd.DataFrame(
+    states = pd.DataFrame(
         {"t": t, "u": np.asarray(u, float), "v": np.asarray(v, float), "r": r, "x": x, "y": y, "psi": psi}
     )
+    for field in STREAM_CHANNELS:  # the rudder and revolutions a window model reads, as delta and n
+        name, factor = frames.OPTIONAL_STATES[field]
+        if field in log.columns:
+            states[name] = log[field].to_numpy(dtype=float) * factor
+    return states
 
 
 def log_from_states(
@@ -159,11 +167,12 @@ def log_from_states(
 ) -> pd.DataFrame:
     """The inverse of :func:`states_from_log`: states t [s], u, v [m/s], r [rad/s], x, y [m], psi [rad] (a
     simulated run) -> voyage-log rows time, lat, lon, sog [kn], cog, hdg [deg], rot [deg/min], with t = 0 at
-    ``start`` and x, y = 0 at ``origin_xy`` (northing, easting in ``crs``), to stream a simulation as NMEA."""
+    ``start`` and x, y = 0 at ``origin_xy`` (northing, easting in ``crs``), to stream a simulation as NMEA; the
+    rudder [deg] and rpm [rev/min] where the states carry delta and n (:data:`STREAM_CHANNELS`)."""
     frames = _frames()
     u, v, r, x, y, psi = (states[c].to_numpy(dtype=float) for c in ("u", "v", "r", "x", "y", "psi"))
     lat, lon = frames.unproject(origin_xy[0] + x, origin_xy[1] + y, crs)
-    return pd.DataFrame(
+    log = pd.DataFrame(
         {
             "time": pd.Timestamp(start) + pd.to_timedelta(states["t"].to_numpy(dtype=float), unit="s"),
             "lat": lat,
@@ -174,6 +183,11 @@ def log_from_states(
             "rot": r / frames.DEG_PER_MIN,
         }
     )
+    for field in STREAM_CHANNELS:
+        name, factor = frames.OPTIONAL_STATES[field]
+        if name in states.columns:
+            log[field] = states[name].to_numpy(dtype=float) / factor
+    return log
 
 
 def _causal_slope(t: np.ndarray, psi: np.ndarray, order: int) -> float:
@@ -183,9 +197,22 @@ def _causal_slope(t: np.ndarray, psi: np.ndarray, order: int) -> float:
     return float(coef[1])
 
 
+def fix_channels(fix) -> dict:
+    """The dataset channels a fix's optional readings give, in SI (:data:`pine.voyage.frames.OPTIONAL_STATES`):
+    ``delta`` [rad] from the rudder (RSA, PGN 127245), ``n`` [rev/s] from the revolutions (RPM, PGN 127488)."""
+    out = {}
+    for field in STREAM_CHANNELS:
+        value = getattr(fix, field)
+        if value is not None and math.isfinite(value):
+            name, factor = frames.OPTIONAL_STATES[field]
+            out[name] = float(value) * factor
+    return out
+
+
 class StreamFrame:
-    """One fix at a time: :meth:`push` (Fix) -> state dict (t, u, v, r, x, y, psi), or None for the first fix
-    when the yaw rate must come from the heading (it needs two fixes)."""
+    """One fix at a time: :meth:`push` (Fix) -> state dict (t, u, v, r, x, y, psi, and delta, n where the fix
+    carries its rudder angle and revolutions: :func:`fix_channels`), or None for the first fix when the yaw
+    rate must come from the heading (it needs two fixes)."""
 
     def __init__(self, spec: FrameSpec):
         self.spec = spec
@@ -242,6 +269,7 @@ class StreamFrame:
             "x": x,
             "y": y,
             "psi": float(psi),
+            **fix_channels(fix),
         }
         if self._delayed:
             self._states.append(state)

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from pine.deploy.frame import STREAM_CHANNELS
 from pine.errors import InputError
 from pine.schema import LOG_COLUMNS, LOG_REQUIRED, TIME
 from pine.voyage.readers.finish import AIS_SENTINELS
@@ -290,6 +291,11 @@ def _voyage_rules(df: pd.DataFrame, p: _Problems, repaired: Counter) -> pd.DataF
         out["rot"] = np.where(useless, np.nan, rot)
     else:
         out["rot"] = np.full(len(df), np.nan)
+    for name in STREAM_CHANNELS:  # optional: the rudder and revolutions a window model may read
+        if name in df.columns:
+            values, missing, nan = _numbers(df[name])
+            _number_rules(p, name, df[name], values, missing, nan)
+            out[name] = values
     _time_rules(p, "time", np.where(np.isfinite(t), t, np.nan))
     return pd.DataFrame(out)
 

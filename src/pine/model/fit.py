@@ -369,7 +369,7 @@ def model_spec(mc: ModelConfig, ship, train: pd.DataFrame, ekf_cfg=None, sensor_
         )
     uses_ekf = any(c in (EKF_CHANNEL, EKF_RATES) for c in mc.window_inputs)
     if not uses_ekf:
-        return window_spec(mc, filter_ship(ship, "si"), sample_time(train, "train table"), None)
+        return window_spec(mc, filter_ship(ship, "si"), sample_time(train, "train table"), None, train)
 
     ekf = ekf_cfg if isinstance(ekf_cfg, EKFSettings) else resolve(ekf_cfg, ship, sensor_sigmas)
     return window_spec(mc, filter_ship(ship, ekf.units), sample_time(train, "train table"), ekf, train)

@@ -36,6 +36,7 @@ model is the filter it runs on (:func:`residual_index`, ``pine.model.network.For
 from __future__ import annotations
 
 import copy
+import logging
 import math
 from collections import deque
 from collections.abc import Mapping
@@ -61,6 +62,7 @@ CHANNELS = (EKF_CHANNEL, EKF_RATES, DELTA_RATE, *DATA_CHANNELS)
 KINEMATICS = ("u", "v", "r", "vr", "ur")
 NETS = ("mlp", "conv", "gru")
 KIND = "window"
+log = logging.getLogger("pine.model")
 
 
 def measured(table: pd.DataFrame, column: str) -> np.ndarray:
@@ -368,6 +370,29 @@ def zero_correction(net: nn.Module) -> nn.Module:
     return net
 
 
+def window_inputs(mc, table: pd.DataFrame) -> list[str]:
+    """The window channels of a ``model`` config for the training ``table``: ``model.window_inputs``, then each
+    of ``model.window_inputs_if_data`` whose dataset column (``delta`` for the rudder's rate) the table has;
+    the choice is logged (a model's spec keeps its inputs: model.json ``features.inputs``)."""
+    inputs = list(mc.window_inputs)
+    taken, lacking = [], []
+    for c in mc.window_inputs_if_data:
+        if c not in CHANNELS:
+            raise ConfigError(f"model.window_inputs_if_data: {c!r} is no window channel ({list(CHANNELS)})")
+        column = "delta" if c == DELTA_RATE else c
+        if c in inputs:
+            continue
+        (taken if column in table.columns else lacking).append(c)
+    if mc.window_inputs_if_data:
+        log.info(
+            "real-time recipe: window inputs %s (from the training data: %s; not in it: %s)",
+            inputs + taken,
+            taken or "none",
+            lacking or "none",
+        )
+    return inputs + taken
+
+
 def window_spec(mc, mass: Mapping, dt: float, ekf=None, train: pd.DataFrame | None = None) -> WindowSpec:
     """The WindowSpec of a ``model`` config with ``lag_s`` set, for data sampled every ``dt`` s; ``mass``: the
     ship as the in-model filter needs it (:func:`filter_ship`); ``ekf``: the EKF settings of the training
@@ -383,7 +408,7 @@ def window_spec(mc, mass: Mapping, dt: float, ekf=None, train: pd.DataFrame | No
         lag_s=float(mc.lag_s),
         window_s=float(mc.window_s),
         step_s=float(mc.window_step_s),
-        inputs=list(mc.window_inputs),
+        inputs=window_inputs(mc, train) if train is not None else list(mc.window_inputs),
         dt=float(dt),
         ekf=stored,
         mass={k: float(v) for k, v in mass.items()},

@@ -9,14 +9,33 @@ from collections.abc import Callable, Iterable, Iterator
 import numpy as np
 import pandas as pd
 
-from pine.deploy.frame import FrameSpec, StreamFrame
-from pine.deploy.streaming.checks import ModelCheck, require_causal
+from pine.deploy.frame import FrameSpec, StreamFrame, fix_channels
+from pine.deploy.streaming.checks import ModelCheck, StreamMismatch, require_causal
 from pine.deploy.streaming.clock import CLOCK_TOLERANCE_S, StreamClock
 from pine.deploy.streaming.step import ForceStep, _Window, window_stream
 from pine.deploy.streaming.telemetry import StreamStats
 from pine.deploy.validate import check_fix
+from pine.model.window import is_window
 from pine.schema import TIMED_STATE_COLUMNS
 from pine.voyage.nmea.assemble import NmeaAssembler
+
+PRESENCE_FIXES = 10  # fixes without a channel the model reads before the stream is refused
+# the dataset channels a stream gives a model beyond the states, and the sentences that carry them
+CHANNEL_SOURCES = {"delta": "rudder: NMEA RSA, NMEA 2000 PGN 127245", "n": "revolutions: RPM, PGN 127488"}
+
+
+def stream_channels(model) -> list[str]:
+    """The dataset columns beyond the timed states that a window ``model`` reads (delta, n:
+    :func:`pine.deploy.frame.fix_channels`); a ValueError for one the stream does not carry."""
+    extra = [c for c in model.feature_columns if c not in TIMED_STATE_COLUMNS]
+    # a window model reads them from each state row (WindowStream); a pointwise one from the grid's states only
+    bad = [c for c in extra if c not in CHANNEL_SOURCES or not is_window(getattr(model, "spec", None))]
+    if bad:
+        raise ValueError(
+            f"the model needs column(s) {bad}, which an NMEA stream does not carry (it gives position, "
+            f"velocity, heading and {list(CHANNEL_SOURCES)})"
+        )
+    return extra
 
 
 class StreamingEstimator:
@@ -39,12 +58,8 @@ class StreamingEstimator:
         check: ModelCheck | None = None,
     ):
         require_causal(model)
-        missing = [c for c in model.feature_columns if c not in TIMED_STATE_COLUMNS]
-        if missing:
-            raise ValueError(
-                f"the model needs column(s) {missing} (e.g. the rudder angle), which an NMEA stream of "
-                "position, velocity and heading does not carry"
-            )
+        self.channels = stream_channels(model)
+        self.columns = [*TIMED_STATE_COLUMNS, *self.channels]  # what each state row carries
         self.model = model
         self.frame = StreamFrame(frame)
         self.dt = None if dt in (None, 0) else float(dt)
@@ -114,6 +129,8 @@ class StreamingEstimator:
             else:
                 self.stats.events[self.clock.reason] += 1
             self._restart()
+        if self.channels and self._lacks(fix):
+            return []
         self.stats.fixes_used += 1
         if self.check is not None:
             self.check.observe(fix)
@@ -133,12 +150,30 @@ class StreamingEstimator:
             out.extend(self._estimate_at(min(self._t0 + self._k * self.dt, state["t"]), prev, state))
         return out
 
+    def _lacks(self, fix) -> bool:
+        """Whether ``fix`` lacks a channel the model reads (dropped, counted as ``no_<channel>``); a stream whose
+        first ``PRESENCE_FIXES`` fixes all lacked it is refused (StreamMismatch: one line, exit 2)."""
+        have = fix_channels(fix)
+        missing = [c for c in self.channels if c not in have]
+        if not missing:
+            return False
+        for c in missing:
+            self.stats.dropped[f"no_{c}"] += 1
+        if not self.stats.fixes_used and self.stats.fixes >= PRESENCE_FIXES:
+            raise StreamMismatch(
+                "stream",
+                f"the model reads {missing} ({', '.join(CHANNEL_SOURCES[c] for c in missing)}), which none of "
+                f"the first {PRESENCE_FIXES} fixes carried",
+                rule="channel_missing",
+            )
+        return True
+
     def _estimate_at(self, t: float, a: dict | None, b: dict) -> list[tuple]:
         if a is None or b["t"] <= a["t"]:
             row = dict(b, t=t)
         else:
             w = (t - a["t"]) / (b["t"] - a["t"])
-            row = {k: a[k] + w * (b[k] - a[k]) for k in TIMED_STATE_COLUMNS}
+            row = {k: a[k] + w * (b[k] - a[k]) for k in self.columns}
             row["t"] = t
         return self._estimate(row)
 

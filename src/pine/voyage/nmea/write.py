@@ -18,15 +18,17 @@ def _ddmm(value: float, width: int) -> str:
 
 def log_to_nmea(log, talker: str = "GP", heading_talker: str = "HE") -> list[str]:
     """NMEA 0183 lines of a voyage log (time UTC, lat, lon [deg], sog [kn], cog, hdg [deg], rot [deg/min]):
-    per fix RMC, ROT (where ``rot`` is finite) and HDT, rendered with checksums by pynmea2.
-    :class:`NmeaAssembler` reads them back to one fix per row (positions to 1e-8 deg, speeds and angles to 0.01)."""
+    per fix RMC, ROT (where ``rot`` is finite), RSA and RPM (where the log has a finite ``rudder`` [deg] / ``rpm``
+    [rev/min], to 0.1) and HDT, rendered with checksums by pynmea2. :class:`NmeaAssembler` reads them back to one
+    fix per row (positions to 1e-8 deg, speeds and angles to 0.01)."""
     import numpy as np
     import pandas as pd
 
     times = pd.to_datetime(log["time"], utc=True)
-    rot = log["rot"].to_numpy(float) if "rot" in log.columns else np.full(len(log), np.nan)
+    nan = np.full(len(log), np.nan)
+    rot, rudder, rpm = (log[c].to_numpy(float) if c in log.columns else nan for c in ("rot", "rudder", "rpm"))
     lines = []
-    for ts, lat, lon, sog, cog, hdg, r in zip(
+    for ts, lat, lon, sog, cog, hdg, r, rud, rev in zip(
         times,
         log["lat"].to_numpy(float),
         log["lon"].to_numpy(float),
@@ -34,6 +36,8 @@ def log_to_nmea(log, talker: str = "GP", heading_talker: str = "HE") -> list[str
         log["cog"].to_numpy(float),
         log["hdg"].to_numpy(float),
         rot,
+        rudder,
+        rpm,
     ):
         hms = f"{ts.hour:02d}{ts.minute:02d}{ts.second:02d}.{ts.microsecond // 10000:02d}"
         dmy = f"{ts.day:02d}{ts.month:02d}{ts.year % 100:02d}"
@@ -42,6 +46,10 @@ def log_to_nmea(log, talker: str = "GP", heading_talker: str = "HE") -> list[str
         lines.append(pynmea2.RMC(talker, "RMC", rmc).render())
         if math.isfinite(r):
             lines.append(pynmea2.ROT(heading_talker, "ROT", [f"{r:.2f}", "A"]).render())
+        if math.isfinite(rud):
+            lines.append(pynmea2.RSA("II", "RSA", [f"{rud:.1f}", "A", "", ""]).render())
+        if math.isfinite(rev):
+            lines.append(pynmea2.RPM("II", "RPM", ["S", "1", f"{rev:.1f}", "", "A"]).render())
         lines.append(pynmea2.HDT(heading_talker, "HDT", [f"{hdg % 360.0:.2f}", "T"]).render())
     return lines
 
