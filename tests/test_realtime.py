@@ -184,9 +184,19 @@ def test_fixed_lag_smoother_is_filter_at_lag_0_rts_at_full_lag_and_causal(study)
 @pytest.mark.parametrize("columns", [("u", "v", "r", "x", "y", "psi"), ("delta",), ("n",)])
 def test_window_model_is_causal(study, lag, columns):
     """Change the measurements (the states; the rudder, which its rate also reads; the revolutions) after t*: no
-    estimate for a time before t* - lag changes, later ones do."""
-    model, test = study["models"][lag], study["test"]
+    estimate for a time before t* - lag changes, later ones do. The trained correction of a residual model leaves
+    the weights of an input that was constant in training (n in a zigzag) at zero: the weights are jittered, so
+    every input reaches the estimate (causality is the window's structure, whatever the weights)."""
+    import copy
+
+    import torch
+
+    model, test = copy.deepcopy(study["models"][lag]), study["test"]
     assert {"delta_rate", "n"} <= set(model.spec.inputs)  # the recipe took them from the data
+    gen = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        for p in model.net.parameters():
+            p.add_(0.01 * torch.randn(p.shape, generator=gen))
     t = test["t"].to_numpy(float)
     t_star = t[len(t) // 2]
     changed = test.copy()
