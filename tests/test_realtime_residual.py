@@ -82,3 +82,20 @@ def test_residual_needs_the_filter_channel_and_a_lag_on_the_window_grid(data):
         setup(cfg, prep, "window_inputs=[u,v,r]")
     with pytest.raises(ConfigError, match="multiple of model.window_step_s"):
         setup(cfg, prep, "lag_s=0.3")
+
+
+def test_a_channel_constant_in_calibration_does_not_blow_up_the_band():
+    """The variance head standardizes its state by the calibration spread: n, constant in a zigzag but for
+    rounding (spread ~1e-16), must not make the band of a state whose n differs by a rounding error explode."""
+    from pine.model.uncertainty import VarianceHead
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(2000, 1))
+    n = 2.0 + 1e-16 * rng.normal(size=(2000, 1))  # [rev/s] the revolutions of a zigzag
+    state = np.hstack([x, n])
+    residual = rng.normal(size=(2000, 3)) * (1.0 + np.abs(x))
+    head = VarianceHead.fit(state, residual, np.zeros(3))
+    probe = np.array([[0.5, 2.0], [0.5, 2.0 + 1e-12]])
+    std = head.std(probe)
+    np.testing.assert_allclose(std[1], std[0], rtol=1e-3)
+    assert np.all(std < 10 * residual.std(axis=0))

@@ -98,7 +98,8 @@ class VarianceHead:
             label_std,
             None,
             state.mean(axis=0),
-            np.where(spread > 0, spread, 1.0),
+            # a channel constant in calibration (n in a zigzag) but for rounding: its spread is no scale
+            np.where(spread > 1e-9 * np.maximum(1.0, np.abs(state.mean(axis=0))), spread, 1.0),
         )
         g = head._g(state)
         v = np.ones_like(residual, dtype=float) if base_var is None else np.asarray(base_var, dtype=float)
