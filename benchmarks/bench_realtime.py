@@ -2,7 +2,8 @@
 
 Models: window models of ``experiment=sim_realtime`` (lag 0 and ``--lag``), trained on the KASS-proxy 10/10 zigzag
 with realistic sensors (``train_model``, as ``pine lag-study`` trains them). The 20/20 test run's measured states
-are written as NMEA 0183 (``log_from_states`` + ``log_to_nmea``: RMC, HDT, ROT at 10 Hz), assembled into fixes and
+are written as NMEA 0183 (``log_from_states`` + ``log_to_nmea``: RMC, HDT, ROT, and RSA / RPM for the rudder and
+revolutions the recipe reads, at 10 Hz), assembled into fixes and
 pushed one at a time into ``StreamingEstimator``. Timed per fix: ``push_fix`` (frame transform, the in-model online
 EKF, the window, the network, the variance head), i.e. the compute between a sample's arrival and its estimate for
 t - lag, not the lag itself; wall clock, and the thread's CPU time, which a loaded machine's waits for a core
@@ -56,13 +57,13 @@ def main() -> None:
     from pine.deploy.onnx_export import export_onnx
     from pine.deploy.streaming import StreamingEstimator
     from pine.model.window import measured
-    from pine.schema import TIMED_STATE_COLUMNS
     from pine.voyage.nmea import NmeaAssembler, log_to_nmea
 
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (1 min) at start")
     for lag in sorted({0.0, float(args.lag)}):
         model, test = train(lag, args.train_s, args.test_s)
-        log = log_from_states(pd.DataFrame({c: measured(test, c) for c in TIMED_STATE_COLUMNS}))
+        # the states and the channels the model reads beyond them (delta, n -> RSA, RPM sentences)
+        log = log_from_states(pd.DataFrame({c: measured(test, c) for c in model.spec.columns}))
         fixes = list(NmeaAssembler().feed_many(log_to_nmea(log)))
         onnx_path = export_onnx(model, Path(tempfile.mkdtemp()) / "model.onnx")
         print(
