@@ -149,7 +149,14 @@ def main() -> None:
     for ship in ships:
         for k in noise:
             for rate in rates:
-                m = cell(ship, k, rate, train_s, test_s)
+                try:
+                    m = cell(ship, k, rate, train_s, test_s)
+                except (
+                    Exception,
+                    SystemExit,
+                ) as exc:  # one failed cell (e.g. a config a rate rules out) is reported
+                    print(f"cell {ship} {k:g}x {rate:g} Hz failed: {exc!r}", flush=True)
+                    continue
                 results.append(((ship, k, rate), m))
                 print(f"cell {ship} {k:g}x {rate:g} Hz: {m['wall_s']:.0f} s", flush=True)
     text = (
