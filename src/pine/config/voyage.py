@@ -41,6 +41,21 @@ class TimeRange:
 
 
 @dataclass
+class CurrentFilter:
+    """The sea-current filter (pine.ekf.current.run_current_filter): earth-frame current c_N, c_E as first-order
+    Gauss-Markov processes, the speed log's scale error k and offset b as slow random walks; the measurement is
+    STW = (1 + k) (u_ground - c_u(psi)) + b."""
+
+    tau_s: float = 21600.0  # [s] Gauss-Markov time constant of each current component (a tide turns in ~6 h)
+    sigma_kn: float = 1.0  # [kn] stationary std per component: the prior, where an unseen one stays
+    scale_sigma: float = 0.05  # [-] prior std of the log scale error k
+    scale_drift: float = 1.0e-4  # [-] random-walk std of k per hour
+    offset_sigma_kn: float = 0.1  # [kn] prior std of the log offset b
+    offset_drift_kn: float = 0.01  # [kn] random-walk std of b per hour
+    stw_sigma_kn: float = 0.1  # [kn] 1 sigma white noise of one STW reading
+
+
+@dataclass
 class VoyageConfig:
     """Log -> body-frame states (pine.voyage.frames.log_to_states) and the train/test choice of pine voyage."""
 
@@ -73,6 +88,10 @@ class VoyageConfig:
     # {L: 40} [m] (also B, d [m], C_b); the rest is scaled from it by the hull form, flagged as guessed.
     # `pine voyage data.path=LOG ship.L=40` (no ship=) sets it
     ship_given: Any = None  # typed Any: OmegaConf cannot set a null typed dict from the command line
+    # sea current from the speed through water (pine.ekf.current): auto = when the log has STW | on (a log without
+    # STW is refused) | off. With it, PINE's u, v are water-relative; the EKF labels stay over ground
+    current: str = "auto"
+    current_filter: CurrentFilter = field(default_factory=CurrentFilter)
 
 
 @dataclass
@@ -156,11 +175,27 @@ class Autopilot:
 
 @dataclass
 class TidalCurrent:
+    """Uniform current: a tidal ellipse (major axis ``amplitude_kn`` along ``direction_deg``, minor axis
+    ``minor_kn`` 90 deg clockwise from it, a quarter period later: a rotating tide) plus a steady current."""
+
     amplitude_kn: float = 0.3
     direction_deg: float = 20.0
     period_h: float = 12.42  # M2 tide
     mean_kn: float = 0.1
     mean_direction_deg: float = 60.0
+    minor_kn: float = 0.0  # 0: a rectilinear tide; > 0: the vector turns clockwise, < 0 anticlockwise
+
+
+@dataclass
+class SpeedLog:
+    """The synthetic speed log (STW, column ``stw`` [kn]): (1 + scale_error) u_water + offset + noise, u_water
+    the true surge through the water. Off: the log has no STW."""
+
+    enabled: bool = False
+    scale_error: float = 0.0  # [-] e.g. 0.03: the log reads 3 % high
+    offset_kn: float = 0.0
+    noise_kn: float = 0.05  # 1 sigma white noise
+    resolution_kn: float = 0.01  # rounding step; 0: none
 
 
 @dataclass
@@ -201,4 +236,5 @@ class SyntheticConfig:
     autopilot: Autopilot = field(default_factory=Autopilot)
     current: TidalCurrent = field(default_factory=TidalCurrent)
     sensors: VoyageSensors = field(default_factory=VoyageSensors)
+    log: SpeedLog = field(default_factory=SpeedLog)  # the speed log (STW); off by default
     gaps: list[Any] = field(default_factory=list)  # [{start: UTC, hours: h}]: logging interruptions

@@ -1,0 +1,177 @@
+"""The sea current from the speed through water: a small EKF run before the force EKF (issue 23).
+
+State (filterpy naming) x = [c_N, c_E, k, b] (4,): the uniform current in the voyage's earth frame (x North,
+y East of the projected grid, the frame of the states' ``x``, ``y``, ``psi``) [m/s], the speed log's scale
+error k [-] and its offset b [m/s]. Process: c_N, c_E first-order Gauss-Markov (time constant tau, stationary
+std sigma), k and b slow random walks; F = diag(a, a, 1, 1), a = exp(-dt / tau),
+Q = diag(sigma^2 (1 - a^2), sigma^2 (1 - a^2), q_k dt, q_b dt). Known inputs: the over-ground surge u [m/s] and
+the heading psi [rad] of the states. Measurement (scalar), a speed log that measures along the keel:
+
+    z = STW = (1 + k) (u - c_u(psi)) + b,   c_u = c_N cos psi + c_E sin psi,
+    H = [-(1 + k) cos psi, -(1 + k) sin psi, u - c_u, 1]   (1, 4),
+
+updated in Joseph form P = (I - K H) P (I - K H)^T + K R K^T, R = sigma_stw^2.
+
+Observability. One reading sees the current only along the heading. On a straight leg at one speed the
+filter learns c_u + b / (1 + k) - k u / (1 + k) as one number: the cross-heading component has H = 0, so its
+variance stays at the Gauss-Markov prior sigma^2 (its std is reported: ~sigma means "not seen"), and the
+along-heading current, k and b separate only through the prior. Heading changes (a turn, a zigzag, the legs of
+a route) make both components observable, because the same earth-frame current projects differently on each
+heading; speed changes separate the scale k (multiplies u) from the offset b and the current. Where the data
+do not resolve a state its std stays near its prior: pine.voyage.prepare writes that into the voyage notes.
+
+The kernel is compiled (numba): 4 x 4 per step, a 66 h log at 1 Hz in well under a second.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from pine.config.voyage import CurrentFilter
+from pine.schema import KNOT
+
+STATES = ("c_north", "c_east", "log_scale", "log_offset")  # the state names, as the states table's columns
+GATE_SIGMA = 5.0  # an STW innovation beyond this many sigma of S is not used (counted)
+
+
+@dataclass
+class CurrentResult:
+    """Output of :func:`run_current_filter` for T samples.
+
+    ``x`` (T, 4): filtered [c_N, c_E [m/s], k [-], b [m/s]] after the sample's update; ``std`` (T, 4): the square
+    roots of diag(P), same units; ``P`` (4, 4): the last covariance; ``updates``: samples whose STW updated the
+    filter; ``rejected``: readings outside the innovation gate; ``nis``: mean normalized innovation squared of
+    the updates (1 when the noise model fits)."""
+
+    x: np.ndarray
+    std: np.ndarray
+    P: np.ndarray
+    updates: int
+    rejected: int
+    nis: float
+
+
+def initial(cfg: CurrentFilter) -> tuple[np.ndarray, np.ndarray]:
+    """(x0 (4,), P0 (4, 4)): zero current, no log error, the priors of ``cfg`` (SI)."""
+    sc = cfg.sigma_kn * KNOT
+    P0 = np.diag([sc**2, sc**2, cfg.scale_sigma**2, (cfg.offset_sigma_kn * KNOT) ** 2])
+    return np.zeros(4), P0
+
+
+def run_current_filter(
+    t: np.ndarray,
+    u: np.ndarray,
+    psi: np.ndarray,
+    stw: np.ndarray,
+    cfg: CurrentFilter,
+    use: np.ndarray | None = None,
+) -> CurrentResult:
+    """Filter the current and the log error along one track.
+
+    Args:
+        t: sample times (T,) [s], increasing (gaps allowed: the current forgets towards its prior over them).
+        u: over-ground surge (T,) [m/s] (states ``u``, eq. 4); psi: heading (T,) [rad, grid: the states' psi].
+        stw: speed through water (T,) [m/s], NaN = no reading (prediction only).
+        cfg: tau, sigmas and drifts (:class:`pine.config.voyage.CurrentFilter`, knots at the edge).
+        use: (T,) bool, False where a reading is not to be used (e.g. low speed); None = every finite one.
+
+    Returns:
+        :class:`CurrentResult`.
+    """
+    t, u, psi, z = (np.ascontiguousarray(a, dtype=float) for a in (t, u, psi, stw))
+    ok = np.isfinite(z) & np.isfinite(u) & np.isfinite(psi)
+    if use is not None:
+        ok &= np.asarray(use, bool)
+    x0, P0 = initial(cfg)
+    sc = cfg.sigma_kn * KNOT
+    q = np.array(
+        [sc**2, (cfg.scale_drift**2) / 3600.0, (cfg.offset_drift_kn * KNOT) ** 2 / 3600.0, cfg.tau_s]
+    )
+    R = (cfg.stw_sigma_kn * KNOT) ** 2
+    X, S, P, stats = _filter(t, u, psi, z, ok, x0, P0, q, R, GATE_SIGMA)
+    n_up = int(stats[0])
+    return CurrentResult(X, S, P, n_up, int(stats[1]), float(stats[2] / n_up) if n_up else float("nan"))
+
+
+def body_current(c_north, c_east, psi) -> tuple[np.ndarray, np.ndarray]:
+    """The earth-frame current (N, E) [m/s] in body axes at heading psi [rad]: (c_u along the bow, c_v to
+    starboard), arrays like the inputs."""
+    cp, sp = np.cos(psi), np.sin(psi)
+    return c_north * cp + c_east * sp, -c_north * sp + c_east * cp
+
+
+@numba.njit(cache=True)
+def _filter(t, u, psi, z, ok, x0, P0, q, R, gate):
+    """The forward pass: x, P predicted to each sample and updated by its STW (Joseph form); see the module doc.
+    q = [sigma_c^2, q_k [1/s], q_b [m^2/s^3], tau [s]]. Returns X (T, 4), std (T, 4), the last P,
+    [updates, rejected, sum of NIS]."""
+    T = len(t)
+    X = np.empty((T, 4))
+    Sd = np.empty((T, 4))
+    x = x0.copy()
+    P = P0.copy()
+    stats = np.zeros(3)
+    Hk = np.empty(4)
+    PH = np.empty(4)
+    K = np.empty(4)
+    A = np.empty((4, 4))
+    B = np.empty((4, 4))
+    for i in range(T):
+        if i > 0:
+            dt = t[i] - t[i - 1]
+            a = math.exp(-dt / q[3])
+            x[0] *= a
+            x[1] *= a
+            for j in range(4):  # F P F^T with F = diag(a, a, 1, 1)
+                fj = a if j < 2 else 1.0
+                for m in range(4):
+                    fm = a if m < 2 else 1.0
+                    P[j, m] *= fj * fm
+            P[0, 0] += q[0] * (1.0 - a * a)
+            P[1, 1] += q[0] * (1.0 - a * a)
+            P[2, 2] += q[1] * dt
+            P[3, 3] += q[2] * dt
+        if ok[i]:
+            cp, sp = math.cos(psi[i]), math.sin(psi[i])
+            cu = x[0] * cp + x[1] * sp
+            g = 1.0 + x[2]
+            Hk[0], Hk[1], Hk[2], Hk[3] = -g * cp, -g * sp, u[i] - cu, 1.0
+            nu = z[i] - (g * (u[i] - cu) + x[3])
+            s = R
+            for j in range(4):
+                acc = 0.0
+                for m in range(4):
+                    acc += P[j, m] * Hk[m]
+                PH[j] = acc
+                s += Hk[j] * acc
+            if nu * nu > gate * gate * s:
+                stats[1] += 1.0
+            else:
+                stats[0] += 1.0
+                stats[2] += nu * nu / s
+                for j in range(4):
+                    K[j] = PH[j] / s
+                    x[j] += K[j] * nu
+                for j in range(4):  # A = I - K H
+                    for m in range(4):
+                        A[j, m] = (1.0 if j == m else 0.0) - K[j] * Hk[m]
+                for j in range(4):  # B = A P
+                    for m in range(4):
+                        acc = 0.0
+                        for n in range(4):
+                            acc += A[j, n] * P[n, m]
+                        B[j, m] = acc
+                for j in range(4):  # P = B A^T + K R K^T
+                    for m in range(4):
+                        acc = 0.0
+                        for n in range(4):
+                            acc += B[j, n] * A[m, n]
+                        P[j, m] = acc + K[j] * R * K[m]
+        for j in range(4):
+            X[i, j] = x[j]
+            Sd[i, j] = math.sqrt(max(P[j, j], 0.0))
+    return X, Sd, P, stats
