@@ -52,7 +52,10 @@ class CurrentFilter:
     scale_drift: float = 1.0e-4  # [-] random-walk std of k per hour
     offset_sigma_kn: float = 0.1  # [kn] prior std of the log offset b
     offset_drift_kn: float = 0.01  # [kn] random-walk std of b per hour
-    stw_sigma_kn: float = 0.1  # [kn] 1 sigma white noise of one STW reading
+    stw_sigma_kn: float = 0.03  # [kn] 1 sigma noise of one STW update (a block mean)
+    average_s: float = (
+        120.0  # [s] readings averaged per update (u is a noisy regressor of k); 0: every sample
+    )
 
 
 @dataclass

@@ -1,16 +1,26 @@
 """The sea current from the speed through water: a small EKF run before the force EKF (issue 23).
 
-State (filterpy naming) x = [c_N, c_E, k, b] (4,): the uniform current in the voyage's earth frame (x North,
-y East of the projected grid, the frame of the states' ``x``, ``y``, ``psi``) [m/s], the speed log's scale
-error k [-] and its offset b [m/s]. Process: c_N, c_E first-order Gauss-Markov (time constant tau, stationary
-std sigma), k and b slow random walks; F = diag(a, a, 1, 1), a = exp(-dt / tau),
-Q = diag(sigma^2 (1 - a^2), sigma^2 (1 - a^2), q_k dt, q_b dt). Known inputs: the over-ground surge u [m/s] and
-the heading psi [rad] of the states. Measurement (scalar), a speed log that measures along the keel:
+State (filterpy naming) x = [g c_N, g c_E, k, b] (4,): the uniform current c in the voyage's earth frame
+(x North, y East of the projected grid, the frame of the states' ``x``, ``y``, ``psi``) [m/s] times the speed
+log's gain g = 1 + k, the log's scale error k [-] and its offset b [m/s]. Known inputs: the over-ground surge
+u [m/s] and the heading psi [rad] of the states. Measurement (scalar), a speed log that measures along the keel:
 
-    z = STW = (1 + k) (u - c_u(psi)) + b,   c_u = c_N cos psi + c_E sin psi,
-    H = [-(1 + k) cos psi, -(1 + k) sin psi, u - c_u, 1]   (1, 4),
+    z = STW = (1 + k) (u - c_u(psi)) + b = u + k u - (g c)_u + b,   c_u = c_N cos psi + c_E sin psi,
+    H = [-cos psi, -sin psi, u, 1]   (1, 4),
 
-updated in Joseph form P = (I - K H) P (I - K H)^T + K R K^T, R = sigma_stw^2.
+linear in x: with g c as the state the filter is an exact Kalman filter (with c itself the measurement is
+bilinear in k and c; that EKF, linearized on a straight leg where k, c_u and b are one number to the data,
+drifted along that direction and was overconfident about it: k = -70 % after 24 h of the synthetic voyage).
+Reported: c = (g c) / (1 + k), its std to first order in the covariance of (g c, k). Process: g c_N, g c_E
+first-order Gauss-Markov (time constant tau, stationary std sigma), k and b slow random walks;
+F = diag(a, a, 1, 1), a = exp(-dt / tau), Q = diag(sigma^2 (1 - a^2), sigma^2 (1 - a^2), q_k dt, q_b dt);
+the update in Joseph form P = (I - K H) P (I - K H)^T + K R K^T, R = sigma_stw^2.
+
+Readings are averaged over blocks of ``average_s`` seconds (u, STW, cos psi, sin psi; one update at the
+block's last sample): u is a noisy regressor of k (0.026 m/s per 1 Hz sample on the synthetic log), and
+on a steady leg its noise is most of its variation, which an update per sample reads as a log gain going to
+zero (k -> -1: the errors-in-variables bias of a slope); the block mean has sqrt(n) less noise, and the
+readings of one block are not counted as independent.
 
 Observability. One reading sees the current only along the heading. On a straight leg at one speed the
 filter learns c_u + b / (1 + k) - k u / (1 + k) as one number: the cross-heading component has H = 0, so its
@@ -42,8 +52,8 @@ GATE_SIGMA = 5.0  # an STW innovation beyond this many sigma of S is not used (c
 class CurrentResult:
     """Output of :func:`run_current_filter` for T samples.
 
-    ``x`` (T, 4): filtered [c_N, c_E [m/s], k [-], b [m/s]] after the sample's update; ``std`` (T, 4): the square
-    roots of diag(P), same units; ``P`` (4, 4): the last covariance; ``updates``: samples whose STW updated the
+    ``x`` (T, 4): filtered [c_N, c_E [m/s], k [-], b [m/s]] after the sample's update; ``std`` (T, 4): their
+    standard deviations, same units; ``P`` (4, 4): the last covariance of the filter's state [g c_N, g c_E, k, b]; ``updates``: samples whose STW updated the
     filter; ``rejected``: readings outside the innovation gate; ``nis``: mean normalized innovation squared of
     the updates (1 when the noise model fits)."""
 
@@ -86,15 +96,55 @@ def run_current_filter(
     ok = np.isfinite(z) & np.isfinite(u) & np.isfinite(psi)
     if use is not None:
         ok &= np.asarray(use, bool)
+    u, cpsi, spsi, z, ok = _block_means(t, u, psi, z, ok, cfg.average_s)
     x0, P0 = initial(cfg)
     sc = cfg.sigma_kn * KNOT
     q = np.array(
         [sc**2, (cfg.scale_drift**2) / 3600.0, (cfg.offset_drift_kn * KNOT) ** 2 / 3600.0, cfg.tau_s]
     )
     R = (cfg.stw_sigma_kn * KNOT) ** 2
-    X, S, P, stats = _filter(t, u, psi, z, ok, x0, P0, q, R, GATE_SIGMA)
+    X, S, P, stats = _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, GATE_SIGMA)
     n_up = int(stats[0])
     return CurrentResult(X, S, P, n_up, int(stats[1]), float(stats[2] / n_up) if n_up else float("nan"))
+
+
+@numba.njit(cache=True, inline="always")
+def _store(x, P, X, Sd, i):
+    """Row i of X, Sd (T, 4): c = (g c) / g, g = 1 + k, with var(c_j) = (var(g c_j) - 2 c_j cov(g c_j, k)
+    + c_j^2 var(k)) / g^2 (first order); k, b and their std as they are."""
+    g = 1.0 + x[2]
+    for j in range(2):
+        c = x[j] / g
+        X[i, j] = c
+        Sd[i, j] = math.sqrt(max(P[j, j] - 2.0 * c * P[j, 2] + c * c * P[2, 2], 0.0)) / abs(g)
+    for j in range(2, 4):
+        X[i, j] = x[j]
+        Sd[i, j] = math.sqrt(max(P[j, j], 0.0))
+
+
+def _block_means(t, u, psi, z, ok, average_s: float):
+    """(u, cos psi, sin psi, z, ok), arrays (T,): the means of u, cos psi, sin psi and z over the ``ok``
+    samples of each block of ``average_s`` seconds at the block's last ``ok`` sample, which alone stays ``ok``
+    (the measurement is linear in them, so a block's mean reading is exact for a state constant over it)."""
+    cpsi, spsi = np.cos(psi), np.sin(psi)
+    if not average_s > 0:
+        return u, cpsi, spsi, z, ok
+    block = np.floor((t - t[0]) / average_s).astype(np.int64)
+    idx = np.flatnonzero(ok)
+    if not len(idx):
+        return u, cpsi, spsi, z, ok
+    b = block[idx]
+    n = np.bincount(b)
+    last = np.r_[b[1:] != b[:-1], True]  # the last ok sample of its block
+    keep = idx[last]
+    out = []
+    for a in (u, cpsi, spsi, z):
+        a2 = a.copy()
+        a2[keep] = (np.bincount(b, a[idx]) / np.maximum(n, 1))[b[last]]
+        out.append(a2)
+    ok2 = np.zeros_like(ok)
+    ok2[keep] = True
+    return (*out, ok2)
 
 
 def body_current(c_north, c_east, psi) -> tuple[np.ndarray, np.ndarray]:
@@ -105,8 +155,9 @@ def body_current(c_north, c_east, psi) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True)
-def _filter(t, u, psi, z, ok, x0, P0, q, R, gate):
-    """The forward pass: x, P predicted to each sample and updated by its STW (Joseph form); see the module doc.
+def _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, gate):
+    """The forward pass: x = [g c_N, g c_E, k, b], P predicted to each sample and updated by its STW (Joseph
+    form); see the module doc.
     q = [sigma_c^2, q_k [1/s], q_b [m^2/s^3], tau [s]]. Returns X (T, 4), std (T, 4), the last P,
     [updates, rejected, sum of NIS]."""
     T = len(t)
@@ -136,11 +187,8 @@ def _filter(t, u, psi, z, ok, x0, P0, q, R, gate):
             P[2, 2] += q[1] * dt
             P[3, 3] += q[2] * dt
         if ok[i]:
-            cp, sp = math.cos(psi[i]), math.sin(psi[i])
-            cu = x[0] * cp + x[1] * sp
-            g = 1.0 + x[2]
-            Hk[0], Hk[1], Hk[2], Hk[3] = -g * cp, -g * sp, u[i] - cu, 1.0
-            nu = z[i] - (g * (u[i] - cu) + x[3])
+            Hk[0], Hk[1], Hk[2], Hk[3] = -cpsi[i], -spsi[i], u[i], 1.0
+            nu = z[i] - u[i] - (Hk[0] * x[0] + Hk[1] * x[1] + Hk[2] * x[2] + x[3])
             s = R
             for j in range(4):
                 acc = 0.0
@@ -171,7 +219,5 @@ def _filter(t, u, psi, z, ok, x0, P0, q, R, gate):
                         for n in range(4):
                             acc += B[j, n] * A[m, n]
                         P[j, m] = acc + K[j] * R * K[m]
-        for j in range(4):
-            X[i, j] = x[j]
-            Sd[i, j] = math.sqrt(max(P[j, j], 0.0))
+        _store(x, P, X, Sd, i)
     return X, Sd, P, stats
