@@ -1,7 +1,7 @@
 """A synthetic voyage scenario (config group ``synthetic``: conf/synthetic/*.yaml) sailed and written to files.
 
 ``synthetic_voyage(ship, scenario)`` turns a scenario mapping (route, duration, speeds, autopilot, current,
-sensors, gaps) into a :func:`pine.voyage.synthetic.simulate_voyage` call; ``write_synthetic`` writes the log,
+sensors, speed log, gaps) into a :func:`pine.voyage.synthetic.simulate_voyage` call; ``write_synthetic`` writes the log,
 the truth file and ``<log>_info.json``. Both ``pine simulate-voyage`` (scenario ``cfg.synthetic``) and the
 voyage data preparation (``cfg.data.synthetic``, when ``data.generate_if_missing`` finds no log) use them, so
 the scenario always comes from the composed config, never from a file path of its own.
@@ -33,6 +33,7 @@ def synthetic_voyage(
         waypoints=sc.waypoints or KOREA_ROUTE,  # None: the schema's word for the Korea route
         duration_s=sc.duration_h * 3600.0,
         start_time=sc.start,
+        speed_log=sc.log,
         **{k: getattr(sc, k) for k in same},  # the keywords named as the scenario's keys
     )
 

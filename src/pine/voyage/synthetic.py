@@ -2,7 +2,8 @@
 
 Dynamics: :class:`pine.simulator.MMGModel` (water-relative u_w, v_w, r) and the rudder angle, fixed-step RK4 at
 ``dt``; the rudder command and the propeller revolutions are held over each step (a digital autopilot).
-Environment: a uniform tidal current c(t) (North, East) [m/s], so COG differs from HDG and the ship drifts.
+Environment: a uniform tidal current c(t) (North, East) [m/s], rectilinear or rotating (a tidal ellipse), so COG
+differs from HDG and the ship drifts; optionally a speed log (STW, ``log``) with a scale error and an offset.
 Guidance: line-of-sight on the leg between waypoints (look-ahead ``lookahead_m``), waypoint switch inside
 ``accept_m``; autopilot PD on the measured (noisy) heading and yaw rate, low-passed (``filter_s``), its command
 held over a step; the steering gear is a first-order servo (``servo_s``) limited in angle and rate, integrated
@@ -34,7 +35,7 @@ import pandas as pd
 
 from pine.config import ConfigError, typed
 from pine.config.voyage import Autopilot as AutopilotConfig
-from pine.config.voyage import SyntheticConfig, TidalCurrent, VoyageSensors
+from pine.config.voyage import SpeedLog, SyntheticConfig, TidalCurrent, VoyageSensors
 from pine.physics import forces_from_motion
 from pine.schema import DEG_PER_MIN, KNOT, LOG_COLUMNS
 from pine.ship import Ship
@@ -82,17 +83,19 @@ def simulate_voyage(
     sensors: VoyageSensors | Mapping | None = None,
     gaps: Sequence[Mapping[str, Any]] = (),
     rps_rate: float = _SCENARIO.rps_rate,
+    speed_log: SpeedLog | Mapping | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """Sail ``waypoints`` (lat, lon [deg]) for ``duration_s`` seconds; returns (log, truth, info).
 
     ``log``: the voyage log (time UTC, lat, lon [deg], sog [kn], cog, hdg [deg true], rot [deg/min]) at ``dt``,
-    without the samples inside ``gaps`` ([{start: UTC, hours: h}]). ``truth``: time, X, Y [N], N [N m] and the
-    exact states u, v [m/s over ground], r [rad/s], x, y [m], psi [rad, grid], delta [rad], n [rps] at the
-    same times. ``speed_kn='auto'`` chooses the mean speed that reaches the last waypoint at ``duration_s``.
+    without the samples inside ``gaps`` ([{start: UTC, hours: h}]), and ``stw`` [kn] when the speed log
+    is enabled (``speed_log``: the scenario's ``log``). ``truth``: time, X, Y [N], N [N m] and the exact states u, v [m/s over ground], r [rad/s], x, y
+    [m], psi [rad, grid], delta [rad], n [rps], u_water, v_water [m/s] and the current c_north, c_east [m/s,
+    grid frame] at the same times. ``speed_kn='auto'`` chooses the mean speed that reaches the last waypoint at ``duration_s``.
     """
     t_wall = time.perf_counter()
     ap, cur = typed(AutopilotConfig, autopilot), typed(TidalCurrent, current)
-    sens = typed(VoyageSensors, sensors)
+    sens, speed_log = typed(VoyageSensors, sensors), typed(SpeedLog, speed_log)
     model = MMGModel(ship)
     route = _route(waypoints)
     U_mean, U_leg, n_leg = _leg_speeds(model, route.legs, leg_speed_factors, speed_kn, duration_s)
@@ -106,6 +109,8 @@ def simulate_voyage(
     kin = _ground_truth(ship, model, S, D, NN, C)
     epoch, times = _sample_times(start_time, n_steps + 1, dt)
     logdf = _sensor_log(kin, sens, rng, route.crs, times)
+    if speed_log.enabled:  # drawn after the other sensors: a log without STW keeps its noise
+        logdf["stw"] = _speed_log(kin["u_w"], speed_log, rng)
     truth = _truth_frame(times, kin)
     keep, gap_info = _outside_gaps(times, gaps)
     logdf, truth = logdf[keep].reset_index(drop=True), truth[keep].reset_index(drop=True)
@@ -195,6 +200,7 @@ def _tide(cur: TidalCurrent) -> Current:
         period=cur.period_h * 3600.0,
         mean=cur.mean_kn * KNOT,
         mean_direction=math.radians(cur.mean_direction_deg),
+        minor=cur.minor_kn * KNOT,
     )
 
 
@@ -233,7 +239,7 @@ def _ground_truth(
 
     From the water-relative states S (T, 6), the rudder D [rad], revolutions NN [rps] and current C (T, 4):
     u_g, v_g [m/s over ground], u_w, v_w [m/s through the water], r [rad/s], x, y [m], psi [rad, grid],
-    X, Y [N], N [N m], delta [rad], n [rps].
+    X, Y [N], N [N m], delta [rad], n [rps], cN, cE [m/s, the current].
     """
     u_w, v_w, r, x, y, psi = S.T
     du_w, dv_w, dr = model.accelerations(u_w, v_w, r, D, NN)
@@ -244,7 +250,9 @@ def _ground_truth(
     du_g = du_w + r * cv + dcN * cp + dcE * sp  # d/dt of body-axis current: rotation + its own change
     dv_g = dv_w - r * cu - dcN * sp + dcE * cp
     X, Y, N = forces_from_motion(ship.m, ship.I_zz, ship.x_G, u_g, v_g, r, du_g, dv_g, dr)
-    return dict(u_g=u_g, v_g=v_g, u_w=u_w, v_w=v_w, r=r, x=x, y=y, psi=psi, X=X, Y=Y, N=N, delta=D, n=NN)
+    return dict(
+        u_g=u_g, v_g=v_g, u_w=u_w, v_w=v_w, r=r, x=x, y=y, psi=psi, X=X, Y=Y, N=N, delta=D, n=NN, cN=cN, cE=cE
+    )
 
 
 def _utc(stamp: Any) -> pd.Timestamp:
@@ -295,11 +303,18 @@ def _sensor_log(
     )
 
 
+def _speed_log(u_w: np.ndarray, sl: SpeedLog, rng: np.random.Generator) -> np.ndarray:
+    """STW [kn] (T,) of a speed log along the keel: (1 + scale_error) u_w + offset + white noise, rounded to its
+    resolution; ``u_w`` (T,) the true surge through the water [m/s]."""
+    stw = (1.0 + sl.scale_error) * u_w / KNOT + sl.offset_kn + sl.noise_kn * rng.standard_normal(len(u_w))
+    return np.round(stw / sl.resolution_kn) * sl.resolution_kn if sl.resolution_kn else stw
+
+
 def _truth_frame(times, kin: Mapping[str, np.ndarray]) -> pd.DataFrame:
     """The truth table: time, X, Y [N], N [N m], u, v [m/s over ground], r [rad/s], x, y [m], psi [rad, grid],
-    delta [rad], n [rps], u_water, v_water [m/s]."""
+    delta [rad], n [rps], u_water, v_water [m/s], c_north, c_east [m/s, grid frame]."""
     names = {"X": "X", "Y": "Y", "N": "N", "u": "u_g", "v": "v_g", "r": "r", "x": "x", "y": "y", "psi": "psi"}
-    names |= {"delta": "delta", "n": "n", "u_water": "u_w", "v_water": "v_w"}
+    names |= {"delta": "delta", "n": "n", "u_water": "u_w", "v_water": "v_w", "c_north": "cN", "c_east": "cE"}
     return pd.DataFrame({"time": times, **{col: kin[key] for col, key in names.items()}})
 
 
@@ -373,24 +388,31 @@ class Autopilot(NamedTuple):
 
 
 class Current(NamedTuple):
-    """Uniform current: a tidal component along ``direction`` plus a steady one, SI."""
+    """Uniform current: a tidal ellipse (major axis along ``direction``, minor 90 deg clockwise, a quarter
+    period later) plus a steady one, SI."""
 
     amplitude: float  # [m/s]
     direction: float  # [rad]
     period: float  # [s]
     mean: float  # [m/s]
     mean_direction: float  # [rad]
+    minor: float  # [m/s], 0 = rectilinear
 
 
 @numba.njit(cache=True)
 def _current(cp, t):
     """(c_N, c_E, dc_N/dt, dc_E/dt) [m/s, m/s^2] at time t [s]."""
-    ph = 2.0 * math.pi * t / cp.period
-    a = cp.amplitude * math.cos(ph)
-    cN = a * math.cos(cp.direction) + cp.mean * math.cos(cp.mean_direction)
-    cE = a * math.sin(cp.direction) + cp.mean * math.sin(cp.mean_direction)
-    dA = -cp.amplitude * math.sin(ph) * 2.0 * math.pi / cp.period
-    return cN, cE, dA * math.cos(cp.direction), dA * math.sin(cp.direction)
+    w = 2.0 * math.pi / cp.period
+    ph = w * t
+    a, b = (
+        cp.amplitude * math.cos(ph),
+        cp.minor * math.sin(ph),
+    )  # along the major axis, 90 deg clockwise of it
+    cd, sd = math.cos(cp.direction), math.sin(cp.direction)
+    cN = a * cd - b * sd + cp.mean * math.cos(cp.mean_direction)
+    cE = a * sd + b * cd + cp.mean * math.sin(cp.mean_direction)
+    da, db = -cp.amplitude * math.sin(ph) * w, cp.minor * math.cos(ph) * w
+    return cN, cE, da * cd - db * sd, da * sd + db * cd
 
 
 @numba.njit(cache=True, inline="always")
