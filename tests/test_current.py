@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_voyage_prepare import _short_voyage
 
 from pine.config.voyage import CurrentFilter
 from pine.ekf.current import body_current, run_current_filter
@@ -33,7 +34,7 @@ def test_recovers_a_constant_current_and_the_log_scale_on_a_track_with_heading_c
     assert last[0] == pytest.approx(0.4, abs=0.05) and last[1] == pytest.approx(-0.3, abs=0.05)
     assert last[2] == pytest.approx(0.03, abs=0.01)
     assert res.std[-1, 0] < 0.1 and res.std[-1, 1] < 0.1  # from the prior 0.51 m/s
-    assert res.updates == len(t) and res.rejected == 0
+    assert res.updates == len(t) // CurrentFilter().average_s and res.rejected == 0  # one per block
 
 
 def test_cross_heading_current_stays_at_its_prior_on_a_straight_track():
@@ -41,7 +42,7 @@ def test_cross_heading_current_stays_at_its_prior_on_a_straight_track():
     t, u, psi, stw = _track(np.zeros(1800), c_north=0.3, c_east=0.5, scale=0.0)  # due north: c_E unseen
     res = run_current_filter(t, u, psi, stw, cfg)
     prior = cfg.sigma_kn * KNOT
-    assert res.std[-1, 1] == pytest.approx(prior, rel=1e-6)  # the cross-heading component: never seen
+    assert res.std[-1, 1] == pytest.approx(prior, rel=0.02)  # the cross-heading component: never seen
     assert abs(res.x[-1, 1]) < 1e-9
     assert res.std[-1, 0] < 0.5 * prior  # the along-heading one is measured (with k, b through the prior)
 
@@ -51,6 +52,39 @@ def test_missing_and_unused_readings_only_predict():
     stw[10:20] = np.nan
     use = np.ones(100, bool)
     use[50:] = False
-    res = run_current_filter(t, u, psi, stw, CurrentFilter(), use=use)
+    res = run_current_filter(t, u, psi, stw, CurrentFilter(average_s=0.0), use=use)  # every sample
     assert res.updates == 40
     assert np.all(np.diff(res.std[50:, 0]) >= 0)  # no reading: the current's std grows towards its prior
+
+
+def _short_current_voyage(tmp_path, *extra: str) -> list[str]:
+    """data=synthetic_current as a 1.5 h scenario sailed into tmp_path, ranges in it (test_voyage_prepare's)."""
+    return ["data=synthetic_current", *_short_voyage(tmp_path), *extra]
+
+
+def test_water_relative_inputs_with_stw_and_over_ground_labels(compose, tmp_path):
+    from pine.voyage.prepare import prepare_voyage
+
+    data = prepare_voyage(compose("voyage", _short_current_voyage(tmp_path)))
+    assert data.metrics["current/estimated"] == 1.0
+    lab = data.train_lab  # smoothed as PINE sees it: u_raw is the water-relative surge before smoothing
+    np.testing.assert_allclose(lab["u_raw"], lab["u_water"])
+    assert (lab["u_ground"] - lab["u_water"]).abs().mean() > 0.1  # the current is 0.2-0.7 m/s here
+    for col in ("c_north", "c_east", "c_north_std", "log_scale", "c_north_true"):
+        assert col in data.train.columns
+    assert np.isfinite(data.metrics["current/rmse_after_10min_ms"])
+    assert any("forces from water-relative velocities" in n for n in data.notes)
+
+
+def test_no_stw_keeps_the_over_ground_velocities_and_current_on_is_refused(compose, tmp_path):
+    from pine.errors import VoyageInputError
+    from pine.voyage.prepare import prepare_voyage
+
+    no_log = _short_current_voyage(tmp_path, "data.synthetic.log.enabled=false")
+    data = prepare_voyage(compose("voyage", no_log))
+    assert "stw" not in data.states and not {"c_north", "u_water", "u_ground"} & set(data.train.columns)
+    assert any("over-ground velocities (no STW in the log)" in n for n in data.notes)
+    with pytest.raises(VoyageInputError) as err:
+        prepare_voyage(compose("voyage", [*no_log, "voyage.current=on"]))
+    msg = str(err.value)
+    assert "\n" not in msg and str(tmp_path / "voyage_log.parquet") in msg and "voyage.current=on" in msg

@@ -11,13 +11,15 @@ to MLflow. The steps:
    after the checks that need no ship (speed, heading, duration: steps 2-3), so a log that cannot be used says
    why before it asks for a ship;
 2. :func:`pine.voyage.frames.log_to_states` (eq. 4-5; ``voyage.dt=auto`` takes the sample time from the fixes)
-   and the truth forces at the state times;
+   and the truth forces at the state times; with STW and ``voyage.current`` (auto | on | off) the sea current
+   and the speed log's error (:func:`pine.voyage.current.with_current`, before the force EKF);
 3. the train/test ranges (``voyage.train``/``voyage.test``, else ``voyage.train_fraction`` of the duration),
    contiguous pieces, the longest train piece; windows that do not fit (:func:`fit_windows`): the physics
    Savitzky-Golay window is shortened to the training stretch, test pieces shorter than it are dropped (counted);
 4. the EKF (+ RTS) on each piece with the measured states (:func:`label_piece`); a test piece on which the filter
    diverges is dropped (counted), a diverging training stretch is an input error naming the cause;
-5. ``voyage.smooth``: PINE's u, v, r smoothed after the EKF; ``voyage.labels``: ekf or rts pseudo-labels
+5. with the current, PINE's u, v become water-relative (:func:`pine.voyage.current.water_relative`; the EKF
+   labels stay over ground); ``voyage.smooth``: PINE's u, v, r smoothed after the EKF; ``voyage.labels``: ekf or rts pseudo-labels
    (:func:`pine.data.labels.with_labels`);
 6. the chronological split, the last ``voyage.val_fraction`` validating (steps 5-6: :func:`training_tables`).
 """
@@ -47,8 +49,9 @@ from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
 from pine.ekf.tune import auto_tune
 from pine.errors import VoyageInputError
 from pine.paths import resolve_path
-from pine.schema import FORCES, KNOT, RTS, TIMED_STATE_COLUMNS
+from pine.schema import FORCES, KNOT, RTS, TIMED_STATE_COLUMNS, TRUE
 from pine.voyage import segments as seg
+from pine.voyage.current import CURRENT, score_current, water_relative, with_current
 from pine.voyage.frames import log_to_states
 from pine.voyage.readers.dispatch import read_log
 from pine.voyage.scenario import synthetic_voyage, write_synthetic
@@ -132,10 +135,12 @@ def ingest(cfg: DictConfig, ship=None) -> tuple[pd.DataFrame, Any, pd.DataFrame 
 
 
 def attach_truth(table: pd.DataFrame, truth: pd.DataFrame | None, tol_s: float = 0.01) -> pd.DataFrame:
-    """Truth X, Y, N at the table's times (nearest within ``tol_s``); rows without truth get NaN."""
+    """Truth X, Y, N at the table's times (nearest within ``tol_s``), and the true current as c_north_true,
+    c_east_true when the truth has it; rows without truth get NaN."""
     if truth is None:
         return table
-    side = truth[["time", *FORCES]].sort_values("time")
+    extra = [c for c in CURRENT if c in truth]
+    side = truth[["time", *FORCES, *extra]].rename(columns={c: c + TRUE for c in extra}).sort_values("time")
     side["time"] = pd.to_datetime(side["time"], utc=True).astype("datetime64[ns, UTC]")
     left = table[["time"]].reset_index()
     left["time"] = left["time"].astype("datetime64[ns, UTC]")
@@ -143,7 +148,7 @@ def attach_truth(table: pd.DataFrame, truth: pd.DataFrame | None, tol_s: float =
         left, side, on="time", direction="nearest", tolerance=pd.Timedelta(seconds=tol_s)
     ).set_index("index")
     out = table.copy()
-    for f in FORCES:
+    for f in [*FORCES, *(c + TRUE for c in extra)]:
         out[f] = merged[f].to_numpy()
     return out
 
@@ -201,7 +206,11 @@ def _states(cfg: DictConfig, vcfg: VoyageConfig, ship) -> tuple:
     metrics["transform/r_from_field"] = 1.0 if states.attrs["r_source"] == "field" else 0.0
     metrics["transform/dt_s"] = float(states.attrs["dt"] or np.median(np.diff(states["t"].to_numpy())))
     notes = list(report.notes) + list(rep["notes"])
-    return attach_truth(states, truth), truth, source, metrics, notes, info, (log_df, report)
+    t0 = time.perf_counter()
+    states = attach_truth(with_current(states, vcfg, source, metrics, notes), truth)
+    score_current(states, metrics)
+    metrics["time/current_s"] = time.perf_counter() - t0
+    return states, truth, source, metrics, notes, info, (log_df, report)
 
 
 def _pieces(states, vcfg: VoyageConfig, source: str, metrics: dict, notes: list) -> tuple[pd.DataFrame, list]:
@@ -367,6 +376,7 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     train_lab, test_lab = label_pieces(train_piece, test_pieces, ekf, dt, source, metrics, notes)
     metrics["time/ekf_s"] = time.perf_counter() - t0
     metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
+    train_lab, test_lab = water_relative(train_lab), [water_relative(p) for p in test_lab]
     train_lab, test_lab, train, val = training_tables(train_lab, test_lab, vcfg, notes)
     smooth = vcfg.smooth
     return VoyageData(

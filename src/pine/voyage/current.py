@@ -1,0 +1,157 @@
+"""The sea current of a voyage and the water-relative velocities PINE sees (issue 23).
+
+When the log has speed through water (``stw``: NMEA VHW, NMEA 2000 PGN 128259) and ``voyage.current`` allows it
+(``auto``: when STW is present; ``on``: a log without STW is refused; ``off``), the current filter
+(:func:`pine.ekf.current.run_current_filter`) runs over the whole voyage before the force EKF, on the states'
+over-ground surge u and heading psi, and :func:`with_current` adds to the states ``c_north``, ``c_east`` [m/s,
+grid frame], ``c_north_std``, ``c_east_std``, ``log_scale`` [-], ``log_scale_std``, ``log_offset``,
+``log_offset_std`` [m/s] and the water-relative ``u_water``, ``v_water`` = u - c_u, v - c_v, the current turned
+into body axes at psi.
+
+What each part of the model needs:
+
+* eq. 1-3 (the force EKF and its pseudo-labels) stay over ground: Newton's law holds in the earth frame, the
+  EKF's kinematics dx/dt = u cos psi - v sin psi are over-ground, and the total force they give is the truth's
+  (the synthetic truth is eq. 1-3 on the over-ground motion). For a constant current eq. 1-3 over ground and
+  through water give the same force (the body-axis current turns with the ship, d c_u/dt = r c_v, and those
+  terms cancel); for a changing one they differ by m dc/dt, the current's own acceleration, which is part of
+  the total force (for a tide, 0.5 m/s over 6 h, m x 7e-5 m/s^2).
+* The network's inputs are water-relative: the hull, propeller and rudder forces of a maneuvering model depend
+  on the velocity through the water, not over ground. :func:`water_relative` replaces u, v (and the RTS-smoothed
+  u_rts, v_rts) of the EKF-labelled pieces by u_water, v_water and keeps the over-ground ones as u_ground,
+  v_ground. The L_p physics targets, computed from the same u, v, then use the water-relative motion: they miss
+  m dc/dt of the *estimated* current, small after the filter has settled; the L_d labels keep it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from pine.config.voyage import VoyageConfig
+from pine.ekf.current import STATES, body_current, run_current_filter
+from pine.errors import ConfigError, VoyageInputError
+from pine.schema import KNOT, RTS, STD, STW, TRUE
+
+MODES = ("auto", "on", "off")
+CURRENT = STATES[:2]  # c_north, c_east
+WATER = ("u_water", "v_water")
+GROUND = ("u_ground", "v_ground")
+FIRST_S = 600.0  # [s] the filter's settling stretch, scored apart
+
+
+def current_wanted(states: pd.DataFrame, vcfg: VoyageConfig, source: str) -> bool:
+    """Whether ``voyage.current`` asks for the current on these states: ``auto`` when they carry STW, ``on``
+    (refused in one line naming the file without STW), ``off``."""
+    mode = str(vcfg.current).lower()
+    if mode not in MODES:
+        raise ConfigError(f"voyage.current={vcfg.current!r}: choose one of {list(MODES)}")
+    has_stw = STW in states and bool(np.isfinite(states[STW].to_numpy(float)).any())
+    if mode == "on" and not has_stw:
+        raise VoyageInputError(
+            source,
+            "voyage.current=on needs the speed through water (STW: NMEA VHW or NMEA 2000 PGN 128259), and the log "
+            "has none; use voyage.current=auto or off",
+        )
+    return has_stw and mode != "off"
+
+
+def with_current(
+    states: pd.DataFrame, vcfg: VoyageConfig, source: str, metrics: dict, notes: list
+) -> pd.DataFrame:
+    """The states with the current estimate (module doc) when :func:`current_wanted`, else unchanged (a note
+    says the forces are over ground). ``metrics`` gets ``current/*``; ``notes`` what the data could resolve."""
+    if not current_wanted(states, vcfg, source):
+        why = "no STW in the log" if STW not in states else "voyage.current=off"
+        notes.append(f"forces from over-ground velocities ({why}): no current estimated")
+        metrics["current/estimated"] = 0.0
+        return states
+    cfg = vcfg.current_filter
+    res = run_current_filter(
+        states["t"].to_numpy(float),
+        states["u"].to_numpy(float),
+        states["psi"].to_numpy(float),
+        states[STW].to_numpy(float),
+        cfg,
+        use=~states["low_speed"].to_numpy(bool),
+    )
+    out = states.copy()
+    for j, name in enumerate(STATES):
+        out[name] = res.x[:, j]
+        out[name + STD] = res.std[:, j]
+    c_u, c_v = body_current(res.x[:, 0], res.x[:, 1], out["psi"].to_numpy(float))
+    out[WATER[0]] = out["u"].to_numpy(float) - c_u
+    out[WATER[1]] = out["v"].to_numpy(float) - c_v
+    out.attrs = dict(states.attrs)
+    _report(out, res, cfg.sigma_kn * KNOT, metrics, notes)
+    return out
+
+
+def _report(states: pd.DataFrame, res, prior: float, metrics: dict, notes: list) -> None:
+    """The current's metrics and notes: the mean estimate, its std at the end, the share of the voyage where a
+    component's std stayed near its prior (> 0.8 prior: the data did not resolve it), the log error."""
+    c = res.x[:, :2]
+    std = res.std[:, :2]
+    unresolved = (std > 0.8 * prior).any(axis=1).mean()
+    speed = np.hypot(c[:, 0], c[:, 1])
+    metrics.update(
+        {
+            "current/estimated": 1.0,
+            "current/speed_mean_ms": float(np.mean(speed)),
+            "current/speed_max_ms": float(np.max(speed)),
+            "current/c_north_std_final_ms": float(std[-1, 0]),
+            "current/c_east_std_final_ms": float(std[-1, 1]),
+            "current/unresolved_fraction": float(unresolved),
+            "current/log_scale": float(res.x[-1, 2]),
+            "current/log_scale_std": float(res.std[-1, 2]),
+            "current/log_offset_kn": float(res.x[-1, 3] / KNOT),
+            "current/updates": float(res.updates),
+            "current/rejected": float(res.rejected),
+            "current/nis": res.nis,
+        }
+    )
+    notes.append(
+        f"forces from water-relative velocities, current estimated from STW ({res.updates} readings, "
+        f"{res.rejected} outside the gate, NIS {res.nis:.2f}): mean {np.mean(speed):.2f} m/s, max "
+        f"{np.max(speed):.2f} m/s; at the end c_N {c[-1, 0]:+.2f} +- {std[-1, 0]:.2f}, c_E {c[-1, 1]:+.2f} +- "
+        f"{std[-1, 1]:.2f} m/s; log scale error {res.x[-1, 2]:+.2%} +- {res.std[-1, 2]:.2%}, offset "
+        f"{res.x[-1, 3] / KNOT:+.2f} kn; the EKF labels stay over ground (eq. 1-3), PINE sees u, v through the water"
+    )
+    if unresolved > 0.05:
+        notes.append(
+            f"current: for {unresolved:.0%} of the voyage a component's std stayed near its prior "
+            f"({prior:.2f} m/s): STW sees the current along the heading only, so without heading changes the "
+            "cross-heading component is not resolved (its estimate stays near zero there)"
+        )
+
+
+def score_current(states: pd.DataFrame, metrics: dict) -> None:
+    """With the truth's current at the state times (``c_north_true``, ``c_east_true``): the RMSE of the vector
+    [m/s] in the first :data:`FIRST_S` seconds of each segment and after them."""
+    need = [*CURRENT, *(c + TRUE for c in CURRENT)]
+    if not all(c in states for c in need):
+        return
+    err = np.hypot(
+        *(states[c].to_numpy(float) - states[c + TRUE].to_numpy(float) for c in CURRENT)
+    )  # vector error [m/s]
+    t0 = states.groupby("segment")["t"].transform("min").to_numpy(float)
+    first = states["t"].to_numpy(float) - t0 < FIRST_S
+    ok = np.isfinite(err)
+    for name, sel in (("first_10min", first), ("after_10min", ~first)):
+        if (sel & ok).any():
+            metrics[f"current/rmse_{name}_ms"] = float(np.sqrt(np.mean(err[sel & ok] ** 2)))
+
+
+def water_relative(piece: pd.DataFrame) -> pd.DataFrame:
+    """An EKF-labelled piece as PINE sees it with the current: u, v (and u_rts, v_rts) through the water, the
+    over-ground u, v kept as u_ground, v_ground (module doc). A piece without the current is returned as it is."""
+    if WATER[0] not in piece:
+        return piece
+    out = piece.copy()
+    c_u, c_v = body_current(out[CURRENT[0]], out[CURRENT[1]], out["psi"])
+    for vel, ground, water, cb in zip(("u", "v"), GROUND, WATER, (c_u, c_v)):
+        out[ground] = out[vel]
+        out[vel] = out[water]
+        if vel + RTS in out:
+            out[vel + RTS] = out[vel + RTS] - cb
+    return out
