@@ -88,3 +88,21 @@ def test_no_stw_keeps_the_over_ground_velocities_and_current_on_is_refused(compo
         prepare_voyage(compose("voyage", [*no_log, "voyage.current=on"]))
     msg = str(err.value)
     assert "\n" not in msg and str(tmp_path / "voyage_log.parquet") in msg and "voyage.current=on" in msg
+
+
+def test_real_log_with_stw_reports_a_finite_current_with_its_figure(
+    compose, tracking_overrides, shared_voyage, tmp_path
+):
+    """The canboat NMEA 2000 figure-8 (a DST810 speed log, PGN 128259): the current is estimated, finite and
+    under 3 m/s, with its std; current.png and the note are written."""
+    from pine.stages.voyage import run_voyage
+
+    log = shared_voyage / "canboat_furuno-130842-figure8-fast.raw"
+    cfg = compose("voyage", [*tracking_overrides, "data=auto", f"data.path={log}", "trainer.epochs=20"])
+    res = run_voyage(cfg, tmp_path / "run")
+    m = res.metrics
+    assert m["current/estimated"] == 1.0 and m["current/updates"] >= 3  # 6 min in 120 s blocks
+    assert np.isfinite(m["current/speed_max_ms"]) and m["current/speed_max_ms"] < 3.0
+    assert 0 < m["current/c_north_std_final_ms"] < CurrentFilter().sigma_kn * KNOT
+    assert "current.png" in res.figures
+    assert "forces from water-relative velocities" in res.texts["voyage_notes.txt"]

@@ -281,3 +281,29 @@ def correlation_figure(correlation, title: str = "") -> plt.Figure:
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def current_figure(t, estimate: Mapping[str, np.ndarray], truth=None, title: str = "", t_label="t [s]"):
+    """The sea current against time: c_north, c_east [m/s] with +-1 std bands (``estimate``: arrays (T,) c_north,
+    c_east, c_north_std, c_east_std), the truth (c_north, c_east) dashed when given, and the speed log's scale
+    error [%] (``log_scale``, ``log_scale_std``) below."""
+    t = np.asarray(t, float)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 6.5), sharex=True)
+    for ax, comp in zip(axes, ("c_north", "c_east")):
+        c, s = np.asarray(estimate[comp], float), np.asarray(estimate[comp + "_std"], float)
+        ax.fill_between(t, c - s, c + s, color="tab:blue", alpha=0.2, lw=0, label="+-1 std")
+        ax.plot(t, c, color="tab:blue", lw=1.2, label="estimate")
+        if truth is not None:
+            ax.plot(t, np.asarray(truth[comp], float), color="k", ls="--", lw=1.0, label="truth")
+        ax.set_ylabel(f"{comp} [m/s]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    k, ks = 100 * np.asarray(estimate["log_scale"], float), 100 * np.asarray(estimate["log_scale_std"], float)
+    axes[2].fill_between(t, k - ks, k + ks, color="tab:orange", alpha=0.2, lw=0)
+    axes[2].plot(t, k, color="tab:orange", lw=1.2)
+    axes[2].set_ylabel("log scale error [%]")
+    axes[2].grid(alpha=0.3)
+    axes[2].set_xlabel(t_label)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

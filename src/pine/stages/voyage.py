@@ -5,7 +5,8 @@ Everything before training is the library's one voyage data preparation
 smoothing, 25 % chronological validation); this stage trains PINE(L_p+L_d) on the train stretch
 (:func:`pine.model.train_model`) and applies it to the test stretch. Reports ingestion counts, segment lengths,
 val L_d + L_p, agreement of PINE with the physics targets (eq. 1-3 from the measured states) and with the EKF on
-the test stretch, and R^2/NRMSE of EKF and PINE against the truth when the data config names a truth file.
+the test stretch, the sea current when the log has STW (``current/*``, notes, ``current.png`` against the truth's
+current when it has one), and R^2/NRMSE of EKF and PINE against the truth when the data config names a truth file.
 """
 
 from __future__ import annotations
@@ -24,8 +25,10 @@ from pine.data import forces_of, has_forces
 from pine.metrics import force_metrics
 from pine.model import physics_forces, train_model
 from pine.progress import Progress
-from pine.schema import EKF, FORCES, PHYS, PINE, RAW, RTS, STATE_COLUMNS, TIME, VELOCITIES, suffixed
+from pine.schema import EKF, FORCES, PHYS, PINE, RAW, RTS, STATE_COLUMNS, TIME, TRUE, VELOCITIES, suffixed
 from pine.stages.report import StageResult
+from pine.voyage.current import COLUMNS as CURRENT_COLUMNS
+from pine.voyage.current import CURRENT
 from pine.voyage.prepare import load_ship, prepare_voyage
 
 log = logging.getLogger("pine.voyage")
@@ -84,6 +87,8 @@ def run_voyage(cfg: DictConfig, out: Path) -> StageResult:
             "pine.r_source": states.attrs["r_source"],
             "pine.voyage_dt": str(data.dt),
             "pine.voyage_smooth": str(data.smooth or "none"),
+            # a model trained on water-relative u, v needs them upstream too (the current filter is offline here)
+            "pine.voyage_current": "water-relative" if "c_north" in states else "over-ground",
         },  # a model trained on smoothed states needs them upstream too
         notes=[*(f"note: {n}" for n in data.notes), _summary(cfg, data, test, metrics)],
         logger="pine.voyage",
@@ -139,6 +144,7 @@ def _kept(test: pd.DataFrame) -> list[str]:
         *STATE_COLUMNS,
         *[c for c in suffixed(VELOCITIES, RAW) if c in test],
         "sog",
+        *[c for c in CURRENT_COLUMNS if c in test],
         *[c for s in (PINE, EKF, RTS, PHYS) for c in suffixed(FORCES, s) if c in test],
     ]
     return keep + [f for f in FORCES if f in test]
@@ -224,4 +230,16 @@ def _figures(cfg, ship, states, train_piece, test, fit, has_truth: bool, dt: flo
     if has_truth:
         fig = plots.parity_figure(truth, est, f"{label}: test stretch against the truth ({name})")
         figs["parity_test.png"] = fig
+    if "c_north" in states:
+        cur = hours(states.iloc[::step])
+        known = all(c + TRUE in cur for c in CURRENT)  # a truth with the current (synthetic voyages)
+        true_current = {c: cur[c + TRUE].to_numpy() for c in CURRENT} if known else None
+        fig = plots.current_figure(
+            cur["t"].to_numpy(),
+            cur,
+            true_current,
+            f"{label}: sea current from STW ({name})",
+            t_label="t [h since the first fix]",
+        )
+        figs["current.png"] = fig
     return figs

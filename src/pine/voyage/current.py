@@ -37,6 +37,8 @@ MODES = ("auto", "on", "off")
 CURRENT = STATES[:2]  # c_north, c_east
 WATER = ("u_water", "v_water")
 GROUND = ("u_ground", "v_ground")
+# the columns the current adds to a table (and water_relative's over-ground u, v)
+COLUMNS = (*(n + sfx for n in STATES for sfx in ("", STD)), *WATER, *GROUND, *(c + TRUE for c in CURRENT))
 FIRST_S = 600.0  # [s] the filter's settling stretch, scored apart
 
 
@@ -127,19 +129,24 @@ def _report(states: pd.DataFrame, res, prior: float, metrics: dict, notes: list)
 
 def score_current(states: pd.DataFrame, metrics: dict) -> None:
     """With the truth's current at the state times (``c_north_true``, ``c_east_true``): the RMSE of the vector
-    [m/s] in the first :data:`FIRST_S` seconds of each segment and after them."""
+    [m/s] in the first :data:`FIRST_S` seconds of each segment and after them, and after them along the heading
+    (what STW sees) and across it (seen only through heading changes)."""
     need = [*CURRENT, *(c + TRUE for c in CURRENT)]
     if not all(c in states for c in need):
         return
-    err = np.hypot(
-        *(states[c].to_numpy(float) - states[c + TRUE].to_numpy(float) for c in CURRENT)
-    )  # vector error [m/s]
+    dN, dE = (states[c].to_numpy(float) - states[c + TRUE].to_numpy(float) for c in CURRENT)
+    along, across = body_current(dN, dE, states["psi"].to_numpy(float))
+    err = np.hypot(dN, dE)  # vector error [m/s]
     t0 = states.groupby("segment")["t"].transform("min").to_numpy(float)
     first = states["t"].to_numpy(float) - t0 < FIRST_S
     ok = np.isfinite(err)
+    rms = lambda a, sel: float(np.sqrt(np.mean(a[sel & ok] ** 2)))  # noqa: E731
     for name, sel in (("first_10min", first), ("after_10min", ~first)):
         if (sel & ok).any():
-            metrics[f"current/rmse_{name}_ms"] = float(np.sqrt(np.mean(err[sel & ok] ** 2)))
+            metrics[f"current/rmse_{name}_ms"] = rms(err, sel)
+    if (~first & ok).any():
+        metrics["current/rmse_along_heading_after_10min_ms"] = rms(along, ~first)
+        metrics["current/rmse_across_heading_after_10min_ms"] = rms(across, ~first)
 
 
 def water_relative(piece: pd.DataFrame) -> pd.DataFrame:
