@@ -35,6 +35,9 @@ def test_recovers_a_constant_current_and_the_log_scale_on_a_track_with_heading_c
     assert last[2] == pytest.approx(0.03, abs=0.01)
     assert res.std[-1, 0] < 0.1 and res.std[-1, 1] < 0.1  # from the prior 0.51 m/s
     assert res.updates == len(t) // CurrentFilter().average_s and res.rejected == 0  # one per block
+    # the forward estimate steps at each block's update; the RTS-smoothed one PINE's inputs use is continuous
+    step = lambda x: np.abs(np.diff(x[600:, :2], axis=0)).max()  # noqa: E731
+    assert step(res.x) < 0.2 * step(res.x_filtered)
 
 
 def test_cross_heading_current_stays_at_its_prior_on_a_straight_track():

@@ -53,9 +53,8 @@ class CurrentFilter:
     offset_sigma_kn: float = 0.1  # [kn] prior std of the log offset b
     offset_drift_kn: float = 0.01  # [kn] random-walk std of b per hour
     stw_sigma_kn: float = 0.03  # [kn] 1 sigma noise of one STW update (a block mean)
-    average_s: float = (
-        120.0  # [s] readings averaged per update (u is a noisy regressor of k); 0: every sample
-    )
+    average_s: float = 120.0  # [s] readings per update (u is a noisy regressor of k); 0: every sample
+    smoother: str = "rts"  # rts: RTS-smoothed (offline, continuous) | none: the forward filter
 
 
 @dataclass

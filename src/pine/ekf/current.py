@@ -30,7 +30,12 @@ a route) make both components observable, because the same earth-frame current p
 heading; speed changes separate the scale k (multiplies u) from the offset b and the current. Where the data
 do not resolve a state its std stays near its prior: pine.voyage.prepare writes that into the voyage notes.
 
-The kernel is compiled (numba): 4 x 4 per step, a 66 h log at 1 Hz in well under a second.
+Offline (``smoother: rts``, the default) the forward pass is followed by a Rauch-Tung-Striebel smoother: the
+forward estimate steps at each block's update, and PINE's water-relative u, v would carry those steps as
+accelerations (on the 66 h synthetic voyage PINE's test X R^2 fell from 0.96 over ground to -2.5 with them);
+the smoothed current is continuous and uses the later heading changes for the earlier stretch too.
+
+The kernel is compiled (numba): 4 x 4 per step.
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ import numba
 import numpy as np
 
 from pine.config.voyage import CurrentFilter
+from pine.errors import ConfigError
 from pine.schema import KNOT
 
 STATES = ("c_north", "c_east", "log_scale", "log_offset")  # the state names, as the states table's columns
@@ -52,13 +58,17 @@ GATE_SIGMA = 5.0  # an STW innovation beyond this many sigma of S is not used (c
 class CurrentResult:
     """Output of :func:`run_current_filter` for T samples.
 
-    ``x`` (T, 4): filtered [c_N, c_E [m/s], k [-], b [m/s]] after the sample's update; ``std`` (T, 4): their
-    standard deviations, same units; ``P`` (4, 4): the last covariance of the filter's state [g c_N, g c_E, k, b]; ``updates``: samples whose STW updated the
-    filter; ``rejected``: readings outside the innovation gate; ``nis``: mean normalized innovation squared of
-    the updates (1 when the noise model fits)."""
+    ``x`` (T, 4): [c_N, c_E [m/s], k [-], b [m/s]], RTS-smoothed (``cfg.smoother=rts``, offline: each estimate
+    uses the whole voyage) or the forward filter's after the sample's update (``none``); ``std`` (T, 4): their
+    standard deviations, same units; ``x_filtered``, ``std_filtered`` (T, 4): the forward filter's, always;
+    ``P`` (4, 4): the last filtered covariance of the state [g c_N, g c_E, k, b]; ``updates``: samples whose
+    STW updated the filter; ``rejected``: readings outside the innovation gate; ``nis``: mean normalized
+    innovation squared of the updates (1 when the noise model fits)."""
 
     x: np.ndarray
     std: np.ndarray
+    x_filtered: np.ndarray
+    std_filtered: np.ndarray
     P: np.ndarray
     updates: int
     rejected: int
@@ -103,23 +113,45 @@ def run_current_filter(
         [sc**2, (cfg.scale_drift**2) / 3600.0, (cfg.offset_drift_kn * KNOT) ** 2 / 3600.0, cfg.tau_s]
     )
     R = (cfg.stw_sigma_kn * KNOT) ** 2
-    X, S, P, stats = _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, GATE_SIGMA)
+    if cfg.smoother not in ("rts", "none"):
+        raise ConfigError(f"voyage.current_filter.smoother={cfg.smoother!r}: choose rts or none")
+    xf, Pf, xp, Pp, a, stats = _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, GATE_SIGMA)
+    Xf, Sf = _physical(xf, Pf)
+    X, S = _physical(*_rts(xf, Pf, xp, Pp, a)) if cfg.smoother == "rts" else (Xf, Sf)
     n_up = int(stats[0])
-    return CurrentResult(X, S, P, n_up, int(stats[1]), float(stats[2] / n_up) if n_up else float("nan"))
+    nis = float(stats[2] / n_up) if n_up else float("nan")
+    return CurrentResult(X, S, Xf, Sf, Pf[-1].copy(), n_up, int(stats[1]), nis)
 
 
-@numba.njit(cache=True, inline="always")
-def _store(x, P, X, Sd, i):
-    """Row i of X, Sd (T, 4): c = (g c) / g, g = 1 + k, with var(c_j) = (var(g c_j) - 2 c_j cov(g c_j, k)
-    + c_j^2 var(k)) / g^2 (first order); k, b and their std as they are."""
-    g = 1.0 + x[2]
+def _physical(x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """[g c_N, g c_E, k, b] (T, 4) with covariances (T, 4, 4) as [c_N, c_E, k, b] and their std (T, 4):
+    c = (g c) / g, g = 1 + k, var(c_j) = (var(g c_j) - 2 c_j cov(g c_j, k) + c_j^2 var(k)) / g^2 (first order)."""
+    g = 1.0 + x[:, 2]
+    X = x.copy()
+    S = np.sqrt(np.maximum(np.diagonal(P, axis1=1, axis2=2), 0.0))
     for j in range(2):
-        c = x[j] / g
-        X[i, j] = c
-        Sd[i, j] = math.sqrt(max(P[j, j] - 2.0 * c * P[j, 2] + c * c * P[2, 2], 0.0)) / abs(g)
-    for j in range(2, 4):
-        X[i, j] = x[j]
-        Sd[i, j] = math.sqrt(max(P[j, j], 0.0))
+        c = x[:, j] / g
+        X[:, j] = c
+        var = P[:, j, j] - 2.0 * c * P[:, j, 2] + c * c * P[:, 2, 2]
+        S[:, j] = np.sqrt(np.maximum(var, 0.0)) / np.abs(g)
+    return X, S
+
+
+@numba.njit(cache=True)
+def _rts(xf, Pf, xp, Pp, a):
+    """Rauch-Tung-Striebel backward pass: xs, Ps (T, 4), (T, 4, 4) from the filtered xf, Pf and the predicted
+    xp, Pp (row i: predicted to sample i from i - 1), F_i = diag(a_i, a_i, 1, 1) from sample i - 1 to i."""
+    T = xf.shape[0]
+    xs = xf.copy()
+    Ps = Pf.copy()
+    F = np.eye(4)
+    for i in range(T - 2, -1, -1):
+        F[0, 0] = a[i + 1]
+        F[1, 1] = a[i + 1]
+        C = Pf[i] @ F.T @ np.linalg.inv(Pp[i + 1])
+        xs[i] = xf[i] + C @ (xs[i + 1] - xp[i + 1])
+        Ps[i] = Pf[i] + C @ (Ps[i + 1] - Pp[i + 1]) @ C.T
+    return xs, Ps
 
 
 def _block_means(t, u, psi, z, ok, average_s: float):
@@ -157,12 +189,16 @@ def body_current(c_north, c_east, psi) -> tuple[np.ndarray, np.ndarray]:
 @numba.njit(cache=True)
 def _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, gate):
     """The forward pass: x = [g c_N, g c_E, k, b], P predicted to each sample and updated by its STW (Joseph
-    form); see the module doc.
+    form); see the module doc. Returns the filtered xf (T, 4), Pf (T, 4, 4), the predicted xp, Pp (row 0: the
+    prior), a (T,) the Gauss-Markov factor from the previous sample, [updates, rejected, sum of NIS].
     q = [sigma_c^2, q_k [1/s], q_b [m^2/s^3], tau [s]]. Returns X (T, 4), std (T, 4), the last P,
     [updates, rejected, sum of NIS]."""
     T = len(t)
-    X = np.empty((T, 4))
-    Sd = np.empty((T, 4))
+    xf = np.empty((T, 4))
+    Pf = np.empty((T, 4, 4))
+    xp = np.empty((T, 4))
+    Pp = np.empty((T, 4, 4))
+    av = np.ones(T)
     x = x0.copy()
     P = P0.copy()
     stats = np.zeros(3)
@@ -186,6 +222,9 @@ def _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, gate):
             P[1, 1] += q[0] * (1.0 - a * a)
             P[2, 2] += q[1] * dt
             P[3, 3] += q[2] * dt
+            av[i] = a
+        xp[i] = x
+        Pp[i] = P
         if ok[i]:
             Hk[0], Hk[1], Hk[2], Hk[3] = -cpsi[i], -spsi[i], u[i], 1.0
             nu = z[i] - u[i] - (Hk[0] * x[0] + Hk[1] * x[1] + Hk[2] * x[2] + x[3])
@@ -219,5 +258,6 @@ def _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, gate):
                         for n in range(4):
                             acc += B[j, n] * A[m, n]
                         P[j, m] = acc + K[j] * R * K[m]
-        _store(x, P, X, Sd, i)
-    return X, Sd, P, stats
+        xf[i] = x
+        Pf[i] = P
+    return xf, Pf, xp, Pp, av, stats

@@ -37,8 +37,19 @@ MODES = ("auto", "on", "off")
 CURRENT = STATES[:2]  # c_north, c_east
 WATER = ("u_water", "v_water")
 GROUND = ("u_ground", "v_ground")
+FILTERED = (
+    "_filtered"  # the forward filter's current (c_north_filtered, ...), when the estimate is RTS-smoothed
+)
 # the columns the current adds to a table (and water_relative's over-ground u, v)
-COLUMNS = (*(n + sfx for n in STATES for sfx in ("", STD)), *WATER, *GROUND, *(c + TRUE for c in CURRENT))
+COLUMNS = (
+    *(n + sfx for n in STATES for sfx in ("", STD)),
+    *(c + sfx for c in CURRENT for sfx in (FILTERED, TRUE)),
+    *WATER,
+    *GROUND,
+)
+FILTERED = (
+    "_filtered"  # the forward filter's current (c_north_filtered, ...), when the estimate is RTS-smoothed
+)
 FIRST_S = 600.0  # [s] the filter's settling stretch, scored apart
 
 
@@ -81,6 +92,8 @@ def with_current(
     for j, name in enumerate(STATES):
         out[name] = res.x[:, j]
         out[name + STD] = res.std[:, j]
+    for j, name in enumerate(CURRENT):  # the forward filter's, scored beside the smoothed one
+        out[name + FILTERED] = res.x_filtered[:, j]
     c_u, c_v = body_current(res.x[:, 0], res.x[:, 1], out["psi"].to_numpy(float))
     out[WATER[0]] = out["u"].to_numpy(float) - c_u
     out[WATER[1]] = out["v"].to_numpy(float) - c_v
@@ -130,11 +143,20 @@ def _report(states: pd.DataFrame, res, prior: float, metrics: dict, notes: list)
 def score_current(states: pd.DataFrame, metrics: dict) -> None:
     """With the truth's current at the state times (``c_north_true``, ``c_east_true``): the RMSE of the vector
     [m/s] in the first :data:`FIRST_S` seconds of each segment and after them, and after them along the heading
-    (what STW sees) and across it (seen only through heading changes)."""
+    (what STW sees) and across it (seen only through heading changes); of the estimate used and of the
+    forward filter's (``current/filtered_*``)."""
     need = [*CURRENT, *(c + TRUE for c in CURRENT)]
     if not all(c in states for c in need):
         return
-    dN, dE = (states[c].to_numpy(float) - states[c + TRUE].to_numpy(float) for c in CURRENT)
+    _score(states, "", metrics)
+    _score(states, FILTERED, metrics)
+
+
+def _score(states: pd.DataFrame, suffix: str, metrics: dict) -> None:
+    """:func:`score_current` of the estimate ``c_north<suffix>``, ``c_east<suffix>`` as ``current/<what>``
+    (``current/filtered_<what>`` for the forward filter's)."""
+    pre = "current/" + ("filtered_" if suffix else "")
+    dN, dE = (states[c + suffix].to_numpy(float) - states[c + TRUE].to_numpy(float) for c in CURRENT)
     along, across = body_current(dN, dE, states["psi"].to_numpy(float))
     err = np.hypot(dN, dE)  # vector error [m/s]
     t0 = states.groupby("segment")["t"].transform("min").to_numpy(float)
@@ -143,10 +165,10 @@ def score_current(states: pd.DataFrame, metrics: dict) -> None:
     rms = lambda a, sel: float(np.sqrt(np.mean(a[sel & ok] ** 2)))  # noqa: E731
     for name, sel in (("first_10min", first), ("after_10min", ~first)):
         if (sel & ok).any():
-            metrics[f"current/rmse_{name}_ms"] = rms(err, sel)
+            metrics[f"{pre}rmse_{name}_ms"] = rms(err, sel)
     if (~first & ok).any():
-        metrics["current/rmse_along_heading_after_10min_ms"] = rms(along, ~first)
-        metrics["current/rmse_across_heading_after_10min_ms"] = rms(across, ~first)
+        metrics[f"{pre}rmse_along_heading_after_10min_ms"] = rms(along, ~first)
+        metrics[f"{pre}rmse_across_heading_after_10min_ms"] = rms(across, ~first)
 
 
 def water_relative(piece: pd.DataFrame) -> pd.DataFrame:
