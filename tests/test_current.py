@@ -70,9 +70,14 @@ def test_water_relative_inputs_with_stw_and_over_ground_labels(compose, tmp_path
 
     data = prepare_voyage(compose("voyage", _short_current_voyage(tmp_path)))
     assert data.metrics["current/estimated"] == 1.0
-    lab = data.train_lab  # smoothed as PINE sees it: u_raw is the water-relative surge before smoothing
-    np.testing.assert_allclose(lab["u_raw"], lab["u_water"])
-    assert (lab["u_ground"] - lab["u_water"]).abs().mean() > 0.1  # the current is 0.2-0.7 m/s here
+    lab = (
+        data.train_lab
+    )  # smoothed as PINE sees it, then the current taken off (at the heading smoothed like r)
+    c_u, c_v = body_current(lab["c_north"], lab["c_east"], lab["psi"])
+    np.testing.assert_allclose(lab["u_ground"] - lab["u"], c_u, atol=0.03)
+    np.testing.assert_allclose(lab["v_ground"] - lab["v"], c_v, atol=0.03)
+    assert (lab["u_ground"] - lab["u"]).abs().mean() > 0.1  # the current is 0.2-0.7 m/s here
+    assert not lab["X_ekf"].isna().any()  # the labels: the over-ground EKF's
     for col in ("c_north", "c_east", "c_north_std", "log_scale", "c_north_true"):
         assert col in data.train.columns
     assert np.isfinite(data.metrics["current/rmse_after_10min_ms"])

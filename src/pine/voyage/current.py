@@ -17,9 +17,9 @@ What each part of the model needs:
   terms cancel); for a changing one they differ by m dc/dt, the current's own acceleration, which is part of
   the total force (for a tide, 0.5 m/s over 6 h, m x 7e-5 m/s^2).
 * The network's inputs are water-relative: the hull, propeller and rudder forces of a maneuvering model depend
-  on the velocity through the water, not over ground. :func:`water_relative` replaces u, v (and the RTS-smoothed
-  u_rts, v_rts) of the EKF-labelled pieces by u_water, v_water and keeps the over-ground ones as u_ground,
-  v_ground. The L_p physics targets, computed from the same u, v, then use the water-relative motion: they miss
+  on the velocity through the water, not over ground. :func:`water_relative` replaces u, v (and u_raw, v_raw,
+  u_rts, v_rts) of the EKF-labelled, smoothed pieces by the water-relative ones and keeps the over-ground ones
+  as u_ground, v_ground. The L_p physics targets, computed from the same u, v, then use the water-relative motion: they miss
   m dc/dt of the *estimated* current, small after the filter has settled; the L_d labels keep it.
 """
 
@@ -27,11 +27,12 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from scipy.ndimage import gaussian_filter1d
 
 from pine.config.voyage import VoyageConfig
 from pine.ekf.current import STATES, body_current, run_current_filter
 from pine.errors import ConfigError, VoyageInputError
-from pine.schema import KNOT, RTS, STD, STW, TRUE
+from pine.schema import KNOT, RAW, RTS, STD, STW, TRUE
 
 MODES = ("auto", "on", "off")
 CURRENT = STATES[:2]  # c_north, c_east
@@ -171,16 +172,28 @@ def _score(states: pd.DataFrame, suffix: str, metrics: dict) -> None:
         metrics[f"{pre}rmse_across_heading_after_10min_ms"] = rms(across, ~first)
 
 
-def water_relative(piece: pd.DataFrame) -> pd.DataFrame:
-    """An EKF-labelled piece as PINE sees it with the current: u, v (and u_rts, v_rts) through the water, the
-    over-ground u, v kept as u_ground, v_ground (module doc). A piece without the current is returned as it is."""
+def water_relative(piece: pd.DataFrame, psi_sigma: float = 0.0) -> pd.DataFrame:
+    """A piece as PINE sees it with the current: u, v (and u_raw, v_raw, u_rts, v_rts when present) through the
+    water, the over-ground u, v kept as u_ground, v_ground (module doc). A piece without the current is returned
+    as it is.
+
+    Applied after ``voyage.smooth``, with the current turned into body axes at the heading smoothed like r
+    (``psi_sigma`` [samples], the Gaussian sigma of r; 0: psi as it is): PINE's body-frame accelerations
+    du - v r, dv + u r then equal the over-ground ones less the current's own acceleration, because the body-axis
+    current turns at the rate r the features use (d c_u/dt = r c_v). Removing the current before the smoothing
+    instead smooths u, v, r at different widths and leaves r c_v at every turn as a spurious surge acceleration
+    (66 h synthetic voyage: PINE test X R^2 0.42, Y 0.980 against 0.94, 0.986 without any current)."""
     if WATER[0] not in piece:
         return piece
     out = piece.copy()
-    c_u, c_v = body_current(out[CURRENT[0]], out[CURRENT[1]], out["psi"])
-    for vel, ground, water, cb in zip(("u", "v"), GROUND, WATER, (c_u, c_v)):
+    psi = out["psi"].to_numpy(float)
+    if psi_sigma > 0:
+        psi = gaussian_filter1d(psi, psi_sigma, mode="nearest")
+    c_u, c_v = body_current(out[CURRENT[0]].to_numpy(float), out[CURRENT[1]].to_numpy(float), psi)
+    for vel, ground, cb in zip(("u", "v"), GROUND, (c_u, c_v)):
         out[ground] = out[vel]
-        out[vel] = out[water]
-        if vel + RTS in out:
-            out[vel + RTS] = out[vel + RTS] - cb
+        for col in (vel, vel + RAW, vel + RTS):
+            if col in out:
+                out[col] = out[col].to_numpy(float) - cb
+    out[WATER[0]], out[WATER[1]] = out["u"], out["v"]
     return out

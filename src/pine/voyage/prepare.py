@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -340,13 +341,19 @@ def training_tables(
     stretch, test pieces, both smoothed as PINE sees them; train, val); ``notes`` gets what was done."""
     notes = [] if notes is None else notes
     smooth, dt = vcfg.smooth, float(vcfg.dt)
+    psi_sigma = 0.0
     if smooth:  # the EKF ran on the measured states; PINE sees (and its L_p targets come from) smoothed ones
         sc = smooth_config(smooth)  # read once for every piece
         train_lab = smooth_states(train_lab, sc, dt)
         test_lab = [smooth_states(p, sc, dt) for p in test_lab]
+        sig = sc.sigma_s
+        psi_sigma = float(sig["r"] if isinstance(sig, Mapping) else sig) / dt  # the heading smoothed like r
         notes.append(
             f"voyage.smooth: PINE inputs u, v, r Gaussian-smoothed per contiguous piece ({smooth}); the EKF saw the measured states"
         )
+    # with the current: u, v through the water, after the smoothing (pine.voyage.current.water_relative)
+    train_lab = water_relative(train_lab, psi_sigma)
+    test_lab = [water_relative(p, psi_sigma) for p in test_lab]
     fit_table = with_labels(train_lab, vcfg.labels, "voyage.labels")
     if vcfg.labels == "rts":
         notes.append("voyage.labels=rts: PINE pseudo-labels are the RTS-smoothed EKF forces")
@@ -376,7 +383,6 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     train_lab, test_lab = label_pieces(train_piece, test_pieces, ekf, dt, source, metrics, notes)
     metrics["time/ekf_s"] = time.perf_counter() - t0
     metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
-    train_lab, test_lab = water_relative(train_lab), [water_relative(p) for p in test_lab]
     train_lab, test_lab, train, val = training_tables(train_lab, test_lab, vcfg, notes)
     smooth = vcfg.smooth
     return VoyageData(
