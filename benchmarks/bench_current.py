@@ -25,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from pine.config.voyage import CurrentFilter
+
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
 ROOT = Path(__file__).resolve().parents[1]
 KN = 3600.0 / 1852.0  # kn per m/s
@@ -33,6 +35,7 @@ SCALE_ERROR = 0.03
 ROTATING = f"{{amplitude_kn: {CURRENT_MS * KN:.4f}, minor_kn: {CURRENT_MS * KN:.4f}, mean_kn: 0.0}}"
 STILL = "{amplitude_kn: 0.0, minor_kn: 0.0, mean_kn: 0.0}"
 QUICK_H = 3.0
+PRIOR = CurrentFilter()
 
 
 def _quick() -> list[str]:
@@ -104,7 +107,9 @@ def main() -> None:
     k_err = m["current/log_scale"] - SCALE_ERROR
     print(
         f"log scale error: {m['current/log_scale']:+.2%} +- {m['current/log_scale_std']:.2%} (true {SCALE_ERROR:+.0%}, off by "
-        f"{k_err:+.2%}; target within 0.5 %: {'met' if abs(k_err) <= 0.005 else 'missed'}), offset {m['current/log_offset_kn']:+.3f} kn"
+        f"{k_err:+.2%}; target within 0.5 %: {'met' if abs(k_err) <= 0.005 else 'missed'}"
+        f"{' by chance: its std is near the prior, not resolved' if m['current/log_scale_std'] > 0.5 * PRIOR.scale_sigma else ''}), "
+        f"offset {m['current/log_offset_kn']:+.3f} kn"
     )
     for name, mm in (
         ("with current states", with_c),
