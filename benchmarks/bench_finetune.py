@@ -14,14 +14,12 @@ Usage: .venv/bin/python benchmarks/bench_finetune.py [--quick]   (--quick: the s
 
 from __future__ import annotations
 
-import argparse
 import json
-import os
 import tempfile
 import time
 from pathlib import Path
 
-from checks import check, finish
+from checks import check, finish, start_fixed_workload
 
 
 def base_model(root: Path) -> Path:
@@ -51,25 +49,21 @@ def base_model(root: Path) -> Path:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="accepted for make bench-quick: the same run")
-    ap.parse_args()
-    import torch
-
-    torch.set_num_threads(1)
+    start_fixed_workload("the fine-tuning floors")
     from hydra.core.global_hydra import GlobalHydra
 
     from pine.config import compose
-    from pine.stages import export, finetune
+    from pine.config.stages import stage_named
+    from pine.runtime import run_stage
 
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (1 min) at start")
     with tempfile.TemporaryDirectory(prefix="pine-bench-finetune-") as tmp:
         tmp = Path(tmp)
         uri = f"sqlite:///{tmp / 'mlruns' / 'mlflow.db'}"
         t0 = time.perf_counter()
         model_dir = base_model(tmp / "base")
         GlobalHydra.instance().clear()
-        export.run(compose("export", [f"source.path={model_dir}", f"tracking.uri={uri}"]), tmp / "export")
+        export = compose("export", [f"source.path={model_dir}", f"tracking.uri={uri}"])
+        run_stage(stage_named("export"), export, tmp / "export")
         GlobalHydra.instance().clear()
         cfg = compose(
             "finetune",
@@ -86,7 +80,7 @@ def main() -> None:
                 "register.name=pine-kvlcc2",
             ],
         )
-        finetune.run(cfg, tmp / "ft")
+        run_stage(stage_named("finetune"), cfg, tmp / "ft")
         m = json.loads((tmp / "ft" / "metrics.json").read_text())
         wall = time.perf_counter() - t0
     print(

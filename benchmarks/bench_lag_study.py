@@ -12,28 +12,21 @@ Usage: .venv/bin/python benchmarks/bench_lag_study.py [--quick]   (--quick: the 
 
 from __future__ import annotations
 
-import argparse
-import os
 import tempfile
 import time
 from pathlib import Path
 
-from checks import check, finish
+from checks import check, finish, start_fixed_workload
 
 LAGS = (0.0, 2.0)
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="accepted for make bench-quick: the same run")
-    ap.parse_args()
-    import torch
-
-    torch.set_num_threads(1)
+    start_fixed_workload("the lag study floors")
     from pine.config import compose
-    from pine.stages.lag_study import run
+    from pine.config.stages import stage_named
+    from pine.runtime import run_stage
 
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (1 min) at start")
     with tempfile.TemporaryDirectory(prefix="pine-bench-lag-") as tmp:
         tmp = Path(tmp)
         cfg = compose(
@@ -49,7 +42,7 @@ def main() -> None:
             ],
         )
         t0 = time.perf_counter()
-        m = run(cfg, tmp / "out")
+        m = run_stage(stage_named("lag-study"), cfg, tmp / "out")
         wall = time.perf_counter() - t0
     print(f"lag study, lags {LAGS}, {wall:.0f} s: test R^2 Y")
     for key in ("ekf", "rts", "fixed_lag/lag_2", "pine/lag_0", "pine/lag_2"):

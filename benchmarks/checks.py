@@ -6,9 +6,24 @@ FAIL, exit status 1 when one failed (``make bench`` and ``make bench-quick`` sto
 
 from __future__ import annotations
 
+import argparse
+import os
 import sys
 
 _RESULTS: list[tuple[str, bool, str]] = []
+
+
+def start_fixed_workload(description: str) -> argparse.Namespace:
+    """The start of a benchmark whose workload has one size: ``--quick`` accepted (make bench-quick runs the
+    same run), torch on one thread (small networks are fastest there), the machine and its load printed."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--quick", action="store_true", help="accepted for make bench-quick: the same run")
+    args = ap.parse_args()
+    import torch
+
+    torch.set_num_threads(1)
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (1 min) at start")
+    return args
 
 
 def check(name: str, ok: bool, detail: str = "") -> bool:
