@@ -7,6 +7,7 @@ import math
 
 import numba
 import numpy as np
+import pandas as pd
 import pytest
 
 from pine.metrics import r2_score
@@ -73,3 +74,21 @@ def test_short_voyage_log_matches_truth(kass):
     assert np.abs(dpsi).max() < math.radians(0.6)
     assert np.abs(st["u"].to_numpy() - truth["u"].to_numpy()).std() < 0.05
     assert np.abs(st["x"].to_numpy() - truth["x"].to_numpy()).max() < 6.0
+
+
+def test_the_voyage_data_recorder_adds_rudder_and_rpm_and_changes_nothing_else(kass):
+    """synthetic.recorder: the log gains the rudder [deg] and rpm a VDR records (rounded, no noise drawn), which
+    reach the states as delta [rad] and n [rps]; every other column is the same as without it."""
+    args = {"duration_s": 600.0, "start_time": "2025-05-17T12:00:00Z", "speed_kn": 12.0}
+    plain, truth, _ = simulate_voyage(kass, **args)
+    vdr, _, _ = simulate_voyage(kass, **args, recorder={"enabled": True})
+    assert list(vdr.columns) == [*plain.columns, "rudder", "rpm"]
+    pd.testing.assert_frame_equal(vdr[list(plain.columns)], plain)
+    np.testing.assert_allclose(vdr["rudder"], np.degrees(truth["delta"]), atol=0.05 + 1e-9)
+    np.testing.assert_allclose(vdr["rpm"], 60.0 * truth["n"], atol=0.05 + 1e-9)
+    st = log_to_states(
+        vdr, {"dt": 1.0, "max_gap": 5.0, "min_segment": 60.0, "heading": "grid", "rot": "field"}
+    )
+    assert {"delta", "n"} <= set(st.columns)
+    np.testing.assert_allclose(st["n"], truth["n"], atol=0.001)
+    assert np.abs(st["delta"] - truth["delta"]).max() < math.radians(0.06)

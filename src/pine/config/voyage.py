@@ -201,6 +201,17 @@ class SpeedLog:
 
 
 @dataclass
+class Recorder:
+    """The synthetic voyage data recorder's rudder and engine response (columns ``rudder`` [deg, + starboard] and
+    ``rpm`` [1/min]), as a VDR records them by regulation: the true rudder angle and revolutions, rounded to the
+    indicator's step, no noise. Off: the log has neither (an AIS or GNSS log)."""
+
+    enabled: bool = False
+    rudder_resolution_deg: float = 0.1
+    rpm_resolution: float = 0.1
+
+
+@dataclass
 class VoyageSensors:
     """1 sigma white noise of the synthetic log (pine.voyage.synthetic.VoyageSensors) and its resolution."""
 
@@ -239,4 +250,5 @@ class SyntheticConfig:
     current: TidalCurrent = field(default_factory=TidalCurrent)
     sensors: VoyageSensors = field(default_factory=VoyageSensors)
     log: SpeedLog = field(default_factory=SpeedLog)  # the speed log (STW); off by default
+    recorder: Recorder = field(default_factory=Recorder)  # rudder and rpm in the log; off by default
     gaps: list[Any] = field(default_factory=list)  # [{start: UTC, hours: h}]: logging interruptions

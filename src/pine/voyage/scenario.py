@@ -34,6 +34,7 @@ def synthetic_voyage(
         duration_s=sc.duration_h * 3600.0,
         start_time=sc.start,
         speed_log=sc.log,
+        recorder=sc.recorder,
         **{k: getattr(sc, k) for k in same},  # the keywords named as the scenario's keys
     )
 

@@ -35,7 +35,7 @@ import pandas as pd
 
 from pine.config import ConfigError, typed
 from pine.config.voyage import Autopilot as AutopilotConfig
-from pine.config.voyage import SpeedLog, SyntheticConfig, TidalCurrent, VoyageSensors
+from pine.config.voyage import Recorder, SpeedLog, SyntheticConfig, TidalCurrent, VoyageSensors
 from pine.physics import forces_from_motion
 from pine.schema import DEG_PER_MIN, KNOT, LOG_COLUMNS
 from pine.ship import Ship
@@ -84,18 +84,21 @@ def simulate_voyage(
     gaps: Sequence[Mapping[str, Any]] = (),
     rps_rate: float = _SCENARIO.rps_rate,
     speed_log: SpeedLog | Mapping | None = None,
+    recorder: Recorder | Mapping | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """Sail ``waypoints`` (lat, lon [deg]) for ``duration_s`` seconds; returns (log, truth, info).
 
     ``log``: the voyage log (time UTC, lat, lon [deg], sog [kn], cog, hdg [deg true], rot [deg/min]) at ``dt``,
     without the samples inside ``gaps`` ([{start: UTC, hours: h}]), and ``stw`` [kn] when the speed log
-    is enabled (``speed_log``: the scenario's ``log``). ``truth``: time, X, Y [N], N [N m] and the exact states u, v [m/s over ground], r [rad/s], x, y
+    is enabled (``speed_log``: the scenario's ``log``), ``rudder`` [deg] and ``rpm`` when the voyage data recorder
+    is (``recorder``). ``truth``: time, X, Y [N], N [N m] and the exact states u, v [m/s over ground], r [rad/s], x, y
     [m], psi [rad, grid], delta [rad], n [rps], u_water, v_water [m/s] and the current c_north, c_east [m/s,
     grid frame] at the same times. ``speed_kn='auto'`` chooses the mean speed that reaches the last waypoint at ``duration_s``.
     """
     t_wall = time.perf_counter()
     ap, cur = typed(AutopilotConfig, autopilot), typed(TidalCurrent, current)
     sens, speed_log = typed(VoyageSensors, sensors), typed(SpeedLog, speed_log)
+    vdr = typed(Recorder, recorder)
     model = MMGModel(ship)
     route = _route(waypoints)
     U_mean, U_leg, n_leg = _leg_speeds(model, route.legs, leg_speed_factors, speed_kn, duration_s)
@@ -111,6 +114,9 @@ def simulate_voyage(
     logdf = _sensor_log(kin, sens, rng, route.crs, times)
     if speed_log.enabled:  # drawn after the other sensors: a log without STW keeps its noise
         logdf["stw"] = _speed_log(kin["u_w"], speed_log, rng)
+    if vdr.enabled:  # no noise drawn: the other columns keep theirs
+        logdf["rudder"] = _rounded(np.degrees(kin["delta"]), vdr.rudder_resolution_deg)
+        logdf["rpm"] = _rounded(60.0 * kin["n"], vdr.rpm_resolution)
     truth = _truth_frame(times, kin)
     keep, gap_info = _outside_gaps(times, gaps)
     logdf, truth = logdf[keep].reset_index(drop=True), truth[keep].reset_index(drop=True)
@@ -303,11 +309,16 @@ def _sensor_log(
     )
 
 
+def _rounded(values: np.ndarray, step: float) -> np.ndarray:
+    """``values`` rounded to ``step`` (0: as they are)."""
+    return np.round(values / step) * step if step else values
+
+
 def _speed_log(u_w: np.ndarray, sl: SpeedLog, rng: np.random.Generator) -> np.ndarray:
     """STW [kn] (T,) of a speed log along the keel: (1 + scale_error) u_w + offset + white noise, rounded to its
     resolution; ``u_w`` (T,) the true surge through the water [m/s]."""
     stw = (1.0 + sl.scale_error) * u_w / KNOT + sl.offset_kn + sl.noise_kn * rng.standard_normal(len(u_w))
-    return np.round(stw / sl.resolution_kn) * sl.resolution_kn if sl.resolution_kn else stw
+    return _rounded(stw, sl.resolution_kn)
 
 
 def _truth_frame(times, kin: Mapping[str, np.ndarray]) -> pd.DataFrame:
