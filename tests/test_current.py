@@ -7,8 +7,9 @@ import pytest
 from test_voyage_prepare import _short_voyage
 
 from pine.config.voyage import CurrentFilter
-from pine.ekf.current import body_current, run_current_filter
+from pine.ekf.current import run_current_filter
 from pine.schema import KNOT
+from pine.voyage.frames import earth_to_body
 
 
 def _track(psi: np.ndarray, c_north: float, c_east: float, scale: float, seed: int = 0):
@@ -17,7 +18,7 @@ def _track(psi: np.ndarray, c_north: float, c_east: float, scale: float, seed: i
     rng = np.random.default_rng(seed)
     t = np.arange(len(psi), dtype=float)
     u_w = 5.0 + 0.5 * np.sin(t / 400.0)  # speed changes separate the scale from the current
-    c_u, _ = body_current(c_north, c_east, psi)
+    c_u, _ = earth_to_body(c_north, c_east, psi)
     u_g = u_w + c_u
     stw = (1.0 + scale) * u_w + 0.05 * KNOT * rng.standard_normal(len(t))
     return t, u_g, psi, stw
@@ -73,7 +74,7 @@ def test_water_relative_inputs_with_stw_and_over_ground_labels(compose, tmp_path
     lab = (
         data.train_lab
     )  # smoothed as PINE sees it, then the current taken off (at the heading smoothed like r)
-    c_u, c_v = body_current(lab["c_north"], lab["c_east"], lab["psi"])
+    c_u, c_v = earth_to_body(lab["c_north"], lab["c_east"], lab["psi"])
     np.testing.assert_allclose(lab["u_ground"] - lab["u"], c_u, atol=0.03)
     np.testing.assert_allclose(lab["v_ground"] - lab["v"], c_v, atol=0.03)
     assert (lab["u_ground"] - lab["u"]).abs().mean() > 0.1  # the current is 0.2-0.7 m/s here

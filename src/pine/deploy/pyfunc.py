@@ -37,6 +37,7 @@ except ImportError:  # pragma: no cover - the package works without MLflow for t
 
 from pine.deploy.frame import FrameSpec, states_from_log
 from pine.deploy.validate import InvalidInput, check_request
+from pine.machine import setup_threads
 from pine.model import PineModel
 from pine.schema import FORCES, LOG_COLUMNS, STATE_COLUMNS, STD, TIME
 
@@ -68,9 +69,9 @@ def model_forces(model, states: pd.DataFrame, checked) -> tuple:
         for seg in np.unique(checked.segments):
             part = np.flatnonzero(checked.segments == seg)
             seg_states = states.iloc[part].reset_index(drop=True)
-            f = model.features(seg_states, "request")
+            f, ok = model.features_and_valid(seg_states, "request")
             feats.append(f[estimable[part]])
-            valid.append(model.valid(seg_states, "request")[estimable[part]])
+            valid.append(ok[estimable[part]])
     feats, valid = np.concatenate(feats), np.concatenate(valid)
     pending = (
         np.isnan(feats).any(axis=1)
@@ -133,11 +134,7 @@ class PinePyfunc(PythonModel):
     with the row, column and rule in the top-level ``message``."""
 
     def load_context(self, context):
-        import torch
-
-        torch.set_num_threads(
-            1
-        )  # a small MLP: one thread is the fastest (and does not fight the server's workers)
+        setup_threads()  # a small MLP: one thread is the fastest (and does not fight the server's workers)
         self.model, self.deploy = load_deployed(context.artifacts[ARTIFACT])
 
     def predict(self, context, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:

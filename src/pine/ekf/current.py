@@ -179,13 +179,6 @@ def _block_means(t, u, psi, z, ok, average_s: float):
     return (*out, ok2)
 
 
-def body_current(c_north, c_east, psi) -> tuple[np.ndarray, np.ndarray]:
-    """The earth-frame current (N, E) [m/s] in body axes at heading psi [rad]: (c_u along the bow, c_v to
-    starboard), arrays like the inputs."""
-    cp, sp = np.cos(psi), np.sin(psi)
-    return c_north * cp + c_east * sp, -c_north * sp + c_east * cp
-
-
 @numba.njit(cache=True)
 def _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, gate):
     """The forward pass: x = [g c_N, g c_E, k, b], P predicted to each sample and updated by its STW (Joseph

@@ -330,11 +330,6 @@ def p0_sigma(
 INIT_METHODS = ("fit", "savgol", "central")
 
 
-def initial_state(z: np.ndarray, t: np.ndarray, mass: tuple[float, float, float], cfg: Mapping) -> np.ndarray:
-    """x0 (n,) [SI] from the measurements z (T, 6) at times t (T,) [s]: the mean of :func:`start_up`."""
-    return start_up(z, t, mass, cfg, None)[0]
-
-
 def start_samples(t: np.ndarray, init: Mapping) -> int | None:
     """How many leading samples of the times ``t`` (m,) [s] the start reads (``ekf.init``; a stream buffers
     them): for ``fit`` up to the first sample ``fit_s`` after the first, else ``samples`` + 1 (the last for the
@@ -505,14 +500,6 @@ class EKFSettings:
         if self.r is not None:
             return self.r
         return r_sigma(self.values, self.sensor_sigmas, z, self.scale)
-
-    def p0(self, rs: np.ndarray) -> np.ndarray:
-        """(n,) SI prior sigmas for the R sigmas ``rs`` (6,) [SI] (:func:`p0_sigma`)."""
-        return p0_sigma(self.values, rs, self.scale)
-
-    def x0(self, z: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """(n,) initial state from the measurements z (T, 6) at times t (T,) [s] (:func:`initial_state`)."""
-        return initial_state(z, t, self.mass, self.values)
 
     def start(self, z: np.ndarray, t: np.ndarray, rs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The filter's start on the measurements z (T, 6) at times t (T,) [s] with R sigmas ``rs`` (6,) [SI]:

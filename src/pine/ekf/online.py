@@ -1,6 +1,6 @@
 """The forward EKF one sample at a time, for a stream: the same numbers as :func:`pine.ekf.run_ekf` over the record.
 
-``OnlineEKF.push(t, z)`` returns the filtered states of the samples the push completes. The initial state of
+``OnlineEKF.push_flagged(t, z)`` returns the filtered states of the samples the push completes. The initial state of
 ``run_ekf`` comes from its first samples (``ekf.init``: the first ``fit_s`` seconds, or ``samples`` + 1;
 :func:`pine.ekf.model.start_samples`), so the stream buffers those and then filters them at once: the first push after the buffer returns all of them,
 every later push exactly one. Each step calls the batch kernel (:func:`pine.ekf.kernel.ekf_filter`) on two rows,
@@ -55,14 +55,10 @@ class OnlineEKF:
         self.x, self.P = out.xs[-1].copy(), out.Ps[-1].copy()
         return out.xs, out.Pd
 
-    def push(self, t: float, z) -> np.ndarray:
-        """Filtered states (m, n) of the samples completed by the measurement ``z`` = [u, v, r, x, y, psi] [SI]
-        at ``t`` [s]: (0, n) while the initial samples are buffered."""
-        return self.push_flagged(t, z)[0]
-
     def push_flagged(self, t: float, z) -> tuple[np.ndarray, np.ndarray]:
-        """(states (m, n), valid (m,) bool) of the samples completed by ``z`` at ``t``, as :meth:`push`;
-        ``valid`` false while the filter warms up (:mod:`pine.ekf.warmup`: the flags of ``run_ekf``)."""
+        """(states (m, n), valid (m,) bool) of the samples completed by the measurement ``z`` = [u, v, r, x, y,
+        psi] [SI] at ``t`` [s] ((0, n) while the initial samples are buffered); ``valid`` false while the filter
+        warms up (:mod:`pine.ekf.warmup`: the flags of ``run_ekf``)."""
         z = np.asarray(z, dtype=float)
         if self.x is None:
             self._t.append(float(t))

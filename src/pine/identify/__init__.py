@@ -50,19 +50,10 @@ log = logging.getLogger("pine.identify")
 
 LABELS = {"rts": RTS, "ekf": EKF, "pine": PINE, "truth": ""}  # label source -> force column suffix
 PRIORS = ("empirical", "zero", "config")
-SELECT = ("force", "prediction")
+SELECT = ("force", "prediction")  # how the regularisation strength is chosen (identify.select)
 RUDDER_MODELS = ("fitted", "semi_empirical")  # identify.rudder
 # the inflow coefficients of the rudder model (held with identify.rudder=semi_empirical); the wake stays free
-RUDDER_INFLOW = (
-    "gamma_R_minus",
-    "gamma_R_plus",
-    "l_R",
-    "kappa",
-    "epsilon",
-    "C1",
-    "C2_plus",
-    "C2_minus",
-)  # how the regularisation strength is chosen (identify.select)
+RUDDER_INFLOW = tuple(k for k in INFLOW_BOUNDS if k not in ("w_P0", "x_P"))
 NUMERIC = tuple(f.name for f in dataclasses.fields(MMGCoefficients) if f.name != "wake_model")
 
 
@@ -213,19 +204,11 @@ class Runs:
         return np.concatenate(train), np.concatenate(val)
 
 
-def as_runs(table_or_runs) -> list[tuple[pd.DataFrame, str]]:
-    """``[(table, source), ...]`` of one table, one ``(table, source)`` pair or a list of either."""
-    if isinstance(table_or_runs, pd.DataFrame):
-        return [(table_or_runs, "<run>")]
-    if (
-        isinstance(table_or_runs, tuple)
-        and len(table_or_runs) == 2
-        and isinstance(table_or_runs[0], pd.DataFrame)
-    ):
-        return [table_or_runs]
-    return [
-        (r, f"<run {i}>") if isinstance(r, pd.DataFrame) else tuple(r) for i, r in enumerate(table_or_runs)
-    ]
+def as_runs(table, source: str = "<run>") -> list[tuple[pd.DataFrame, str]]:
+    """``[(table, source), ...]`` of one table, or of a list of tables or ``(table, source)`` pairs."""
+    if isinstance(table, pd.DataFrame):
+        return [(table, source)]
+    return [(r, f"<run {i}>") if isinstance(r, pd.DataFrame) else tuple(r) for i, r in enumerate(table)]
 
 
 def labelled_runs(runs: list[tuple[pd.DataFrame, str]], labels: str, trim_s: float) -> Runs:
@@ -273,11 +256,11 @@ def identify(table, ship: Ship, cfg: IdentifyConfig | None = None, source: str =
     are measured against (and the prior with ``prior=config``). Raises InputError for missing columns or runs
     that do not excite a free coefficient."""
     cfg = rudder_held(typed(IdentifyConfig, cfg))
-    runs = as_runs([(table, source)] if isinstance(table, pd.DataFrame) else table)
+    runs = as_runs(table, source)
     prior, sources, zero_linear = prior_coefficients(ship, cfg.prior)
     free, inflow = free_parameters(cfg)
     data = labelled_runs(runs, cfg.labels, cfg.trim_s)
-    where = source if len(runs) == 1 else ", ".join(data.sources)
+    where = ", ".join(data.sources)
     P = _problem(ship, prior, free, inflow, zero_linear, data, cfg, where)
     sol, errors = _choose(P, ship, data, cfg)
     vif = _excitation(P, sol, cfg, where)

@@ -105,7 +105,7 @@ def table_targets(
     computed by the caller (:func:`split_features`), else from ``tab``."""
     scale = force_scale(outputs, sd, speed(tab), U_floor)
     if features is None:
-        features = without_warm_up(spec, tab, spec.features(tab, f"{name} table"), f"{name} table")
+        features = without_warm_up(spec, tab, f"{name} table")
     feats = features
     # a window model has no features where its lag is still to come, none to learn from in its filter's warm-up
     rows = np.isfinite(feats).all(axis=1)
@@ -350,14 +350,16 @@ def model_spec(mc: ModelConfig, ship, train: pd.DataFrame, ekf_cfg=None, sensor_
     return window_spec(mc, filter_ship(ship, ekf.units), sample_interval(train, "train table"), ekf, train)
 
 
-def without_warm_up(spec, table: pd.DataFrame, feats: np.ndarray, source: str) -> np.ndarray:
-    """``feats`` (T, k) of ``table`` with NaN on the rows whose window reads the in-model EKF's warm-up
-    (:meth:`pine.model.window.WindowSpec.warm_rows`): its states there rest on the start-up, not on the data,
-    and no loss should fit them (the rows are left out like those whose lag is still to come)."""
+def without_warm_up(spec, table: pd.DataFrame, source: str) -> np.ndarray:
+    """The features (T, k) of ``table`` with NaN on the rows whose window reads the in-model EKF's warm-up
+    (:meth:`pine.model.window.WindowSpec.warm_rows`, from the same filter run as the features): its states there
+    rest on the start-up, not on the data, and no loss should fit them (the rows are left out like those whose
+    lag is still to come)."""
     if not is_window(spec) or not spec.uses_ekf:
-        return feats
+        return spec.features(table, source)
+    feats, warm = spec.features_and_warm(table, source)
     out = np.array(feats, copy=True)
-    out[~spec.warm_rows(table, source)] = np.nan
+    out[~warm] = np.nan
     return out
 
 
@@ -374,7 +376,7 @@ def split_features(
     if abs(t_va[0] - t_tr[-1] - spec.dt) > 1e-6 * spec.dt:
         return None, None
     joined = pd.concat([train, val], ignore_index=True)
-    feats = without_warm_up(spec, joined, spec.features(joined, "train+val table"), "train+val table")
+    feats = without_warm_up(spec, joined, "train+val table")
     f_tr, f_va = feats[: len(train)].copy(), feats[len(train) :]
     if spec.k_lag:
         f_tr[-spec.k_lag :] = np.nan

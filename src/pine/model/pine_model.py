@@ -81,6 +81,15 @@ class PineModel:
         """Raw (unnormalized) features, float32 (n, k)."""
         return self.spec.features(table, source).astype(np.float32)
 
+    def features_and_valid(
+        self, table: pd.DataFrame, source: str = "<table>"
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(:meth:`features`, :meth:`valid`) of ``table``, a window model's in-model EKF run once for both."""
+        if is_window(self.spec):
+            feats, warm = self.spec.features_and_warm(table, source)
+            return feats.astype(np.float32), warm
+        return self.features(table, source), np.ones(len(table), bool)
+
     def valid(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
         """(n,) bool: the rows whose estimate reads no state of a window model's in-model EKF in its warm-up
         (:meth:`pine.model.window.WindowSpec.warm_rows`); every row of a model without that filter."""

@@ -195,7 +195,7 @@ class WindowSpec:
     @property
     def history_samples(self) -> int:
         """Samples a stream must keep: the window (the lag is inside it when lag <= window)."""
-        return (self.n_points - 1) * self.k_step + 1
+        return self.reach_samples + 1
 
     def speed_index(self):
         raise ConfigError(
@@ -213,15 +213,18 @@ class WindowSpec:
                     "(its window and lag are counted in samples): resample the data to the model's dt"
                 )
 
-    def base_values(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
-        """(T, B) what each sample contributes: the in-model EKF's whole state (causal), then the data columns."""
+    def base_values(self, table: pd.DataFrame, source: str = "<table>", run=None) -> np.ndarray:
+        """(T, B) what each sample contributes: the in-model EKF's whole state (causal), then the data columns.
+        ``run``: the in-model EKF's result on ``table`` when the caller has it (:meth:`filter_run`)."""
         missing = [c for c in self.columns if c not in table.columns]
         if missing:
             raise FeatureError(
                 f"{source}: column {missing[0]!r} is needed by the window model (inputs {self.inputs}; have {list(table.columns)})"
             )
         self.check_dt(table, source)
-        cols = [self.filter_states(table, source)] if self.uses_ekf else []
+        if self.uses_ekf and run is None:
+            run = self.filter_run(table, source)
+        cols = [run.x] if self.uses_ekf else []
         cols += [measured(table, c)[:, None] for c in self.data_columns]
         return np.concatenate(cols, axis=1)
 
@@ -234,17 +237,22 @@ class WindowSpec:
         z = pd.DataFrame({c: measured(table, c) for c in TIMED_STATE_COLUMNS})
         return run_ekf(z, self.filter_settings, source=source)
 
-    def warm_rows(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
+    @property
+    def reach_samples(self) -> int:
+        """How many samples before its newest one a window reaches back (the oldest sample it reads)."""
+        return (self.n_points - 1) * self.k_step
+
+    def warm_rows(self, table: pd.DataFrame, source: str = "<table>", run=None) -> np.ndarray:
         """(T,) bool: the rows whose features read only in-model EKF states past the filter's warm-up
         (:mod:`pine.ekf.warmup`: the oldest sample of the row's window, lag included, is valid) and whose lag
         is in ``table``; every row without an in-model filter. Training drops the others; a stream and the
-        served model flag them (``valid``)."""
+        served model flag them (``valid``). ``run``: the in-model EKF's result on ``table``, when the caller has it."""
         T = len(table)
         rows = np.arange(T)
         if not self.uses_ekf:
             return np.ones(T, bool)
-        valid = self.filter_run(table, source).valid
-        oldest = np.clip(rows + self.k_lag - (self.n_points - 1) * self.k_step, 0, max(T - 1, 0))
+        valid = (run if run is not None else self.filter_run(table, source)).valid
+        oldest = np.clip(rows + self.k_lag - self.reach_samples, 0, max(T - 1, 0))
         return valid[oldest] & (rows + self.k_lag < T)
 
     def derive(self, now: np.ndarray, back: np.ndarray) -> np.ndarray:
@@ -268,9 +276,9 @@ class WindowSpec:
                 out.append(now[:, [col[c]]])
         return np.concatenate(out, axis=1)
 
-    def channel_values(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
+    def channel_values(self, table: pd.DataFrame, source: str = "<table>", run=None) -> np.ndarray:
         """(T, C) the channels at each sample; the first rates look back to the first sample."""
-        base = self.base_values(table, source)
+        base = self.base_values(table, source, run)
         back = base[np.maximum(np.arange(len(base)) - self.k_step, 0)]
         return self.derive(base, back)
 
@@ -294,9 +302,16 @@ class WindowSpec:
             out[:-k] = windows[k:]
         return out
 
-    def features(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
+    def features(self, table: pd.DataFrame, source: str = "<table>", run=None) -> np.ndarray:
         """Feature matrix (n, k) float64 aligned with ``table``: row j estimates t_j from data up to t_j + lag."""
-        return self.align(self.windows(self.channel_values(table, source)))
+        return self.align(self.windows(self.channel_values(table, source, run)))
+
+    def features_and_warm(
+        self, table: pd.DataFrame, source: str = "<table>"
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(:meth:`features`, :meth:`warm_rows`) of ``table`` from one run of the in-model EKF."""
+        run = self.filter_run(table, source) if self.uses_ekf else None
+        return self.features(table, source, run), self.warm_rows(table, source, run)
 
 
 # --- networks over the window --------------------------------------------------------------------------
@@ -461,7 +476,7 @@ def ekf_settings(ekf, table: pd.DataFrame) -> dict:
 
 
 class WindowStream:
-    """A window model's features one sample at a time: :meth:`push` (a state row t, u, v, r, x, y, psi, plus
+    """A window model's features one sample at a time: :meth:`push_flagged` (a state row t, u, v, r, x, y, psi, plus
     the data channels) -> [(t_j, feature row (k,))] for each estimate the sample completes, t_j = t - lag.
 
     Equal to ``spec.features`` over the record (tested): the in-model EKF runs online
@@ -506,11 +521,8 @@ class WindowStream:
             out[j::P] = rows[max(newest - j * spec.k_step, 0)]
         return out
 
-    def push(self, row: Mapping) -> list[tuple[float, np.ndarray]]:
-        return [(t, feats) for t, feats, _ in self.push_flagged(row)]
-
     def push_flagged(self, row: Mapping) -> list[tuple[float, np.ndarray, bool]]:
-        """As :meth:`push`, each estimate with ``valid``: its window reads no in-model filter state of the
+        """The (time, feature window, valid) of each estimate the row completes; ``valid``: its window reads no in-model filter state of the
         filter's warm-up (:meth:`WindowSpec.warm_rows` of the batch)."""
         if self.ekf is None:
             done = [(row, None, True)]
@@ -525,6 +537,6 @@ class WindowStream:
             self._valid.append(ok)
             self._seen += 1
             if self._seen > self.spec.k_lag:
-                oldest = max(len(self._valid) - 1 - (self.spec.n_points - 1) * self.spec.k_step, 0)
+                oldest = max(len(self._valid) - 1 - self.spec.reach_samples, 0)
                 out.append((self._times[-1 - self.spec.k_lag], self._window(), self._valid[oldest]))
         return out

@@ -30,7 +30,7 @@ from pine.ekf import run_ekf
 from pine.ekf.smoothing import with_rts_states
 from pine.ekf.tune import auto_tune
 from pine.errors import ConfigError
-from pine.identify import LABELS, Identified, check_controls, identify
+from pine.identify import LABELS, Identified, check_controls, identify, rudder_held
 from pine.identify.identifiability import dependence, warning
 from pine.identify.labels import with_pine_labels
 from pine.identify.neural import check_config, fit_neural
@@ -165,6 +165,7 @@ def _check_inputs(cfg: DictConfig, icfg: IdentifyConfig, runs: list[TrainingRun]
         raise ConfigError(
             "identify.labels=pine trains PINE on one run: give one training run, or use rts labels"
         )
+    rudder_held(icfg)  # identify.rudder refused before the labelling, not after it
     if icfg.neural.enabled:
         if len(runs) > 1:
             raise ConfigError("identify.neural.enabled=true trains on one run: give one training run")

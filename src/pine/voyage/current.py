@@ -30,9 +30,10 @@ import pandas as pd
 from scipy.ndimage import gaussian_filter1d
 
 from pine.config.voyage import VoyageConfig
-from pine.ekf.current import STATES, body_current, run_current_filter
+from pine.ekf.current import STATES, run_current_filter
 from pine.errors import ConfigError, VoyageInputError
 from pine.schema import KNOT, RAW, RTS, STD, STW, TRUE
+from pine.voyage.frames import earth_to_body
 
 MODES = ("auto", "on", "off")
 CURRENT = STATES[:2]  # c_north, c_east
@@ -47,9 +48,6 @@ COLUMNS = (
     *(c + sfx for c in CURRENT for sfx in (FILTERED, TRUE)),
     *WATER,
     *GROUND,
-)
-FILTERED = (
-    "_filtered"  # the forward filter's current (c_north_filtered, ...), when the estimate is RTS-smoothed
 )
 FIRST_S = 600.0  # [s] the filter's settling stretch, scored apart
 
@@ -95,7 +93,7 @@ def with_current(
         out[name + STD] = res.std[:, j]
     for j, name in enumerate(CURRENT):  # the forward filter's, scored beside the smoothed one
         out[name + FILTERED] = res.x_filtered[:, j]
-    c_u, c_v = body_current(res.x[:, 0], res.x[:, 1], out["psi"].to_numpy(float))
+    c_u, c_v = earth_to_body(res.x[:, 0], res.x[:, 1], out["psi"].to_numpy(float))
     out[WATER[0]] = out["u"].to_numpy(float) - c_u
     out[WATER[1]] = out["v"].to_numpy(float) - c_v
     out.attrs = dict(states.attrs)
@@ -158,7 +156,7 @@ def _score(states: pd.DataFrame, suffix: str, metrics: dict) -> None:
     (``current/filtered_<what>`` for the forward filter's)."""
     pre = "current/" + ("filtered_" if suffix else "")
     dN, dE = (states[c + suffix].to_numpy(float) - states[c + TRUE].to_numpy(float) for c in CURRENT)
-    along, across = body_current(dN, dE, states["psi"].to_numpy(float))
+    along, across = earth_to_body(dN, dE, states["psi"].to_numpy(float))
     err = np.hypot(dN, dE)  # vector error [m/s]
     t0 = states.groupby("segment")["t"].transform("min").to_numpy(float)
     first = states["t"].to_numpy(float) - t0 < FIRST_S
@@ -189,7 +187,7 @@ def water_relative(piece: pd.DataFrame, psi_sigma: float = 0.0) -> pd.DataFrame:
     psi = out["psi"].to_numpy(float)
     if psi_sigma > 0:
         psi = gaussian_filter1d(psi, psi_sigma, mode="nearest")
-    c_u, c_v = body_current(out[CURRENT[0]].to_numpy(float), out[CURRENT[1]].to_numpy(float), psi)
+    c_u, c_v = earth_to_body(out[CURRENT[0]].to_numpy(float), out[CURRENT[1]].to_numpy(float), psi)
     for vel, ground, cb in zip(("u", "v"), GROUND, (c_u, c_v)):
         out[ground] = out[vel]
         for col in (vel, vel + RAW, vel + RTS):

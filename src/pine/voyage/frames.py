@@ -94,6 +94,13 @@ def grid_convergence(lat_deg, lon_deg, crs: str) -> np.ndarray:
     return np.arctan2(y1 - y0, x1 - x0)  # grid bearing of true north
 
 
+def earth_to_body(north, east, psi) -> tuple[np.ndarray, np.ndarray]:
+    """An earth-frame vector (north, east) [m/s] in body axes at heading psi [rad]: (along the bow, to
+    starboard), arrays like the inputs; the rotation of eq. (4)-(5) in components (a current, a velocity)."""
+    cp, sp = np.cos(psi), np.sin(psi)
+    return north * cp + east * sp, -north * sp + east * cp
+
+
 def body_velocities(sog_m_s, cog_rad, hdg_rad) -> tuple[np.ndarray, np.ndarray]:
     """Surge and sway over ground, paper eq. (4)-(5).
 

@@ -37,11 +37,11 @@ from pine.config import ConfigError, typed
 from pine.config.voyage import Autopilot as AutopilotConfig
 from pine.config.voyage import Recorder, SpeedLog, SyntheticConfig, TidalCurrent, VoyageSensors
 from pine.physics import forces_from_motion
-from pine.schema import DEG_PER_MIN, KNOT, LOG_COLUMNS
+from pine.schema import DEG_PER_MIN, KNOT, LOG_COLUMNS, STW
 from pine.ship import Ship
 from pine.simulator import MMGModel
 from pine.simulator.mmg import state_derivative
-from pine.voyage.frames import grid_convergence, project, unproject
+from pine.voyage.frames import earth_to_body, grid_convergence, project, unproject
 
 log = logging.getLogger("pine.voyage")
 
@@ -113,7 +113,7 @@ def simulate_voyage(
     epoch, times = _sample_times(start_time, n_steps + 1, dt)
     logdf = _sensor_log(kin, sens, rng, route.crs, times)
     if speed_log.enabled:  # drawn after the other sensors: a log without STW keeps its noise
-        logdf["stw"] = _speed_log(kin["u_w"], speed_log, rng)
+        logdf[STW] = _speed_log(kin["u_w"], speed_log, rng)
     if vdr.enabled:  # no noise drawn: the other columns keep theirs
         logdf["rudder"] = _rounded(np.degrees(kin["delta"]), vdr.rudder_resolution_deg)
         logdf["rpm"] = _rounded(60.0 * kin["n"], vdr.rpm_resolution)
@@ -251,7 +251,7 @@ def _ground_truth(
     du_w, dv_w, dr = model.accelerations(u_w, v_w, r, D, NN)
     cN, cE, dcN, dcE = C.T
     cp, sp = np.cos(psi), np.sin(psi)
-    cu, cv = cN * cp + cE * sp, -cN * sp + cE * cp  # current in body axes
+    cu, cv = earth_to_body(cN, cE, psi)  # current in body axes
     u_g, v_g = u_w + cu, v_w + cv
     du_g = du_w + r * cv + dcN * cp + dcE * sp  # d/dt of body-axis current: rotation + its own change
     dv_g = dv_w - r * cu - dcN * sp + dcE * cp
@@ -295,16 +295,15 @@ def _sensor_log(
     hdg = np.degrees(psi - gamma + math.radians(sens.heading_deg) * rng.standard_normal(T)) % 360.0
     rot = kin["r"] / DEG_PER_MIN + sens.rot_deg_min * rng.standard_normal(T)
     res = dict.fromkeys(LOG_COLUMNS[1:]) | dict(sens.resolution or {})  # None: that column is not rounded
-    q = lambda a, step: np.round(a / step) * step if step else a  # noqa: E731
     return pd.DataFrame(
         {
             "time": times,
-            "lat": q(lat, res["lat"]),
-            "lon": q(lon, res["lon"]),
-            "sog": q(sog, res["sog"]),
-            "cog": q(cog, res["cog"]) % 360.0,
-            "hdg": q(hdg, res["hdg"]) % 360.0,
-            "rot": q(rot, res["rot"]),
+            "lat": _rounded(lat, res["lat"]),
+            "lon": _rounded(lon, res["lon"]),
+            "sog": _rounded(sog, res["sog"]),
+            "cog": _rounded(cog, res["cog"]) % 360.0,
+            "hdg": _rounded(hdg, res["hdg"]) % 360.0,
+            "rot": _rounded(rot, res["rot"]),
         }
     )
 
