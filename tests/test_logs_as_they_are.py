@@ -4,6 +4,7 @@ synthetic log written by the project's own writers (pine.voyage.nmea.write) or t
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -358,3 +359,20 @@ def test_ship_L_on_the_command_line_without_a_ship_config(compose):
     assert args == ["data=auto", "data.path=x.nmea", "+voyage.ship_given.L=40", "+voyage.ship_given.d=2.5"]
     assert compose("voyage", args).voyage.ship_given == {"L": 40, "d": 2.5}
     assert _expand_path_shorthand("voyage", ["data.path=x.nmea", "ship=kass", "ship.L=40"])[-1] == "ship.L=40"
+
+
+def test_the_stream_parses_a_magnetic_heading_as_the_batch_reader_does(tmp_path, compose):
+    """pine estimate's parser takes the batch reader's options (one schema, NmeaOptions): a log of HDG without
+    variation streams the same true headings that `pine voyage` reads, not none."""
+    from pine.config import plain
+    from pine.voyage.declination import declination_deg
+    from pine.voyage.nmea import NmeaAssembler
+
+    own = own_log(30)
+    d = declination_deg(own["lat"], own["lon"], own["time"][0].to_pydatetime())
+    path = _write(tmp_path / "hdg.nmea", _magnetic_log(own, d))
+    batch, _ = read_log({"path": path})
+    stream = NmeaAssembler(**plain(compose("estimate", ["model_uri=m"]).nmea))
+    fixes = list(stream.feed_many(Path(path).read_text().splitlines()))
+    assert len(fixes) == len(batch)
+    np.testing.assert_allclose([f.hdg for f in fixes], batch["hdg"], atol=1e-9)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pine.config.voyage import NmeaOptions
+
 
 @dataclass
 class FrameConfig:
@@ -69,13 +71,8 @@ class EstimateOutput:
 
 
 @dataclass
-class NmeaStreamConfig:
-    require_checksum: bool = True  # a sentence without *hh counts as bad
-    max_sog_kn: float = 60.0  # sentinel limits: larger values count as bad
-    max_rot_deg_min: float = 720.0
-    # auto: the logger time stamp before each sentence when present (as pine voyage reads NMEA), else the
-    # sentences' UTC | sentence: always the NMEA UTC (RMC/ZDA date, RMC/GGA time) | logger: always the prefix
-    time_source: str = "auto"
+class NmeaStreamConfig(NmeaOptions):
+    """``pine estimate``'s NMEA parser: the options of the batch reader (pine.config.voyage.NmeaOptions)."""
 
 
 @dataclass

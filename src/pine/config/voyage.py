@@ -108,7 +108,25 @@ class SimulatedData:
 
 
 @dataclass
-class VoyageLog:
+class NmeaOptions:
+    """The NMEA parser's options (pine.voyage.nmea.NmeaAssembler) that the batch reader (``data``) and the
+    stream (``pine estimate``, ``nmea``) share: one home, so that a log trains and streams alike."""
+
+    require_checksum: bool = True  # a sentence without *hh counts as bad
+    max_sog_kn: float = 60.0  # sentinel limits: larger values count as bad
+    max_rot_deg_min: float = 720.0
+    # auto: the logger time stamp before each sentence when present, else the sentences' UTC | sentence: always
+    # the NMEA UTC (RMC/ZDA date, RMC/GGA time) | logger: always the prefix
+    time_source: str = "auto"
+    # nmea, n2k: a magnetic heading without variation (HDG without it when no RMC carries one; PGN 127250
+    # magnetic without it) made true with: auto = the IGRF declination at the fix's date and position
+    # (pine.voyage.declination; the range goes into the notes) | a number [deg, E positive]. A variation field
+    # (HDG, RMC) present wins. Typed Any for the word auto.
+    declination: Any = "auto"
+
+
+@dataclass
+class VoyageLog(NmeaOptions):
     """A voyage log (``data=<log>``, pine.voyage.readers.read_log): the keys of every reader in one schema, so a
     config for your own log sets ``reader`` and the reader's own keys (and a typo in any key is refused)."""
 
@@ -123,17 +141,6 @@ class VoyageLog:
     mmsi: int | None = None
     # nmea: the options of pine.voyage.nmea.NmeaAssembler (readers.NMEA_OPTIONS), the parser pine estimate streams with
     max_age_s: float = 1.5  # HDT/VTG/ROT within this many seconds of the position fix
-    # auto: the logger time stamp before each sentence when present, else the sentences' UTC | sentence | logger
-    time_source: str = "auto"
-    require_checksum: bool = True  # a sentence without *hh counts as bad
-    max_sog_kn: float = 60.0  # sentinel limits: larger values count as bad
-    max_rot_deg_min: float = 720.0
-    # nmea, n2k: a magnetic heading without variation (HDG without it when no RMC carries one; PGN 127250
-    # magnetic without it) made true with: auto = the IGRF declination at the fix's date and position
-    # (pine.voyage.declination; the range goes into the notes) | a number [deg, E positive]. A variation field
-    # (HDG, RMC) present wins. Here, beside the other reader options, since the readers see the data config.
-    # Typed Any for the word auto.
-    declination: Any = "auto"
     # nmea, n2k: the talker / NMEA 2000 source per quantity ({pos: GP, hdg: "52/yaw", clock: GP, ...}); a quantity
     # not named takes the talker with the most readings in the file (the others are counted, not mixed)
     sources: dict[str, str] | None = None

@@ -95,11 +95,8 @@ def _stream_parts(cfg: DictConfig, out: Path, model, deploy: dict, frame, to_std
     """(NMEA assembler, the source's lines, the estimate writer, the model check) of the stream."""
     oc = cfg.output
     assembler = NmeaAssembler(
-        require_checksum=bool(cfg.nmea.require_checksum),
-        max_sog_kn=float(cfg.nmea.max_sog_kn),
-        max_rot_deg_min=float(cfg.nmea.max_rot_deg_min),
-        time_source=cfg.nmea.time_source,
-    )
+        **plain(cfg.nmea)
+    )  # the batch reader's options (pine.config.voyage.NmeaOptions)
     lines = open_source(**plain(cfg.source))  # its keywords are the source node's keys
     writer = EstimateWriter(
         oc.format,
