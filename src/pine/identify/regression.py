@@ -70,6 +70,8 @@ class Problem:
     eta0: np.ndarray = field(init=False)
     S: np.ndarray = field(init=False)
     S_eta: np.ndarray = field(init=False)
+    # the last solution's (J, r): the VIF, the bootstrap and the identifiability report all need them
+    _jacobian_of: tuple = field(init=False, default=(None, None, None), repr=False)
 
     def __post_init__(self):
         values = parameter_values(self.prior, self.R.ship.L)
@@ -184,7 +186,15 @@ class Problem:
 
     # --- what the run determines -----------------------------------------------------------------------
     def jacobian(self, sol: Solution) -> tuple[np.ndarray, np.ndarray]:
-        """(J (3T, k + q), r (3T,)): the weighted residual's Jacobian in (theta, eta) and the residual at ``sol``."""
+        """(J (3T, k + q), r (3T,)): the weighted residual's Jacobian in (theta, eta) and the residual at ``sol``
+        (computed once per solution: 1 + 2q evaluations of the regressors)."""
+        if self._jacobian_of[0] is sol:
+            return self._jacobian_of[1], self._jacobian_of[2]
+        J, r = self._jacobian(sol)
+        self._jacobian_of = (sol, J, r)
+        return J, r
+
+    def _jacobian(self, sol: Solution) -> tuple[np.ndarray, np.ndarray]:
         y, A = self._system(self.R, sol.eta)
         r = (y - A @ sol.theta).reshape(-1)
         cols = [A.reshape(-1, len(self.linear))]
