@@ -16,10 +16,12 @@ from conftest import group_option
 from pine.data import DatasetError
 from pine.ekf import EKFConfigError, EKFDivergedError, model, run_ekf
 from pine.ekf.filter import PROGRESS_STEPS
-from pine.ekf.kernel import ekf_filter, filter_arrays, rk4_step, wrap_angle
+from pine.ekf.kernel import NO_CONTROLS, NO_HULL, ekf_filter, filter_arrays, rk4_step, wrap_angle
 from pine.metrics import r2_score
 from pine.schema import STATE_COLUMNS
 from pine.ship import ShipConfigError
+
+NO_C = np.empty(0)  # the controls of one step without the ship model
 
 
 def ekf_cfg(**over) -> dict:
@@ -67,15 +69,15 @@ def test_discrete_jacobian_matches_finite_differences(order, x_G):
     dt = 0.7
     work, vwork = np.empty((8, n, n)), np.empty((5, n))
     x1, F = np.empty(n), np.empty((n, n))
-    rk4_step(x, dt, m, I_zz, x_G, order, x1, F, work, vwork)
+    rk4_step(x, dt, m, I_zz, x_G, order, NO_HULL, NO_C, x1, F, work, vwork)
     for j in range(n):
         h = 1e-6 * scale[j]
         xp, xm = x.copy(), x.copy()
         xp[j] += h
         xm[j] -= h
         yp, ym = np.empty(n), np.empty(n)
-        rk4_step(xp, dt, m, I_zz, x_G, order, yp, np.empty((n, n)), work, vwork)
-        rk4_step(xm, dt, m, I_zz, x_G, order, ym, np.empty((n, n)), work, vwork)
+        rk4_step(xp, dt, m, I_zz, x_G, order, NO_HULL, NO_C, yp, np.empty((n, n)), work, vwork)
+        rk4_step(xm, dt, m, I_zz, x_G, order, NO_HULL, NO_C, ym, np.empty((n, n)), work, vwork)
         fd = (yp - ym) / (2 * h)
         # compare in units of each row's scale: |dF| * scale_j / scale_i
         err = np.abs(F[:, j] - fd) * scale[j] / scale
@@ -85,7 +87,7 @@ def test_discrete_jacobian_matches_finite_differences(order, x_G):
     xs = x.copy()
     for _ in range(100):
         y = np.empty(n)
-        rk4_step(xs, dt / 100, m, I_zz, x_G, order, y, np.empty((n, n)), work, vwork)
+        rk4_step(xs, dt / 100, m, I_zz, x_G, order, NO_HULL, NO_C, y, np.empty((n, n)), work, vwork)
         xs = y
     assert np.max(np.abs(x1 - xs) / scale) < 1e-9
 
@@ -118,7 +120,19 @@ def test_psi_innovation_is_wrapped(zz_ideal, kass):
         P0 = np.diag(model.p0_sigma(cfg, rs, scale) ** 2)
         mass = (mp["m"], mp["I_zz"], mp["x_G"])
         status, _ = ekf_filter(
-            zz, np.full(T, 0.1), x0, P0, model.q_density(cfg, scale), rs, mass, 3, True, False, out
+            zz,
+            np.full(T, 0.1),
+            x0,
+            P0,
+            model.q_density(cfg, scale),
+            rs,
+            mass,
+            3,
+            NO_HULL,
+            NO_CONTROLS,
+            True,
+            False,
+            out,
         )
         assert status == 0
         outs.append(out)
@@ -183,7 +197,9 @@ def test_chunked_passes_equal_one_call_to_the_bit(zz_realistic, kass, monkeypatc
     c = model.settings(ekf_cfg(smoother="rts"))
     mass, _ = model.ship_numbers(kass, c["units"])
     P0 = np.diag(one.info["P0_sigma"] ** 2)
-    status, _ = ekf_filter(z, dts, one.info["x0"], P0, one.q_density, one.r_sigma, mass, 3, True, True, out)
+    status, _ = ekf_filter(
+        z, dts, one.info["x0"], P0, one.q_density, one.r_sigma, mass, 3, NO_HULL, NO_CONTROLS, True, True, out
+    )
     assert status == 0 and np.array_equal(out.xs, one.x) and np.array_equal(out.Ps, one.filtered.Ps)
 
 

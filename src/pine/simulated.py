@@ -28,7 +28,7 @@ from pine.data.labels import with_labels
 from pine.ekf import run_ekf
 from pine.ekf.model import resolve
 from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
-from pine.ekf.tune import auto_tune
+from pine.ekf.tune import auto_tune, select_ship_model
 from pine.metrics import force_metrics
 from pine.schema import EKF, FORCES, RTS
 from pine.simulator import simulate_dataset
@@ -43,8 +43,8 @@ class SimulationData:
 
     ship: pine.ship.Ship; train_full: the whole training run with EKF labels; train/val: its chronological
     split; test: the test run with EKF labels; metrics: EKF metrics and wall times; meta: dataset metadata;
-    ekf_settings: the ``ekf`` config resolved for the ship and the training run's sensors, before ``ekf.tune``
-    (:func:`pine.ekf.model.resolve`).
+    ekf_settings: the ``ekf`` config resolved for the ship and the training run's sensors, with the ship model's
+    form chosen (:func:`pine.ekf.tune.select_ship_model`), before ``ekf.tune`` (:func:`pine.ekf.model.resolve`).
     """
 
     ship: Any
@@ -140,8 +140,10 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
         metrics[f"time/load_{which}_s"] = wall
         t0 = time.perf_counter()
         if which == "train":  # the config read once, for the ship and the training run's sensors
-            base = resolve(cfg.ekf, ship, meta.get("sensor_sigmas"))
-            ekf, tune_metrics = auto_tune(table, base)
+            # the ship model's form chosen on the training run (ekf.ship_model.select), then ekf.tune
+            base, tune_metrics = select_ship_model(table, resolve(cfg.ekf, ship, meta.get("sensor_sigmas")))
+            ekf, more = auto_tune(table, base)
+            tune_metrics |= more
             metrics.update(tune_metrics)
         labelled, res = label_with_ekf(ekf, table, meta)
         metrics[f"time/ekf_{which}_s"] = time.perf_counter() - t0

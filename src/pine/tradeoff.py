@@ -23,6 +23,7 @@ import pandas as pd
 from pine.data.dataset import sample_interval
 from pine.ekf import run_ekf
 from pine.ekf.fixed_lag import fixed_lag_smooth
+from pine.ekf.hull import CONTROLS
 from pine.errors import ConfigError
 from pine.metrics import nrmse, r2_score
 from pine.model.uncertainty import VarianceHead, coverage
@@ -40,7 +41,8 @@ def classical_estimates(piece: pd.DataFrame, ekf, lags_s: Sequence[float], dt: f
     ``ekf``: the EKF settings for the piece's ship and sensors (:class:`pine.ekf.model.EKFSettings`, e.g.
     :attr:`Prepared.ekf`); ``lags_s`` [s], multiples of the sample time ``dt`` [s]."""
 
-    z = pd.DataFrame({c: measured(piece, c) for c in TIMED_STATE_COLUMNS})
+    columns = TIMED_STATE_COLUMNS + (CONTROLS if ekf.hull is not None else ())  # a ship model reads delta, n
+    z = pd.DataFrame({c: measured(piece, c) for c in columns})
     res = run_ekf(z, ekf.with_options(smoother="rts"), keep_filtered=True, source="test piece")
     lags = [lag_samples(float(lag), dt, "lags_s") for lag in lags_s]
     fl = fixed_lag_smooth(res, lags)

@@ -139,6 +139,30 @@ class AutoTune:
 
 
 @dataclass
+class ShipModel:
+    """``ekf.ship_model``: the ship's manoeuvring model inside the filter (pine.ekf.hull). With a model, the
+    forces of eq. 1-3 are the model's f(u, v, r, delta, n) plus the force states, which become a Gauss-Markov
+    residual of the same order and Q; the data need the rudder ``delta`` and revolutions ``n`` columns.
+
+    ``source``: ``none`` (the paper's model-free filter) | ``ship`` (the stage's ship config's MMG
+    coefficients) | ``file`` (a ship config YAML at ``path``, e.g. the ``ship/identified.yaml`` that
+    ``pine identify`` writes). ``q_scale`` multiplies the q of the chains of the forces the model gives: the
+    residual of a good model changes less than the force itself. ``forces``: the forces the model gives (the
+    others keep the model-free chain of the paper)."""
+
+    source: str = "none"  # none | ship | file
+    path: str | None = None  # source=file: the ship YAML (relative paths from the project root)
+    q_scale: float = 1.0
+    # the forces the model gives: sway and yaw by default, where an identified model is strong; its surge
+    # force extrapolates badly from zigzags (resistance and thrust need speed changes): add X for a trusted one
+    forces: list[str] = field(default_factory=lambda: ["Y", "N"])
+    # nll: q_scale (one of q_scales) chosen by the innovation likelihood on the stage's training data
+    # (pine.ekf.tune.select_ship_model) | fixed: q_scale as given
+    select: str = "nll"
+    q_scales: list[float] = field(default_factory=lambda: [1.0, 0.3, 0.1, 0.03])
+
+
+@dataclass
 class EKFConfig:
     engine: str = "fast"  # fast (numba kernel) | filterpy (reference on filterpy's ExtendedKalmanFilter)
     smoother: str = "none"  # none | rts (extended Rauch-Tung-Striebel over the filtered run)
@@ -151,3 +175,4 @@ class EKFConfig:
     init: InitialForces = field(default_factory=InitialForces)
     warmup: WarmUpRule = field(default_factory=WarmUpRule)
     tune: AutoTune = field(default_factory=AutoTune)
+    ship_model: ShipModel = field(default_factory=ShipModel)

@@ -13,7 +13,10 @@ import pandas as pd
 
 from pine.data import DatasetError, check_time_axis, numeric_column, validate_dataset
 from pine.ekf import model
+from pine.ekf.hull import controls_of
 from pine.ekf.kernel import (
+    NO_CONTROLS,
+    NO_HULL,
     STATUS_NONFINITE_STATE,
     STATUS_NOT_PD,
     STATUS_OK,
@@ -45,7 +48,8 @@ class EKFResult:
     (NaN where the update was skipped), ``nis`` (T,); ``metrics``: innovation statistics and counts (and
     ``ekf/warmup_s``); ``valid`` (T,) bool: false while the filter warms up (its force std not yet settled,
     :mod:`pine.ekf.warmup`), ``warmup_s`` [s] the time from the first sample to the first valid one (NaN if
-    the covariance never settled).
+    the covariance never settled). With ``ekf.ship_model`` the forces are the model's plus the filter's
+    residual (:mod:`pine.ekf.hull`).
     """
 
     forces: dict[str, np.ndarray]
@@ -68,6 +72,11 @@ class EKFResult:
     dts: np.ndarray | None = None
     valid: np.ndarray | None = None
     warmup_s: float = math.nan
+    # the model-based filter (ekf.ship_model): its model, the controls (T, 2) [delta rad, n rps] and the mass
+    # properties; ``x``, ``P_diag`` (and the smoothed ones) then hold the total forces, ``filtered`` the residual
+    hull: Any = None
+    controls: np.ndarray | None = None
+    mass: tuple[float, float, float] | None = None
 
     def force_std(self, smoothed: bool = False) -> dict[str, np.ndarray]:
         """Standard deviation [N, N, N m] of each filtered (or RTS-smoothed) force: sqrt of P's diagonal."""
@@ -156,7 +165,9 @@ def run_ekf(
         dts = np.full(T, dt)
     q = s.q
     rs, r_source = s.r_for(z)
-    x0, p0 = s.start(z, t, rs)
+    hull = s.hull
+    controls = NO_CONTROLS if hull is None else controls_of(table, source)
+    x0, p0 = s.start(z, t, rs, controls)
     P0 = np.diag(p0**2)
     smooth = s.smoother == "rts"
     check_pd = bool(s["check_pd"])
@@ -167,12 +178,28 @@ def run_ekf(
     if s.engine == "fast":
         with _progress(f"EKF ({T} samples)", T, show) as report:
             status, step = ekf_chunked(
-                z, dts, x0, P0, q, rs, mass, order, check_pd, smooth, out, CHUNK_STEPS, report
+                z,
+                dts,
+                x0,
+                P0,
+                q,
+                rs,
+                mass,
+                order,
+                NO_HULL if hull is None else hull.kernel,
+                controls,
+                check_pd,
+                smooth or keep_filtered,
+                out,
+                CHUNK_STEPS,
+                report,
             )
     else:
         from pine.ekf.reference import filterpy_filter  # imports filterpy
 
-        status, step = filterpy_filter(z, dts, x0, P0, q, rs, mass, order, check_pd, smooth, out)
+        status, step = filterpy_filter(
+            z, dts, x0, P0, q, rs, mass, order, check_pd, smooth or keep_filtered, out
+        )
     _raise_on(status, step, t, "EKF")
 
     x_sm = Pd_sm = None
@@ -183,6 +210,8 @@ def run_ekf(
         with _progress(f"RTS smoother ({T} samples)", T, show) as report:
             status, step = rts_chunked(out, dts, q, x_sm, Pd_sm, CHUNK_STEPS, report)
         _raise_on(status, step, t, "RTS smoother")
+        if hull is not None:
+            x_sm, Pd_sm = _with_model_forces(hull, mass, x_sm, Pd_sm, controls)
         smoothed = {f: x_sm[:, 6 + i].copy() for i, f in enumerate(FORCES)}
 
     metrics = innovation_metrics(out.innov, out.nis, out.nll, out.updated, rs, prefix="ekf")
@@ -192,11 +221,12 @@ def run_ekf(
     valid = warm.update(t, out.Pd[:, 6:9])
     metrics["ekf/warmup_s"] = warm.warmup_s
     metrics.update(r_metrics(rs, r_source))
+    xs, Pd = (out.xs, out.Pd) if hull is None else _with_model_forces(hull, mass, out.xs, out.Pd, controls)
     return EKFResult(
-        forces={f: out.xs[:, 6 + i].copy() for i, f in enumerate(FORCES)},
+        forces={f: xs[:, 6 + i].copy() for i, f in enumerate(FORCES)},
         smoothed_forces=smoothed,
-        x=out.xs,
-        P_diag=out.Pd,
+        x=xs,
+        P_diag=Pd,
         state_names=model.state_names(order),
         innovations=out.innov,
         nis=out.nis,
@@ -219,7 +249,20 @@ def run_ekf(
         dts=dts,
         valid=valid,
         warmup_s=warm.warmup_s,
+        hull=hull,
+        controls=None if hull is None else controls,
+        mass=mass,
     )
+
+
+def _with_model_forces(hull, mass, x: np.ndarray, Pd: np.ndarray, controls: np.ndarray):
+    """Copies of the states x (T, n) and covariance diagonals Pd (T, n) of the model-based filter with the
+    total forces and their variance in the force columns (:meth:`pine.ekf.hull.HullModel.total`) where the
+    kernel keeps the model's residual."""
+    forces, std = hull.total(mass, x, Pd, controls)
+    x, Pd = x.copy(), Pd.copy()
+    x[:, 6:9], Pd[:, 6:9] = forces, std**2
+    return x, Pd
 
 
 def _settings_of(ekf: Any, cfg: Any, sensor_sigmas: Mapping | None) -> model.EKFSettings:

@@ -180,7 +180,11 @@ def fixed_lag_smooth(
     the record's length the batch RTS smoother."""
     if res.filtered is None:
         raise ValueError("fixed-lag smoothing needs the forward pass: run_ekf(..., keep_filtered=True)")
-    rows = [res.state_names.index(s) for s in states]
+    if res.hull is not None and tuple(states) != FORCES:
+        raise ValueError("the model-based filter's fixed-lag smoother gives the forces X, Y, N only")
+    # the model-based filter keeps the model's residual: u, v, r and it at each lag give the total forces
+    names = list(states) if res.hull is None else [*res.state_names[:9]]
+    rows = [res.state_names.index(s) for s in names]
     x, var, status, step = fixed_lag_arrays(res.filtered, res.dts, res.q_density, lags, rows)
     if status != STATUS_OK:
         raise EKFDivergedError(
@@ -188,9 +192,14 @@ def fixed_lag_smooth(
         )
     out: dict[int, dict[str, np.ndarray]] = {}
     for li, lag in enumerate(lags):
+        xl, sd = x[li], np.sqrt(np.maximum(var[li], 0.0))
+        if res.hull is not None:
+            forces, std = res.hull.total(res.mass, xl, var[li], res.controls)
+            xl, sd = np.concatenate([xl[:, :6], forces], axis=1), np.concatenate([sd[:, :6], std], axis=1)
+        col = {s: names.index(s) for s in states}
         est = {}
-        for a, s in enumerate(states):
-            est[s] = x[li, :, a].copy()
-            est[s + STD] = np.sqrt(np.maximum(var[li, :, a], 0.0))
+        for s in states:
+            est[s] = xl[:, col[s]].copy()
+            est[s + STD] = sd[:, col[s]].copy()
         out[int(lag)] = est
     return out

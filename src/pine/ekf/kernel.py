@@ -26,10 +26,12 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from pine.physics import motion_from_forces
+from pine.physics import forces_from_motion, motion_from_forces
 from pine.schema import STATE_COLUMNS
+from pine.simulator.mmg import MMGParams, accelerations
 
 _mff = numba.njit(cache=True, inline="always")(motion_from_forces)
+_ffm = numba.njit(cache=True, inline="always")(forces_from_motion)
 
 CS_STEP = 1e-30  # complex-step size: the imaginary part carries the derivative, exact to round-off
 
@@ -39,6 +41,19 @@ STATUS_NOT_PD = 2
 STATUS_S_NOT_PD = 3
 
 NZ = len(STATE_COLUMNS)  # measurements z = [u, v, r, x, y, psi], H = [I_6 0]
+
+
+class HullKernel(NamedTuple):
+    """The ship's model as the kernel reads it: its MMG numbers and, per force (X, Y, N), 1.0 where the
+    model's force enters (the force state is then its residual) or 0.0 where the force state is the force."""
+
+    params: MMGParams
+    weights: tuple[float, float, float]
+
+
+# The filter without the ship's model: a placeholder for the (unused) MMG numbers and no controls.
+NO_HULL = HullKernel(MMGParams(*([0.0] * (len(MMGParams._fields) - 1)), False), (0.0, 0.0, 0.0))
+NO_CONTROLS = np.empty((0, 2))
 
 
 class FilterArrays(NamedTuple):
@@ -78,10 +93,34 @@ def wrap_angle(a):
     return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
 
 
+@numba.njit(cache=True, inline="always")
+def hull_forces_at(hull, m, I_zz, x_G, u, v, r, delta, n):
+    """The ship model's total hydrodynamic forces (X, Y, N) [N, N, N m] of eq. 1-3: the MMG accelerations of
+    ``hull`` (:class:`pine.simulator.mmg.MMGParams`) at u, v, r with rudder delta [rad] and revolutions n
+    [rps], through eq. 1-3 with the filter's mass properties."""
+    du, dv, dr = accelerations(hull, u, v, r, delta, n)
+    return _ffm(m, I_zz, x_G, u, v, r, du, dv, dr)
+
+
+@numba.njit(cache=True, inline="always")
+def _total_forces(x, m, I_zz, x_G, hull, c):
+    """(X, Y, N) acting at state x: the force states, plus the ship model's forces (those ``hull.weights``
+    selects) at the controls c = [delta, n] when c is given (those force states are then the model's residual)."""
+    X, Y, N = x[6], x[7], x[8]
+    if c.shape[0] > 0:
+        Xm, Ym, Nm = hull_forces_at(hull.params, m, I_zz, x_G, x[0], x[1], x[2], c[0], c[1])
+        w = hull.weights
+        X, Y, N = X + w[0] * Xm, Y + w[1] * Ym, N + w[2] * Nm
+    return X, Y, N
+
+
 @numba.njit(cache=True)
-def f_cont(x, m, I_zz, x_G, order, out):
-    """Continuous-time process model dx/dt (no noise) into ``out`` (n,)."""
-    du, dv, dr = _mff(m, I_zz, x_G, x[0], x[1], x[2], x[6], x[7], x[8])
+def f_cont(x, m, I_zz, x_G, order, hull, c, out):
+    """Continuous-time process model dx/dt (no noise) into ``out`` (n,); with the controls c = [delta, n]
+    (2,) the forces are the ship model's (:class:`HullKernel`) plus the force states (:func:`_total_forces`),
+    c of length 0: none."""
+    X, Y, N = _total_forces(x, m, I_zz, x_G, hull, c)
+    du, dv, dr = _mff(m, I_zz, x_G, x[0], x[1], x[2], X, Y, N)
     c = math.cos(x[5])
     s = math.sin(x[5])
     out[0] = du
@@ -106,12 +145,36 @@ def _cs_column(m, I_zz, x_G, u, v, r, X, Y, N, h, col, A):
 
 
 @numba.njit(cache=True)
-def jac_cont(x, m, I_zz, x_G, order, A):
-    """Continuous-time Jacobian A = df/dx (n, n) into ``A`` (zeroed here)."""
+def _add_hull_columns(x, m, I_zz, x_G, hull, c, A):
+    """A[:3, :3] += d(du, dv, dr)/d(X, Y, N) d(X_m, Y_m, N_m)/d(u, v, r): the ship model's forces through
+    eq. 1-3, by central differences (the MMG has branches and arctan2, which complex steps do not pass)."""
+    p, w = hull.params, hull.weights
+    h0 = 1e-6 * max(1.0, abs(x[0]))
+    steps = (h0, h0, h0 / max(p.L, 1e-9))
+    xp = x.copy()
+    xm = x.copy()
+    for j in range(3):
+        xp[j] = x[j] + steps[j]
+        xm[j] = x[j] - steps[j]
+        Fp = hull_forces_at(p, m, I_zz, x_G, xp[0], xp[1], xp[2], c[0], c[1])
+        Fm = hull_forces_at(p, m, I_zz, x_G, xm[0], xm[1], xm[2], c[0], c[1])
+        for i in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += A[i, 6 + k] * w[k] * (Fp[k] - Fm[k]) / (2.0 * steps[j])
+            A[i, j] += acc
+        xp[j] = x[j]
+        xm[j] = x[j]
+
+
+@numba.njit(cache=True)
+def jac_cont(x, m, I_zz, x_G, order, hull, c, A):
+    """Continuous-time Jacobian A = df/dx (n, n) into ``A`` (zeroed here); ``hull``, ``c`` as :func:`f_cont`."""
     A[:, :] = 0.0
     h = CS_STEP
-    # complex-step columns of eq. 1-3 w.r.t. (u, v, r, X, Y, N): columns 0, 1, 2, 6, 7, 8
-    u, v, r, X, Y, N = x[0] + 0j, x[1] + 0j, x[2] + 0j, x[6] + 0j, x[7] + 0j, x[8] + 0j
+    # complex-step columns of eq. 1-3 w.r.t. (u, v, r, X, Y, N) at the total forces: columns 0, 1, 2, 6, 7, 8
+    Xt, Yt, Nt = _total_forces(x, m, I_zz, x_G, hull, c)
+    u, v, r, X, Y, N = x[0] + 0j, x[1] + 0j, x[2] + 0j, Xt + 0j, Yt + 0j, Nt + 0j
     e = 1j * h
     _cs_column(m, I_zz, x_G, u + e, v, r, X, Y, N, h, 0, A)
     _cs_column(m, I_zz, x_G, u, v + e, r, X, Y, N, h, 1, A)
@@ -119,6 +182,8 @@ def jac_cont(x, m, I_zz, x_G, order, A):
     _cs_column(m, I_zz, x_G, u, v, r, X + e, Y, N, h, 6, A)
     _cs_column(m, I_zz, x_G, u, v, r, X, Y + e, N, h, 7, A)
     _cs_column(m, I_zz, x_G, u, v, r, X, Y, N + e, h, 8, A)
+    if c.shape[0] > 0:
+        _add_hull_columns(x, m, I_zz, x_G, hull, c, A)
     c = math.cos(x[5])
     s = math.sin(x[5])
     A[3, 0] = c
@@ -147,15 +212,15 @@ def _sparse_left(A, B, out):
 
 
 @numba.njit(cache=True, inline="always")
-def _rk4_stage(x, k_prev, J_prev, h, m, I_zz, x_G, order, xs, k, A, M, J):
+def _rk4_stage(x, k_prev, J_prev, h, m, I_zz, x_G, order, hull, c, xs, k, A, M, J):
     """One RK4 stage at x_s = x + h k_prev: its slope k = f(x_s) and Jacobian J = A(x_s) (I + h J_prev).
 
     ``xs`` (n,), ``A``, ``M`` (n, n) are scratch."""
     n = x.shape[0]
     for i in range(n):
         xs[i] = x[i] + h * k_prev[i]
-    f_cont(xs, m, I_zz, x_G, order, k)
-    jac_cont(xs, m, I_zz, x_G, order, A)
+    f_cont(xs, m, I_zz, x_G, order, hull, c, k)
+    jac_cont(xs, m, I_zz, x_G, order, hull, c, A)
     for i in range(n):
         for j in range(n):
             M[i, j] = h * J_prev[i, j]
@@ -164,19 +229,20 @@ def _rk4_stage(x, k_prev, J_prev, h, m, I_zz, x_G, order, xs, k, A, M, J):
 
 
 @numba.njit(cache=True)
-def rk4_step(x, dt, m, I_zz, x_G, order, x_new, F, work, vwork):
-    """One RK4 step x_new = phi(x, dt) and its exact Jacobian F = d phi / d x (n, n).
+def rk4_step(x, dt, m, I_zz, x_G, order, hull, c, x_new, F, work, vwork):
+    """One RK4 step x_new = phi(x, dt) and its exact Jacobian F = d phi / d x (n, n), the controls c = [delta,
+    n] (2,) held over the step (length 0: no ship model; ``hull`` then unused, :data:`NO_HULL`).
 
     ``work`` (8, n, n) and ``vwork`` (5, n) are scratch. Stage Jacobians: J_i = A(x_i) (I + c_i dt J_{i-1}).
     """
     n = x.shape[0]
     k1, k2, k3, k4, xs = vwork[0], vwork[1], vwork[2], vwork[3], vwork[4]
     A, J1, J2, J3, J4, M = work[0], work[1], work[2], work[3], work[4], work[5]
-    f_cont(x, m, I_zz, x_G, order, k1)
-    jac_cont(x, m, I_zz, x_G, order, J1)
-    _rk4_stage(x, k1, J1, 0.5 * dt, m, I_zz, x_G, order, xs, k2, A, M, J2)
-    _rk4_stage(x, k2, J2, 0.5 * dt, m, I_zz, x_G, order, xs, k3, A, M, J3)
-    _rk4_stage(x, k3, J3, dt, m, I_zz, x_G, order, xs, k4, A, M, J4)
+    f_cont(x, m, I_zz, x_G, order, hull, c, k1)
+    jac_cont(x, m, I_zz, x_G, order, hull, c, J1)
+    _rk4_stage(x, k1, J1, 0.5 * dt, m, I_zz, x_G, order, hull, c, xs, k2, A, M, J2)
+    _rk4_stage(x, k2, J2, 0.5 * dt, m, I_zz, x_G, order, hull, c, xs, k3, A, M, J3)
+    _rk4_stage(x, k3, J3, dt, m, I_zz, x_G, order, hull, c, xs, k4, A, M, J4)
     for i in range(n):
         x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         for j in range(n):
@@ -276,7 +342,7 @@ def _is_pd(P, Lc):
 
 
 @numba.njit(cache=True)
-def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_full, out):
+def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, hull, controls, check_pd, store_full, out):
     """Run the EKF over all steps in one call (:func:`ekf_steps` from step 0 to T).
 
     Args:
@@ -284,6 +350,10 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_
         dts: (T,) step lengths, dts[k] = t_k - t_{k-1} (dts[0] unused).
         x0, P0: prior at step 0 (n,), (n, n). q_density: (n,) Q = diag(q^2) dt. r_sigma: (6,) R = diag(sigma^2).
         mass: (m [kg], I_zz [kg m^2], x_G [m]).
+        hull, controls: the ship's model in the filter (:class:`HullKernel`) and the
+            controls (T, 2) [delta [rad], n [rps]] of each step, the step k-1 -> k holding those of k-1: the
+            force states are then the residual of the model's forces; controls of shape (0, 2)
+            (:data:`NO_CONTROLS`, ``hull`` = :data:`NO_HULL`): the model-free filter of the paper.
         store_full: keep P_k|k, F_k and x_k|k-1 for the smoother.
         out: :class:`FilterArrays` (filled).
     Returns:
@@ -298,6 +368,8 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_
         r_sigma,
         mass,
         order,
+        hull,
+        controls,
         check_pd,
         store_full,
         out,
@@ -307,7 +379,21 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_
 
 
 def ekf_chunked(
-    z, dts, x0, P0, q_density, r_sigma, mass, order, check_pd, store_full, out, chunk, report=None
+    z,
+    dts,
+    x0,
+    P0,
+    q_density,
+    r_sigma,
+    mass,
+    order,
+    hull,
+    controls,
+    check_pd,
+    store_full,
+    out,
+    chunk,
+    report=None,
 ):
     """:func:`ekf_filter` as :func:`ekf_steps` calls of ``chunk`` steps each, x and P carried from call to call
     (bit-identical to one call: the same arithmetic in the same order). ``report(done)`` after each call."""
@@ -316,7 +402,21 @@ def ekf_chunked(
     for start in range(0, T, chunk):
         stop = min(start + chunk, T)
         status, step = ekf_steps(
-            z, dts, x, P, q_density, r_sigma, mass, order, check_pd, store_full, out, start, stop
+            z,
+            dts,
+            x,
+            P,
+            q_density,
+            r_sigma,
+            mass,
+            order,
+            hull,
+            controls,
+            check_pd,
+            store_full,
+            out,
+            start,
+            stop,
         )
         if status != STATUS_OK:
             return status, step
@@ -326,7 +426,9 @@ def ekf_chunked(
 
 
 @numba.njit(cache=True)
-def ekf_steps(z, dts, x, P, q_density, r_sigma, mass, order, check_pd, store_full, out, start, stop):
+def ekf_steps(
+    z, dts, x, P, q_density, r_sigma, mass, order, hull, controls, check_pd, store_full, out, start, stop
+):
     """Steps ``start`` to ``stop`` - 1 of the EKF (arguments as :func:`ekf_filter`).
 
     ``x`` (n,), ``P`` (n, n): on entry the prior at step 0 (start = 0) or x_k|k, P_k|k of step start - 1; on
@@ -350,9 +452,11 @@ def ekf_steps(z, dts, x, P, q_density, r_sigma, mass, order, check_pd, store_ful
     LP = np.empty((n, n))
     LcP = np.empty((n, n))
     log2pi = math.log(2.0 * math.pi)
+    no_c = np.empty(0)
     for step in range(start, stop):
         if step > 0:
-            rk4_step(x, dts[step], m, I_zz, x_G, order, x_pred, F, work, vwork)
+            c = controls[step - 1] if controls.shape[0] > 0 else no_c
+            rk4_step(x, dts[step], m, I_zz, x_G, order, hull, c, x_pred, F, work, vwork)
             x[:] = x_pred
             _predict_cov(F, P, q_density, dts[step], work[6], Pp)
             P[:, :] = Pp

@@ -32,6 +32,8 @@ import numpy as np
 
 from pine.config import plain, typed
 from pine.config.ekf import EKFConfig
+from pine.ekf import hull
+from pine.ekf.hull import HullModel
 from pine.errors import UserError
 from pine.physics import forces_from_motion, physics_targets
 from pine.schema import FORCES, KNOT, STATE_COLUMNS
@@ -174,6 +176,11 @@ def q_density(cfg: Mapping, scale: PrimeScale | None = None) -> np.ndarray:
     """(n,) SI process-noise densities from ``ekf.Q``; Q_k = diag(q^2) dt_k. With a prime ``scale`` the config
     values are prime densities per sqrt(L/U0): q_SI = q' s / sqrt(L/U0) for a state of SI size s per unit."""
     q = config_q(cfg)
+    sm = cfg["ship_model"]
+    if sm["source"] != "none":  # those force states are the model's residual (pine.ekf.hull)
+        for c, f in enumerate(FORCES):
+            if f in sm["forces"]:
+                q[6 + c :: 3] *= float(sm["q_scale"])
     if scale is None:
         return q
     return q * unit_scales(cfg, scale) / math.sqrt(scale.time)
@@ -434,6 +441,9 @@ def settings(cfg: Any) -> dict:
     if c["tune"]["mode"] not in ("off", "auto"):
         raise EKFConfigError(f"ekf.tune.mode must be 'off' or 'auto', got {c['tune']['mode']!r}")
     get_order(c)
+    hull.check_source(c["ship_model"])
+    if c["ship_model"]["source"] != "none" and c["engine"] != "fast":
+        raise EKFConfigError("ekf.ship_model (the model-based filter) runs on ekf.engine=fast only")
     return c
 
 
@@ -447,7 +457,8 @@ class EKFSettings:
     chains' Gauss-Markov order; ``q``: (n,) SI process-noise densities, Q_k = diag(q^2) dt_k;
     ``sensor_sigmas``: the dataset's sigmas per channel [SI] or None; ``r``: ((6,) SI measurement sigmas, the
     source they came from) when they do not depend on the measurements (or were resolved on a table), else None:
-    each run then resolves them on its own measurements (:meth:`r_for`).
+    each run then resolves them on its own measurements (:meth:`r_for`); ``hull``: the ship's model inside the
+    filter (``ekf.ship_model``, :mod:`pine.ekf.hull`) or None (the paper's model-free filter).
     """
 
     values: Mapping
@@ -457,6 +468,7 @@ class EKFSettings:
     q: np.ndarray
     sensor_sigmas: Mapping | None = None
     r: tuple[np.ndarray, str] | None = None
+    hull: HullModel | None = None
 
     def __getitem__(self, key: str) -> Any:
         return self.values[key]
@@ -469,10 +481,15 @@ class EKFSettings:
             self.r is None or (np.array_equal(self.r[0], other.r[0]) and self.r[1] == other.r[1])
         )
         plain_fields = ("values", "mass", "scale", "order", "sensor_sigmas")
+        same_hull = (self.hull is None) == (other.hull is None) and (
+            self.hull is None
+            or (self.hull.params, self.hull.forces_used) == (other.hull.params, other.hull.forces_used)
+        )
         return (
             all(getattr(self, f) == getattr(other, f) for f in plain_fields)
             and np.array_equal(self.q, other.q)
             and same_r
+            and same_hull
         )
 
     __hash__ = None  # mutable contents (a dict, arrays): not hashable
@@ -501,11 +518,16 @@ class EKFSettings:
             return self.r
         return r_sigma(self.values, self.sensor_sigmas, z, self.scale)
 
-    def start(self, z: np.ndarray, t: np.ndarray, rs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def start(
+        self, z: np.ndarray, t: np.ndarray, rs: np.ndarray, controls: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The filter's start on the measurements z (T, 6) at times t (T,) [s] with R sigmas ``rs`` (6,) [SI]:
         (x0 (n,), prior sigmas (n,)) [SI], P0 = diag(sigma^2), the start's own force std in the forces'
-        sigma (:func:`start_up`, :func:`p0_sigma`)."""
+        sigma (:func:`start_up`, :func:`p0_sigma`). With the ship's model (:attr:`hull`) and the first
+        ``controls`` (>= 1, 2), the force states start at the start's forces less the model's: its residual."""
         x0, force_std = start_up(z, t, self.mass, self.values, rs)
+        if self.hull is not None:
+            x0[6:9] -= self.hull.forces(self.mass, x0[None, :3], controls[:1])[0]
         return x0, p0_sigma(self.values, rs, self.scale, force_std)
 
     def on_table(self, table) -> EKFSettings:
@@ -532,12 +554,23 @@ class EKFSettings:
 
     def with_values(self, values: Mapping) -> EKFSettings:
         """Settings of the same ship and sensors for another complete, plain config ``values`` (a tuned copy of
-        :attr:`values`): Q re-derived, R kept unless ``values["R"]`` differs."""
+        :attr:`values`): Q re-derived, R kept unless ``values["R"]`` differs, the ship's model kept (with the
+        forces of ``values["ship_model"]``)."""
         order = get_order(values)
         same_r = values["R"] == self.values["R"]
         r = self.r if same_r else _r_without_data(values, self.sensor_sigmas, self.scale)
+        hull_model = self.hull
+        if hull_model is not None:  # the model stays; which forces it gives follows the values
+            hull_model = replace(hull_model, forces_used=tuple(values["ship_model"]["forces"]))
         return EKFSettings(
-            values, self.mass, self.scale, order, q_density(values, self.scale), self.sensor_sigmas, r
+            values,
+            self.mass,
+            self.scale,
+            order,
+            q_density(values, self.scale),
+            self.sensor_sigmas,
+            r,
+            hull_model,
         )
 
 
@@ -548,11 +581,19 @@ def _r_without_data(values: Mapping, sensor_sigmas: Mapping | None, scale: Prime
     return r_sigma(values, sensor_sigmas, None, scale)
 
 
-def resolve(ekf_cfg: Any, ship: Any, sensor_sigmas: Mapping | None = None, table=None) -> EKFSettings:
+def resolve(
+    ekf_cfg: Any,
+    ship: Any,
+    sensor_sigmas: Mapping | None = None,
+    table=None,
+    hull_model: Mapping | None = None,
+) -> EKFSettings:
     """The ``ekf`` config (a node or a mapping: the keys it lacks take the schema's defaults) resolved once for
     ``ship`` (a :class:`pine.ship.Ship`, or a mapping with m, I_zz, x_G and, for ``units=prime``, L, d, rho,
     U0 [m/s]) and a dataset's ``sensor_sigmas`` [SI]: checked (:func:`settings`), mass properties and prime
-    scale, SI Q, and the SI R where it needs no measurements, or on ``table``'s measured states when given."""
+    scale, SI Q, the SI R where it needs no measurements (or on ``table``'s measured states when given), and the
+    ship's model inside the filter (``ekf.ship_model``: ``source=ship`` takes ``ship``'s MMG coefficients;
+    ``hull_model``: the model as a model file stored it, :meth:`pine.ekf.hull.HullModel.to_dict`)."""
     values = settings(ekf_cfg)
     mass, scale = ship_numbers(ship, values["units"])
     out = EKFSettings(
@@ -563,5 +604,6 @@ def resolve(ekf_cfg: Any, ship: Any, sensor_sigmas: Mapping | None = None, table
         q_density(values, scale),
         sensor_sigmas,
         _r_without_data(values, sensor_sigmas, scale),
+        hull.load(values["ship_model"], ship, hull_model),
     )
     return out if table is None else out.on_table(table)

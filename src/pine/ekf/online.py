@@ -16,7 +16,7 @@ import numpy as np
 
 from pine.ekf import model
 from pine.ekf.filter import _raise_on
-from pine.ekf.kernel import ekf_filter, filter_arrays
+from pine.ekf.kernel import NO_CONTROLS, NO_HULL, ekf_filter, filter_arrays
 from pine.ekf.warmup import WarmUp
 
 
@@ -37,42 +37,77 @@ class OnlineEKF:
         """Forget everything (a gap in the stream: the filter starts again from the next samples)."""
         self._t: list[float] = []
         self._z: list[np.ndarray] = []
+        self._c: list[np.ndarray] = []
+        self.c_last: np.ndarray | None = None
         self.x: np.ndarray | None = None
         self.P: np.ndarray | None = None
         self.t_last: float | None = None
         self.warmup.reset()
 
     def _run(
-        self, t: np.ndarray, z: np.ndarray, x0: np.ndarray, P0: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(states (m, n), P diagonals (m, n)) of the m rows of ``z`` at ``t``."""
+        self, t: np.ndarray, z: np.ndarray, x0: np.ndarray, P0: np.ndarray, c: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(states (m, n), P diagonals (m, n), residual P diagonals (m, n)) of the m rows of ``z`` at ``t``
+        with the controls ``c`` (m, 2) (the model-based filter; else (0, 2)): the states carry the total
+        forces, as :func:`pine.ekf.run_ekf`'s."""
         dts = np.concatenate([[0.0], np.diff(t)])
         out = filter_arrays(len(t), self.n, store_full=True)
+        hull = self.settings.hull
         status, step = ekf_filter(
-            z, dts, x0, P0, self.q, self.rs, self.mass, self.order, bool(self.settings["check_pd"]), True, out
+            z,
+            dts,
+            x0,
+            P0,
+            self.q,
+            self.rs,
+            self.mass,
+            self.order,
+            NO_HULL if hull is None else hull.kernel,
+            c,
+            bool(self.settings["check_pd"]),
+            True,
+            out,
         )
         _raise_on(status, step, t, "EKF (stream)")
         self.x, self.P = out.xs[-1].copy(), out.Ps[-1].copy()
-        return out.xs, out.Pd
+        if hull is None:
+            return out.xs, out.Pd, out.Pd
+        forces, std = hull.total(self.mass, out.xs, out.Pd, c)
+        xs, Pd = out.xs.copy(), out.Pd.copy()
+        xs[:, 6:9], Pd[:, 6:9] = forces, std**2
+        return xs, Pd, out.Pd
 
-    def push_flagged(self, t: float, z) -> tuple[np.ndarray, np.ndarray]:
+    def push_flagged(self, t: float, z, controls=None) -> tuple[np.ndarray, np.ndarray]:
         """(states (m, n), valid (m,) bool) of the samples completed by the measurement ``z`` = [u, v, r, x, y,
         psi] [SI] at ``t`` [s] ((0, n) while the initial samples are buffered); ``valid`` false while the filter
-        warms up (:mod:`pine.ekf.warmup`: the flags of ``run_ekf``)."""
+        warms up (:mod:`pine.ekf.warmup`: the flags of ``run_ekf``). ``controls`` = [delta [rad], n [rps]] of
+        the sample: needed by the model-based filter (``ekf.ship_model``), ignored without it."""
         z = np.asarray(z, dtype=float)
+        if self.settings.hull is not None:
+            if controls is None:
+                raise ValueError(
+                    "the model-based filter (ekf.ship_model) needs each sample's rudder and revolutions"
+                )
+            c = np.asarray(controls, dtype=float).reshape(2)
         if self.x is None:
             self._t.append(float(t))
             self._z.append(z)
+            if self.settings.hull is not None:
+                self._c.append(c)
             if model.start_samples(self._t, self.settings["init"]) is None:
                 return np.empty((0, self.n)), np.empty(0, bool)
             tt, zz = np.asarray(self._t), np.vstack(self._z)
-            x0, p0 = self.settings.start(zz, tt, self.rs)
+            cc = NO_CONTROLS if self.settings.hull is None else np.vstack(self._c)
+            x0, p0 = self.settings.start(zz, tt, self.rs, cc)
             self.t_last = float(tt[-1])
-            xs, Pd = self._run(tt, zz, x0, np.diag(p0**2))
+            xs, Pd, Pe = self._run(tt, zz, x0, np.diag(p0**2), cc)
         else:
             tt = np.array([self.t_last, float(t)])
             zz = np.vstack([np.full(len(z), np.nan), z])  # row 0: no update, it only carries x, P
+            cc = NO_CONTROLS if self.settings.hull is None else np.vstack([self.c_last, c])
             self.t_last = float(t)
-            xs, Pd = (a[1:] for a in self._run(tt, zz, self.x, self.P))
+            xs, Pd, Pe = (a[1:] for a in self._run(tt, zz, self.x, self.P, cc))
             tt = tt[1:]
-        return xs, self.warmup.update(tt, Pd[:, 6:9])
+        if self.settings.hull is not None:
+            self.c_last = c
+        return xs, self.warmup.update(tt, Pe[:, 6:9])

@@ -212,14 +212,16 @@ def auto_tune(
     innovation NLL of the EKF on ``table`` (the stage's training data; no ground truth), for ``n_trials``
     trials or ``timeout_s`` seconds, whichever comes first; the result has the best Q and ``tune.mode: off``
     (its R, unless tuned, is still resolved on each run's own measurements).
-    Metrics: ``ekf/tune/{trials, base_nll, best_nll, wall_s, timed_out}``.
+    Metrics: ``ekf/tune/{trials, base_nll, best_nll, wall_s, timed_out}``. First, with the ship's model in the
+    filter, :func:`select_ship_model` (``ekf.ship_model.select``).
     """
     import optuna
 
     ekf = ekf if isinstance(ekf, model.EKFSettings) else model.resolve(cfg, ekf, sensor_sigmas)
+    ekf, metrics = select_ship_model(table, ekf, dt)
     tc = ekf["tune"]
     if tc["mode"] == "off":
-        return ekf, {}
+        return ekf, metrics
     params = list(tc["params"]) if tc["params"] else auto_params(ekf.order)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(
@@ -240,12 +242,40 @@ def auto_tune(
     values = apply_params(ekf.values, best, ekf.on_table(table).r[0], ekf.scale)
     values["tune"] = {**values["tune"], "mode": "off"}
     finished = [t for t in study.trials if t.value is not None]
-    metrics = {
+    metrics |= {
         "ekf/tune/trials": float(len(finished)),
         "ekf/tune/base_nll": float(study.trials[0].value) if study.trials[0].value is not None else math.inf,
         "ekf/tune/best_nll": float(study.best_value),
         "ekf/tune/wall_s": wall,
         "ekf/tune/timed_out": float(len(study.trials) < int(tc["n_trials"])),
+    }
+    return ekf.with_values(values), metrics
+
+
+def select_ship_model(
+    table: pd.DataFrame, ekf: model.EKFSettings, dt: float | None = None
+) -> tuple[model.EKFSettings, dict[str, float]]:
+    """``ekf.ship_model.select=nll``: the model-based filter's residual noise ``q_scale``, one of ``q_scales``,
+    by the innovation NLL of the forward filter on ``table`` (the stage's training data, no ground truth); the
+    result is fixed (``select: fixed``). Which forces the model gives is not chosen here: on the training run
+    the model was identified on, the likelihood prefers the model's surge force even where it fails on
+    another manoeuvre (KVLCC2: forward X R^2 0.82 model-free, -0.09 with the identified surge model;
+    docs/realtime.md). Without a model, or ``select: fixed``: ``ekf`` as it is.
+    Metrics: ``ekf/ship_model/{q_scale, nll}``."""
+    sm = ekf["ship_model"]
+    if ekf.hull is None or sm["select"] == "fixed":
+        return ekf, {}
+    on_table = ekf.on_table(table)
+    best = None
+    for q_scale in sm["q_scales"]:
+        values = {**ekf.values, "ship_model": {**sm, "q_scale": float(q_scale), "select": "fixed"}}
+        nll = innovation_nll(table, on_table.with_values(values), dt)
+        if best is None or nll < best[0]:
+            best = (nll, values)
+    nll, values = best
+    metrics = {
+        "ekf/ship_model/q_scale": float(values["ship_model"]["q_scale"]),
+        "ekf/ship_model/nll": float(nll),
     }
     return ekf.with_values(values), metrics
 

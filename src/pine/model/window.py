@@ -47,6 +47,7 @@ import pandas as pd
 from torch import nn
 
 from pine.ekf import run_ekf
+from pine.ekf.hull import CONTROLS
 from pine.ekf.model import PrimeScale, resolve, state_names
 from pine.ekf.online import OnlineEKF
 from pine.errors import ConfigError, InputError
@@ -90,6 +91,8 @@ class WindowSpec:
     dt: float = 0.1  # [s] sample time of the training data: the window and the lag are counted in its samples
     ekf: dict | None = None  # pine.ekf settings (R resolved) of the in-model filter, for the ekf channel
     mass: dict | None = None  # m, I_zz, x_G of the ship, for the in-model filter
+    # the ship's model inside the in-model filter (ekf.ship_model; pine.ekf.hull.HullModel.to_dict) or None
+    hull: dict | None = None
     residual: bool = (
         False  # the estimate = the in-model filter's forces at t - lag + the network's correction
     )
@@ -143,7 +146,7 @@ class WindowSpec:
         """The in-model filter's :class:`pine.ekf.model.EKFSettings`: ``ekf`` and ``mass`` resolved once per
         spec (a spec read from a model file resolves its stored settings here)."""
         if self._filter is None:
-            self._filter = resolve(self.ekf, self.mass)
+            self._filter = resolve(self.ekf, self.mass, hull_model=self.hull)
         return self._filter
 
     @property
@@ -167,6 +170,7 @@ class WindowSpec:
             "dt": float(self.dt),
             "ekf": self.ekf,
             "mass": self.mass,
+            "hull": self.hull,
             "residual": bool(self.residual),
             "residual_l2": float(self.residual_l2),
         }
@@ -182,9 +186,15 @@ class WindowSpec:
 
     @property
     def columns(self) -> list[str]:
-        """Dataset columns needed: the timed states for the in-model EKF, plus the data channels."""
-        need = list(TIMED_STATE_COLUMNS) if self.uses_ekf else [TIME]
+        """Dataset columns needed: the timed states for the in-model EKF (and the rudder and revolutions for
+        its ship model), plus the data channels."""
+        need = list(self.filter_columns) if self.uses_ekf else [TIME]
         return list(dict.fromkeys([*need, *self.data_columns]))
+
+    @property
+    def filter_columns(self) -> tuple[str, ...]:
+        """What the in-model EKF reads: the timed states, and the controls of its ship model (if any)."""
+        return TIMED_STATE_COLUMNS + (CONTROLS if self.hull is not None else ())
 
     @property
     def base_index(self) -> list[int]:
@@ -234,7 +244,7 @@ class WindowSpec:
 
     def filter_run(self, table: pd.DataFrame, source: str = "<table>"):
         """The in-model EKF over ``table`` (a :class:`pine.ekf.EKFResult`: states, covariance, warm-up flags)."""
-        z = pd.DataFrame({c: measured(table, c) for c in TIMED_STATE_COLUMNS})
+        z = pd.DataFrame({c: measured(table, c) for c in self.filter_columns})
         return run_ekf(z, self.filter_settings, source=source)
 
     @property
@@ -444,6 +454,7 @@ def window_spec(mc, mass: Mapping, dt: float, ekf=None, train: pd.DataFrame | No
         dt=float(dt),
         ekf=stored,
         mass={k: float(v) for k, v in mass.items()},
+        hull=None if ekf is None or ekf.hull is None else ekf.hull.to_dict(),
         residual=bool(mc.residual),
         residual_l2=float(mc.residual_l2),
     )
@@ -528,7 +539,8 @@ class WindowStream:
             done = [(row, None, True)]
         else:
             self._pending.append(row)
-            states, valid = self.ekf.push_flagged(row[TIME], [row[c] for c in STATE_COLUMNS])
+            controls = [row[c] for c in CONTROLS] if self.spec.hull is not None else None
+            states, valid = self.ekf.push_flagged(row[TIME], [row[c] for c in STATE_COLUMNS], controls)
             done = [(self._pending.popleft(), s, bool(v)) for s, v in zip(states, valid)]
         out = []
         for r, state, ok in done:
