@@ -6,8 +6,10 @@ causal PINE, 5 s PINE and the batch RTS smoother on the samples every one of the
 ``sim_realistic`` recipe: a pointwise model on zero-phase smoothed states, trained with ``train_model`` on the same
 simulation, scored on all its test samples). Noise: the sigmas of ``conf/sensors/realistic.yaml`` times 0.5, 1,
 2, 3. Rates: 10 Hz (``simulator.dt=0.1``) and 1 Hz (``simulator.dt=1``, the window sampled every 1 s).
-Reported per cell and estimator: R^2 of X / Y / N and the coverage of the nominal 95 % band. (A model-based filter
-does not exist yet: no column.)
+Reported per cell and estimator: R^2 of X / Y / N and the coverage of the nominal 95 % band. The model-based
+filter (``ekf.ship_model``, pine.ekf.hull): ``pine identify`` on the cell's own 10/10 (its sensors and rate, RTS
+labels, empirical prior), then the same lag study with ``ekf.ship_model.source=file`` on that identified ship:
+its forward filter ("model-based EKF") and causal PINE on it ("PINE causal, model-based"); ``--no-model`` skips it.
 
 Usage:
 python benchmarks/bench_robustness.py --quick                       # kass, noise 1x and 3x, 10 Hz, short runs
@@ -37,6 +39,8 @@ ESTIMATORS = {  # column -> the lag study's metric prefix
     "PINE 5 s": "pine/lag_5",
     "RTS": "rts",
     "PINE offline": "offline",
+    "model-based EKF": "model/ekf",
+    "PINE causal, model-based": "model/pine/lag_0",
 }
 
 
@@ -96,11 +100,36 @@ def offline_pine(overrides: list[str]) -> dict:
     return tradeoff.score(truth, est, rows, "offline")
 
 
-def cell(ship: str, noise: float, rate_hz: float, train_s: float, test_s: float) -> dict:
+def identified_ship(ship: str, noise: float, rate_hz: float, train_s: float, work: Path) -> Path:
+    """``pine identify`` on the cell's 10/10 (its sensors and rate): the path of the identified ship YAML."""
+    from pine.config import compose
+    from pine.config.stages import stage_named
+    from pine.runtime import run_stage
+
+    overrides = [
+        f"ship={ship}",
+        f"simulator.dt={1.0 / rate_hz:g}",
+        f"maneuver.duration={train_s:g}",
+        "sensors=realistic",
+        *(f"sensors.{k}={v * noise:g}" for k, v in SIGMAS.items()),
+        "figures=false",
+        f"tracking.uri=sqlite:///{work / 'mlflow.db'}",
+    ]
+    run_stage(stage_named("identify"), compose("identify", overrides), work / "identify")
+    return work / "identify" / "ship" / "identified.yaml"
+
+
+def cell(ship: str, noise: float, rate_hz: float, train_s: float, test_s: float, with_model: bool) -> dict:
     overrides = cell_overrides(ship, noise, rate_hz, train_s, test_s)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         metrics = lag_study(overrides, Path(tmp))
+        if with_model:
+            path = identified_ship(ship, noise, rate_hz, train_s, Path(tmp))
+            based = lag_study(
+                [*overrides, "ekf.ship_model.source=file", f"ekf.ship_model.path={path}"], Path(tmp) / "model"
+            )
+            metrics.update({f"model/{k}": v for k, v in based.items()})
     metrics.update(offline_pine(overrides))
     metrics["wall_s"] = time.perf_counter() - t0
     return metrics
@@ -131,6 +160,7 @@ def main() -> None:
     ap.add_argument("--train-s", type=float, default=None, help="10/10 duration [s] (default: the config's)")
     ap.add_argument("--test-s", type=float, default=None, help="20/20 duration [s] (default: the config's)")
     ap.add_argument("--out", default=None, help="write the tables to this markdown file")
+    ap.add_argument("--no-model", action="store_true", help="leave out the model-based filter")
     args = ap.parse_args()
     logging.disable(logging.INFO)
     ships, noise, rates = args.ships.split(","), [float(v) for v in args.noise.split(",")], args.rates
@@ -150,7 +180,7 @@ def main() -> None:
         for k in noise:
             for rate in rates:
                 try:
-                    m = cell(ship, k, rate, train_s, test_s)
+                    m = cell(ship, k, rate, train_s, test_s, not args.no_model)
                 except (
                     Exception,
                     SystemExit,

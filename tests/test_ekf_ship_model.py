@@ -190,3 +190,19 @@ def test_window_spec_keeps_the_model(kass, run):
     served = WindowSpec.from_dict(json.loads(json.dumps(spec.to_dict())))
     assert {"delta", "n"} <= set(served.columns)
     np.testing.assert_allclose(served.filter_run(table).x, run_ekf(table, s).x, rtol=1e-12)
+
+
+def test_prediction_score_sees_the_forces(kass, run):
+    """The 10 s prediction error (ekf.tune.objective=prediction) is lower for the filter whose forces are better:
+    the default Q against a 100x smaller one (forces that lag), and the true model against none."""
+    from pine.ekf.tune import objective_of, prediction_score
+
+    table, _ = run
+    base = OmegaConf.to_container(group_option("ekf", "default"))
+    slow = {**base, "Q": {**base["Q"], **{f: [v * 0.01 for v in base["Q"][f]] for f in FORCES}}}
+    scores = [prediction_score(table, model.resolve(c, kass).on_table(table)) for c in (base, slow)]
+    assert scores[0] < scores[1], scores
+    based = prediction_score(table, model.resolve(ekf_cfg(q_scale=0.1), kass).on_table(table))
+    assert np.isfinite(based) and based < scores[0], (based, scores)
+    with pytest.raises(model.EKFConfigError, match="objective"):
+        objective_of({"objective": "truth", "horizon_s": 1.0})

@@ -136,6 +136,10 @@ class AutoTune:
     seed: int = 0
     # None = the force chains' top levels and the kinematic q (pine.ekf.tune.auto_params); or names like Q.X.2
     params: list[str] | None = None
+    # innovation: the one-step innovation NLL | prediction: the error of horizon_s-ahead predictions of u, v, r
+    # from the filtered state (pine.ekf.tune.prediction_score)
+    objective: str = "innovation"
+    horizon_s: float = 10.0
 
 
 @dataclass

@@ -628,3 +628,39 @@ def rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, stop, start):
         for i in range(n):
             Pdsm[k, i] = P_s[i, i]
     return STATUS_OK, start
+
+
+@numba.njit(cache=True)
+def prediction_error(xs, z, dts, r_sigma, mass, order, hull, controls, start, horizon, every):
+    """The k-step-ahead prediction error of a filtered run: from x_k|k (``xs`` (T, n)) of every ``every``-th
+    step k >= ``start``, the noise-free RK4 prediction ``horizon`` steps ahead (the controls held per step, as
+    the filter does) against the measured u, v, r there (``z`` (T, 6)), in units of their R sigma: the mean of
+    the squared normalized errors (1 would be measurement noise alone). What the forces of x_k|k are worth:
+    a velocity error after h steps is their integrated error, where the one-step innovation is mostly noise.
+    Rows of z with NaN are skipped. Returns (mean, count)."""
+    m, I_zz, x_G = mass
+    T, n = xs.shape
+    x = np.empty(n)
+    x_new = np.empty(n)
+    F = np.empty((n, n))
+    work = np.empty((8, n, n))
+    vwork = np.empty((5, n))
+    no_c = np.empty(0)
+    acc = 0.0
+    count = 0
+    for k in range(start, T - horizon, every):
+        x[:] = xs[k]
+        for j in range(k + 1, k + horizon + 1):
+            c = controls[j - 1] if controls.shape[0] > 0 else no_c
+            rk4_step(x, dts[j], m, I_zz, x_G, order, hull, c, x_new, F, work, vwork)
+            x[:] = x_new
+        ok = True
+        for i in range(3):
+            if not math.isfinite(z[k + horizon, i]):
+                ok = False
+        if ok:
+            for i in range(3):
+                e = (z[k + horizon, i] - x[i]) / r_sigma[i]
+                acc += e * e
+            count += 3
+    return (acc / count if count else math.inf), count

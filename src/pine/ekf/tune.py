@@ -26,9 +26,10 @@ import pandas as pd
 
 from pine.ekf import model
 from pine.ekf.filter import EKFDivergedError, run_ekf
+from pine.ekf.kernel import NO_CONTROLS, NO_HULL, prediction_error
 from pine.ekf.model import EKFConfigError
 from pine.paths import project_root
-from pine.schema import FORCES, STATE_COLUMNS
+from pine.schema import FORCES, STATE_COLUMNS, TIME
 from pine.tracking import resolve_tracking
 
 
@@ -109,6 +110,60 @@ def innovation_nll(table: pd.DataFrame, ekf: model.EKFSettings, dt: float | None
     return v if math.isfinite(v) else math.inf
 
 
+def prediction_score(
+    table: pd.DataFrame, ekf: model.EKFSettings, dt: float | None = None, horizon_s: float = 10.0
+) -> float:
+    """The k-step-ahead prediction error of the forward filter with the settings ``ekf`` on ``table``
+    (:func:`pine.ekf.kernel.prediction_error`: from the filtered state every second after the warm-up,
+    ``horizon_s`` seconds of noise-free prediction against the measured u, v, r, in units of R; inf if the
+    filter diverges). It scores the forces of the filtered state by the motion they predict, where the
+    one-step innovation likelihood (:func:`innovation_nll`) is dominated by the measurement noise."""
+    try:
+        res = run_ekf(table, ekf.with_options(smoother="none"), dt=dt, progress=False)
+    except EKFDivergedError:
+        return math.inf
+    t = table[TIME].to_numpy(float)
+    step = float(np.median(np.diff(t))) if dt is None else float(dt)
+    dts = res.dts
+    xs = res.x
+    controls = NO_CONTROLS
+    if ekf.hull is not None:  # the kernel's states: the model's residual in the force columns
+        controls = res.controls
+        xs = xs.copy()
+        xs[:, 6:9] -= ekf.hull.forces(ekf.mass, xs[:, :3], controls)
+    z = table[list(STATE_COLUMNS)].to_numpy(float)
+    valid = np.flatnonzero(res.valid) if res.valid is not None and res.valid.any() else [0]
+    value, count = prediction_error(
+        np.ascontiguousarray(xs),
+        z,
+        dts,
+        res.r_sigma,
+        ekf.mass,
+        ekf.order,
+        NO_HULL if ekf.hull is None else ekf.hull.kernel,
+        controls,
+        int(valid[0]),
+        max(1, int(round(horizon_s / step))),
+        max(1, int(round(1.0 / step))),
+    )
+    return float(value) if count and math.isfinite(value) else math.inf
+
+
+OBJECTIVES = ("innovation", "prediction")
+
+
+def objective_of(tc: Mapping):
+    """The tuning objective of ``ekf.tune`` (``objective``, ``horizon_s``) as f(table, settings, dt)."""
+    if tc["objective"] not in OBJECTIVES:
+        raise EKFConfigError(
+            f"ekf.tune.objective must be one of {', '.join(OBJECTIVES)}, got {tc['objective']!r}"
+        )
+    if tc["objective"] == "innovation":
+        return innovation_nll
+    horizon = float(tc["horizon_s"])
+    return lambda table, ekf, dt=None: prediction_score(table, ekf, dt, horizon)
+
+
 def optimize(
     study,
     table: pd.DataFrame,
@@ -138,9 +193,10 @@ def search(
     callbacks: Sequence = (),
     timeout_s: float | None = None,
     dt: float | None = None,
+    score=innovation_nll,
 ) -> dict:
     """Run the study until it holds ``n_trials`` finished trials (resumable: finished ones count), or for at
-    most ``timeout_s`` seconds.
+    most ``timeout_s`` seconds, minimising ``score(table, settings, dt)`` (default the innovation NLL).
 
     The search space of each parameter is log-uniform over ``decades`` either side of its config value;
     the config itself is enqueued as the first trial, so the best is never worse than the hand-set Q.
@@ -169,7 +225,7 @@ def search(
 
     def objective(trial):
         values = {p: trial.suggest_float(p, lo, hi, log=True) for p, (lo, hi) in space.items()}
-        nll = innovation_nll(table, tuned(ekf, values, r_sig), dt)
+        nll = score(table, tuned(ekf, values, r_sig), dt)
         if not math.isfinite(nll):
             raise optuna.TrialPruned("EKF diverged")
         return nll
@@ -237,6 +293,7 @@ def auto_tune(
         float(tc["decades"]),
         timeout_s=float(tc["timeout_s"]),
         dt=dt,
+        score=objective_of(tc),
     )
     wall = time.perf_counter() - t0
     values = apply_params(ekf.values, best, ekf.on_table(table).r[0], ekf.scale)
