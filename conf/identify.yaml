@@ -21,6 +21,8 @@ defaults:
   - loss: pine
   - trainer: default
   - identify: default
+  - voyage: default
+  - data: runs                            # last among the groups, so a voyage data config's keys apply
   - tracking: mlflow
   - hydra: default
   - _self_

@@ -33,6 +33,7 @@ GROUP_STAGE = {
 }
 DATA_STAGE = {
     "simulated": ("simulation", "finetune"),
+    "runs": ("identify",),
     "auto": ("voyage",),  # any log, no ship config: pine voyage derives the ship from the log
 }  # the other data options are voyage logs: voyage, finetune
 DATA_REQUIRED = {"auto": ["data.path=any.nmea"]}  # the path is what the user gives

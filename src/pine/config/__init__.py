@@ -31,7 +31,7 @@ from pine.config.ship import ShipConfig
 from pine.config.simulator import MANEUVER_SCHEMAS, SensorsConfig, SimulatorConfig
 from pine.config.stages import STAGE_SCHEMAS, STAGES, Stage, stage_named
 from pine.config.tracking import TrackingConfig
-from pine.config.voyage import SimulatedData, SyntheticConfig, VoyageConfig, VoyageLog
+from pine.config.voyage import IdentifyData, SimulatedData, SyntheticConfig, VoyageConfig, VoyageLog
 from pine.errors import ConfigError
 from pine.paths import conf_dir as default_conf_dir
 
@@ -51,7 +51,7 @@ GROUP_SCHEMAS: dict[str, dict[str, type]] = {
     "tracking": {"schema": TrackingConfig},
     "search": {"schema": SearchConfig},
     "voyage": {"schema": VoyageConfig},
-    "data": {"simulated_schema": SimulatedData, "voyage_log_schema": VoyageLog},
+    "data": {"simulated_schema": SimulatedData, "voyage_log_schema": VoyageLog, "runs_schema": IdentifyData},
     "synthetic": {"schema": SyntheticConfig},
     "identify": {"schema": IdentifyConfig},
 }

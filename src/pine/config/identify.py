@@ -101,4 +101,7 @@ class PredictConfig:
     # [s] the initial state is a quadratic fit over this first window of the measured states (0: first sample)
     initial_window_s: float = 10.0
     max_step: float = 0.2  # [s] RK4 sub-step
+    # [s] a voyage's held-out test range is predicted in windows of this length, each from its own measured
+    # initial state with the recorded rudder and revolutions (holdout.csv)
+    holdout_window_s: float = 300.0
     figures: bool = True  # overlay of predicted and reference trajectories per maneuver

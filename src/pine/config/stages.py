@@ -32,7 +32,6 @@ from pine.config.ship import ShipConfig
 from pine.config.simulator import SensorsConfig, SimulatorConfig
 from pine.config.voyage import (
     DatasetPath,
-    IdentifyData,
     SimulatedData,
     SyntheticConfig,
     VoyageConfig,
@@ -277,7 +276,10 @@ class IdentifyStage(_Filtered, _Training):
     (pine.identify.labels.with_pine_labels; unused with the other label sources)."""
 
     identify: IdentifyConfig = MISSING
-    data: IdentifyData = field(default_factory=IdentifyData)
+    # data=runs (IdentifyData: contract datasets, or none = simulate the maneuvers) or a voyage log config with the
+    # rudder and revolutions (VoyageLog): its training range identifies, its test range is predicted open loop
+    data: Any = MISSING
+    voyage: VoyageConfig = MISSING  # how a voyage log is read and split (data=<voyage log config>)
     smooth: Any = smoothing("smoothing of PINE's u, v, r after the EKF (identify.labels=pine only)")
     # chronological train / validation split of the run for the PINE training (identify.labels=pine)
     pine_train_fraction: float = 0.75

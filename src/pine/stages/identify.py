@@ -36,11 +36,12 @@ from pine.identify.labels import with_pine_labels
 from pine.identify.neural import check_config, fit_neural
 from pine.identify.predict import compare, initial_state, predict_history, predict_with
 from pine.metrics import force_metrics
-from pine.schema import EKF, FORCES, PROPELLER, RTS, RUDDER, STATE_COLUMNS, TIME, TRUE, VELOCITIES
+from pine.schema import EKF, FORCES, KNOT, PROPELLER, RTS, RUDDER, STATE_COLUMNS, TIME, TRUE, VELOCITIES
 from pine.ship import MMGCoefficients
 from pine.simulated import data_path, read_or_simulate, truth_of
 from pine.simulator.mmg import MMGModel
 from pine.stages.report import StageResult
+from pine.voyage.prepare import voyage_pieces
 
 log = logging.getLogger("pine")
 
@@ -68,7 +69,7 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
     t0 = time.perf_counter()
     ship = instantiate(cfg.ship)
     icfg = OmegaConf.to_object(cfg.identify) if isinstance(cfg.identify, DictConfig) else cfg.identify
-    runs = _training_runs(cfg, ship, icfg)
+    runs, holdout = _training_runs(cfg, ship, icfg)
     sources = _check_inputs(cfg, icfg, runs)  # before any work or MLflow run
     result = StageResult("identify", {}, artifacts=[(out / "ship" / "identified.yaml", "ship")])
     label = "+".join(r.label for r in runs)
@@ -90,6 +91,7 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
                 validation,
                 out,
                 result if primary else None,
+                holdout,
             )
             metrics.update(m if primary else {f"compare/{s}/{k}": v for k, v in m.items()})
             rows.append(estimator_row(s, m))
@@ -128,9 +130,28 @@ def label_runs(
     return runs
 
 
-def _training_runs(cfg: DictConfig, ship, icfg: IdentifyConfig) -> list[TrainingRun]:
-    """The training runs: the datasets of ``data.paths``, or the maneuvers of ``identify.maneuvers`` simulated
-    with the sensors, or the one run of ``data.path`` / ``maneuver`` (today's single run)."""
+def _training_runs(
+    cfg: DictConfig, ship, icfg: IdentifyConfig
+) -> tuple[list[TrainingRun], list[pd.DataFrame]]:
+    """(the training runs, the held-out stretches): a voyage log config's training stretch and test pieces
+    (:func:`pine.voyage.prepare.voyage_pieces`); else no held-out stretch and the datasets of ``data.paths``,
+    or the maneuvers of ``identify.maneuvers`` simulated with the sensors, or the one run of ``data.path`` /
+    ``maneuver`` (today's single run)."""
+    if "reader" in cfg.data:  # a voyage log: the same preparation as pine voyage's
+        if icfg.maneuvers:
+            raise ConfigError(
+                "a voyage log (data=...) and identify.maneuvers: give the training runs one way"
+            )
+        vp = voyage_pieces(cfg)
+        for note in vp.notes:
+            log.info("identify: %s", note)
+        name = f"{cfg.data.name}-train"
+        train = TrainingRun(name, vp.train_piece.reset_index(drop=True), {}, f"{vp.source} (train)", name)
+        return [train], [p.reset_index(drop=True) for p in vp.test_pieces]
+    return _dataset_runs(cfg, ship, icfg), []
+
+
+def _dataset_runs(cfg: DictConfig, ship, icfg: IdentifyConfig) -> list[TrainingRun]:
     if cfg.data.paths and icfg.maneuvers:
         raise ConfigError("data.paths and identify.maneuvers: give the training runs one way, not both")
     if cfg.data.paths:
@@ -186,7 +207,7 @@ def _models(icfg: IdentifyConfig, metrics: dict, neural: dict) -> pd.DataFrame:
 
 
 def _identify_and_predict(
-    cfg, icfg: IdentifyConfig, ship, runs: list[TrainingRun], validation, out: Path, products
+    cfg, icfg: IdentifyConfig, ship, runs: list[TrainingRun], validation, out: Path, products, holdout=()
 ) -> dict[str, float]:
     """One label source: its label quality, the identification from every training run and the validation
     maneuvers' figures; with ``products`` (the stage's result) also ship/identified.yaml, and coefficients.csv,
@@ -213,6 +234,8 @@ def _identify_and_predict(
     params = MMGModel(result.identified_ship()).params
     predict = lambda run, s0: predict_history(params, run, s0, cfg.predict.max_step)  # noqa: E731
     metrics.update(_validate(cfg, ship, predict, validation, products))
+    if holdout:
+        metrics.update(_holdout(cfg, predict, holdout, products))
     metrics["time/predict_s"] = time.perf_counter() - t2
     metrics.update(_identifiability(cfg, ship, result, validation, products))
     return metrics
@@ -423,6 +446,65 @@ def _validate(cfg, ship, predict, runs, products=None, tag: str = "") -> dict[st
                 ref, pred.table, f"{ship.label or ship.name}: {name}{what}", kind
             )
     return metrics
+
+
+def _holdout(cfg, predict, pieces: list[pd.DataFrame], products=None) -> dict[str, float]:
+    """The held-out stretches of a voyage cut into windows of ``predict.holdout_window_s`` (the last shorter
+    than 90 % of it left out), each predicted open loop by ``predict(window, s0)`` from its measured initial
+    state with the recorded rudder and revolutions: the check that works where no force truth exists.
+    Heading RMSE [deg] and speed-over-ground RMSE [kn] per window against the measurement, beside the RMSE of
+    the heading held from the window's start (the baseline a model must beat: ``holdout.csv``); metrics
+    ``holdout/{windows, diverged, heading_rmse_deg/{mean, median, p95, max}, speed_rmse_kn/{mean, max},
+    heading_within_2deg, heading_held_rmse_deg/mean}``."""
+    width = float(cfg.predict.holdout_window_s)
+    rows = []
+    for i, piece in enumerate(pieces):
+        t = piece[TIME].to_numpy(float)
+        for k in range(int((t[-1] - t[0]) // width) + 1):
+            w = piece[(t >= t[0] + k * width) & (t < t[0] + (k + 1) * width)].reset_index(drop=True)
+            if len(w) < 3 or w[TIME].iloc[-1] - w[TIME].iloc[0] < 0.9 * width:
+                continue
+            pred = predict(w, initial_state(w, cfg.predict.initial_window_s)).table
+            ok = np.isfinite(pred["psi"].to_numpy(float))
+            dpsi = np.angle(np.exp(1j * (pred["psi"].to_numpy(float)[ok] - w["psi"].to_numpy(float)[ok])))
+            speed_p, speed_w = (
+                np.hypot(tab["u"].to_numpy(float), tab["v"].to_numpy(float))[ok] for tab in (pred, w)
+            )
+            psi_w = w["psi"].to_numpy(float)
+            held = np.angle(np.exp(1j * (psi_w[0] - psi_w)))  # the baseline: the heading held from the start
+            rows.append(
+                {
+                    "piece": i,
+                    "start_s": float(w[TIME].iloc[0]),
+                    "duration_s": float(w[TIME].iloc[-1] - w[TIME].iloc[0]),
+                    "predicted_fraction": float(ok.mean()),
+                    "heading_rmse_deg": math.degrees(float(np.sqrt(np.mean(dpsi**2))))
+                    if ok.any()
+                    else math.nan,
+                    "speed_rmse_kn": float(np.sqrt(np.mean((speed_p - speed_w) ** 2))) / KNOT
+                    if ok.any()
+                    else math.nan,
+                    "heading_held_rmse_deg": math.degrees(float(np.sqrt(np.mean(held**2)))),
+                }
+            )
+    table = pd.DataFrame(rows)
+    if products is not None:
+        products.tables["holdout.csv"] = table
+    if table.empty:
+        return {"holdout/windows": 0.0}
+    h, v = table["heading_rmse_deg"], table["speed_rmse_kn"]
+    return {
+        "holdout/windows": float(len(table)),
+        "holdout/diverged": float((table["predicted_fraction"] < 1.0).sum()),
+        "holdout/heading_rmse_deg/mean": float(h.mean()),
+        "holdout/heading_rmse_deg/median": float(h.median()),
+        "holdout/heading_rmse_deg/p95": float(h.quantile(0.95)),
+        "holdout/heading_rmse_deg/max": float(h.max()),
+        "holdout/speed_rmse_kn/mean": float(v.mean()),
+        "holdout/speed_rmse_kn/max": float(v.max()),
+        "holdout/heading_within_2deg": float((h <= 2.0).mean()),
+        "holdout/heading_held_rmse_deg/mean": float(table["heading_held_rmse_deg"].mean()),
+    }
 
 
 def _neural(cfg, icfg: IdentifyConfig, ship, run: TrainingRun, runs, out: Path, products) -> dict:

@@ -363,18 +363,53 @@ def training_tables(
     return train_lab, test_lab, train, val
 
 
-def prepare_voyage(cfg: DictConfig) -> VoyageData:
-    """Ingest, transform, split, EKF-label, smooth and split for training the voyage of ``cfg`` (module doc)."""
+@dataclass
+class VoyagePieces:
+    """Steps 1-3 of a voyage (:func:`voyage_pieces`): the states of the whole log (``states``, with the truth
+    where the data config names one), the longest contiguous training stretch and the contiguous test pieces
+    (contract tables: t, u, v, r, x, y, psi, and delta, n where the log has them), the ship, the voyage config
+    with its sample time resolved, and the log's ``source`` name, metrics, notes and info."""
+
+    ship: Any
+    states: pd.DataFrame
+    truth: Any  # the truth table of the data config, or None
+    train_piece: pd.DataFrame
+    test_pieces: list
+    vcfg: VoyageConfig
+    source: str
+    metrics: dict
+    notes: list
+    info: dict
+
+    @property
+    def dt(self) -> float:
+        return float(self.vcfg.dt)
+
+
+def voyage_pieces(cfg: DictConfig) -> VoyagePieces:
+    """Ingest, transform and split the voyage of ``cfg`` (steps 1-3), then the ship (the stage's, or the one the
+    log gives): what every stage that reads a voyage log starts from (``pine voyage``, ``pine identify``)."""
     ship = load_ship(cfg)
     vcfg = typed(VoyageConfig, cfg.voyage)  # each default from the schema (min_train_samples 600, ...)
-    t_start = time.perf_counter()
     states, truth, source, metrics, notes, info, (log_df, report) = _states(cfg, vcfg, ship)
-    dt = metrics["transform/dt_s"]
-    vcfg = dataclasses.replace(vcfg, dt=dt)  # voyage.dt=auto resolved: every later step uses the number
+    vcfg = dataclasses.replace(
+        vcfg, dt=metrics["transform/dt_s"]
+    )  # voyage.dt=auto resolved: every step uses it
     train_piece, test_pieces = _pieces(states, vcfg, source, metrics, notes)
     # the checks that need no ship (speed, heading, duration: log_to_states, _pieces) passed: now the ship
     ship = ship if ship is not None else ship_for_log(cfg, log_df, report, vcfg, notes, info)
-    test_pieces = fit_windows(cfg, ship, dt, train_piece, test_pieces, source, metrics, notes)
+    return VoyagePieces(ship, states, truth, train_piece, test_pieces, vcfg, source, metrics, notes, info)
+
+
+def prepare_voyage(cfg: DictConfig) -> VoyageData:
+    """Ingest, transform, split, EKF-label, smooth and split for training the voyage of ``cfg`` (module doc)."""
+    t_start = time.perf_counter()
+    vp = voyage_pieces(cfg)
+    ship, states, truth, vcfg, source = vp.ship, vp.states, vp.truth, vp.vcfg, vp.source
+    metrics, notes, info = vp.metrics, vp.notes, vp.info
+    dt = vp.dt
+    train_piece = vp.train_piece
+    test_pieces = fit_windows(cfg, ship, dt, train_piece, vp.test_pieces, source, metrics, notes)
 
     t0 = time.perf_counter()
 

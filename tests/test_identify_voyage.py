@@ -1,0 +1,66 @@
+"""pine identify from a voyage log with rudder and revolutions (a voyage data recorder): the training range
+identifies, the test range is predicted open loop in 5-minute windows (issue 22)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+
+from conftest import group_option
+
+TRAIN = ("2025-05-17T12:02:00Z", "2025-05-17T12:50:00Z")
+TEST = ("2025-05-17T12:52:00Z", "2025-05-17T13:25:00Z")
+
+
+@pytest.fixture(scope="module")
+def vdr_log(tmp_path_factory, kass):
+    """A 1.5 h synthetic voyage whose log carries the rudder and rpm a voyage data recorder records."""
+    from pine.voyage.scenario import synthetic_voyage, write_synthetic
+
+    syn = OmegaConf.to_container(group_option("synthetic", "korea_vdr"))
+    syn.pop("defaults", None)
+    syn.update(duration_h=1.5, speed_kn=12.0, gaps=[])
+    d = tmp_path_factory.mktemp("vdr_voyage")
+    log_df, truth, info = synthetic_voyage(kass, syn)
+    write_synthetic(log_df, truth, info, d / "voyage_log.parquet", d / "voyage_truth.parquet")
+    return d / "voyage_log.parquet", d / "voyage_truth.parquet"
+
+
+def test_identify_from_a_voyage_predicts_its_test_range(compose, tracking_overrides, vdr_log, tmp_path):
+    from pine.stages.identify import _training_runs, run
+    from pine.stages.report import reported
+
+    log_path, truth_path = vdr_log
+    cfg = compose(
+        "identify",
+        [
+            *tracking_overrides,
+            "data=synthetic_vdr",
+            f"data.path={log_path}",
+            f"data.truth={truth_path}",
+            "data.generate_if_missing=false",
+            f"voyage.train.start={TRAIN[0]}",
+            f"voyage.train.end={TRAIN[1]}",
+            f"voyage.test.start={TEST[0]}",
+            f"voyage.test.end={TEST[1]}",
+            "identify.bootstrap=0",
+            "identify.hold=[Y_rrr,N_rrr,C2_plus,gamma_R_plus]",  # what the refusal of a straight route asks
+            "validation={}",
+            "figures=false",
+        ],
+    )
+    # the training run is the training range only; the held-out pieces are the test range only
+    runs, holdout = _training_runs(cfg, None, OmegaConf.to_object(cfg.identify))
+    t_train = runs[0].table["t"].to_numpy()
+    t_test = np.concatenate([p["t"].to_numpy() for p in holdout])
+    assert len(runs) == 1 and t_train.max() < t_test.min()
+    assert {"delta", "n"} <= set(runs[0].table.columns)
+    out = tmp_path / "identify"
+    metrics = reported(run)(cfg, out)
+    table = pd.read_csv(out / "holdout.csv")
+    assert metrics["holdout/windows"] == len(table) >= 5  # 33 min of test range in 5 min windows
+    assert np.isfinite(table["heading_rmse_deg"]).all() and (table["predicted_fraction"] == 1.0).all()
+    assert metrics["holdout/heading_rmse_deg/mean"] == pytest.approx(table["heading_rmse_deg"].mean())
+    assert (out / "ship" / "identified.yaml").is_file()
