@@ -115,3 +115,30 @@ def test_real_log_with_stw_reports_a_finite_current_with_its_figure(
     assert 0 < m["current/c_north_std_final_ms"] < CurrentFilter().sigma_kn * KNOT
     assert "current.png" in res.figures
     assert "forces from water-relative velocities" in res.texts["voyage_notes.txt"]
+
+
+def test_the_drift_reading_resolves_the_cross_heading_current_on_a_straight_leg():
+    """One heading for an hour: STW sees the current along it only. With the drift reading (the over-ground
+    sway on a steady leg is the cross-heading current) the cross component is found; without it its std stays
+    at the prior."""
+    psi = np.full(3600, np.radians(30.0))
+    t, u, psi, stw = _track(psi, c_north=0.4, c_east=-0.3, scale=0.0)
+    _, c_v = earth_to_body(0.4, -0.3, psi)
+    v = c_v + 0.02 * np.random.default_rng(5).standard_normal(len(t))  # no sway through the water
+    r = np.zeros(len(t))
+    prior = CurrentFilter().sigma_kn * KNOT
+    alone = run_current_filter(t, u, psi, stw, CurrentFilter())
+    both = run_current_filter(t, u, psi, stw, CurrentFilter(), v=v, r=r)
+    cross = lambda res: earth_to_body(res.x[-1, 0], res.x[-1, 1], psi[-1])[1]  # noqa: E731
+    assert cross(both) == pytest.approx(c_v[-1], abs=0.02)
+    assert abs(cross(alone) - c_v[-1]) > 0.1
+    # the std of the cross component (the last filtered covariance): near the prior alone, small with the drift
+    h = np.array([-np.sin(psi[-1]), np.cos(psi[-1]), 0.0, 0.0])
+    std_cross = lambda res: float(np.sqrt(h @ res.P @ h))  # noqa: E731
+    assert std_cross(alone) > 0.8 * prior and std_cross(both) < 0.1 * prior, (
+        std_cross(alone),
+        std_cross(both),
+    )
+    # a turning block gives no drift reading: r above the steady limit everywhere = STW alone
+    turning = run_current_filter(t, u, psi, stw, CurrentFilter(), v=v, r=np.full(len(t), 0.01))
+    np.testing.assert_allclose(turning.x, alone.x)

@@ -43,8 +43,8 @@ class TimeRange:
 @dataclass
 class CurrentFilter:
     """The sea-current filter (pine.ekf.current.run_current_filter): earth-frame current c_N, c_E as first-order
-    Gauss-Markov processes, the speed log's scale error k and offset b as slow random walks; the measurement is
-    STW = (1 + k) (u_ground - c_u(psi)) + b."""
+    Gauss-Markov processes, the speed log's scale error k and offset b as slow random walks; the measurements
+    are STW = (1 + k) (u_ground - c_u(psi)) + b and, on steady legs, the drift v_ground = c_v(psi)."""
 
     tau_s: float = 21600.0  # [s] Gauss-Markov time constant of each current component (a tide turns in ~6 h)
     sigma_kn: float = 1.0  # [kn] stationary std per component: the prior, where an unseen one stays
@@ -53,6 +53,11 @@ class CurrentFilter:
     offset_sigma_kn: float = 0.1  # [kn] prior std of the log offset b
     offset_drift_kn: float = 0.01  # [kn] random-walk std of b per hour
     stw_sigma_kn: float = 0.03  # [kn] 1 sigma noise of one STW update (a block mean)
+    # [kn] the drift reading: on a steady leg the sway through the water is ~0, so the over-ground sway is the
+    # cross-heading current; its sigma is the leeway the reading allows (wind pushes a ship sideways: raise it
+    # for a windy log; 0: no drift reading, the cross-heading current then only from heading changes)
+    drift_sigma_kn: float = 0.1
+    steady_rot_deg_min: float = 3.0  # [deg/min] a block is a steady leg while |ROT| stays below this
     average_s: float = 120.0  # [s] readings per update (u is a noisy regressor of k); 0: every sample
     smoother: str = "rts"  # rts: RTS-smoothed (offline, continuous) | none: the forward filter
 

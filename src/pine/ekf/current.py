@@ -22,11 +22,17 @@ on a steady leg its noise is most of its variation, which an update per sample r
 zero (k -> -1: the errors-in-variables bias of a slope); the block mean has sqrt(n) less noise, and the
 readings of one block are not counted as independent.
 
-Observability. One reading sees the current only along the heading. On a straight leg at one speed the
+The drift reading (``drift_sigma_kn`` > 0, with the states' v and r): on a steady leg (every |r| of a block
+below ``steady_rot_deg_min``) a ship without leeway does not move sideways through the water, so the block's
+mean over-ground sway is the cross-heading current, z_v = c_v(psi) = (g c)_v / g, R = drift_sigma^2 (the
+leeway it allows): an EKF step, linearized at x (g = 1 + k is within a few percent of 1). Wind makes leeway, and
+that enters the cross-heading current: raise ``drift_sigma_kn`` for a windy log, or 0 to read STW alone.
+
+Observability. One STW reading sees the current only along the heading. On a straight leg at one speed the
 filter learns c_u + b / (1 + k) - k u / (1 + k) as one number: the cross-heading component has H = 0, so its
 variance stays at the Gauss-Markov prior sigma^2 (its std is reported: ~sigma means "not seen"), and the
 along-heading current, k and b separate only through the prior. Heading changes (a turn, a zigzag, the legs of
-a route) make both components observable, because the same earth-frame current projects differently on each
+a route), or the drift reading, make both components observable, because the same earth-frame current projects differently on each
 heading; speed changes separate the scale k (multiplies u) from the offset b and the current. Where the data
 do not resolve a state its std stays near its prior: pine.voyage.prepare writes that into the voyage notes.
 
@@ -89,6 +95,8 @@ def run_current_filter(
     stw: np.ndarray,
     cfg: CurrentFilter,
     use: np.ndarray | None = None,
+    v: np.ndarray | None = None,
+    r: np.ndarray | None = None,
 ) -> CurrentResult:
     """Filter the current and the log error along one track.
 
@@ -98,6 +106,8 @@ def run_current_filter(
         stw: speed through water (T,) [m/s], NaN = no reading (prediction only).
         cfg: tau, sigmas and drifts (:class:`pine.config.voyage.CurrentFilter`, knots at the edge).
         use: (T,) bool, False where a reading is not to be used (e.g. low speed); None = every finite one.
+        v, r: over-ground sway (T,) [m/s] and yaw rate (T,) [rad/s] for the drift reading
+            (``cfg.drift_sigma_kn`` > 0, module doc); None: STW alone.
 
     Returns:
         :class:`CurrentResult`.
@@ -106,16 +116,17 @@ def run_current_filter(
     ok = np.isfinite(z) & np.isfinite(u) & np.isfinite(psi)
     if use is not None:
         ok &= np.asarray(use, bool)
+    zv, okv = _drift_readings(t, psi, v, r, ok, cfg)
     u, cpsi, spsi, z, ok = _block_means(t, u, psi, z, ok, cfg.average_s)
     x0, P0 = initial(cfg)
     sc = cfg.sigma_kn * KNOT
     q = np.array(
         [sc**2, (cfg.scale_drift**2) / 3600.0, (cfg.offset_drift_kn * KNOT) ** 2 / 3600.0, cfg.tau_s]
     )
-    R = (cfg.stw_sigma_kn * KNOT) ** 2
+    R = np.array([(cfg.stw_sigma_kn * KNOT) ** 2, (cfg.drift_sigma_kn * KNOT) ** 2])
     if cfg.smoother not in ("rts", "none"):
         raise ConfigError(f"voyage.current_filter.smoother={cfg.smoother!r}: choose rts or none")
-    xf, Pf, xp, Pp, a, stats = _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, GATE_SIGMA)
+    xf, Pf, xp, Pp, a, stats = _filter(t, u, cpsi, spsi, z, ok, zv, okv, x0, P0, q, R, GATE_SIGMA)
     Xf, Sf = _physical(xf, Pf)
     X, S = _physical(*_rts(xf, Pf, xp, Pp, a)) if cfg.smoother == "rts" else (Xf, Sf)
     n_up = int(stats[0])
@@ -154,6 +165,36 @@ def _rts(xf, Pf, xp, Pp, a):
     return xs, Ps
 
 
+def _drift_readings(t, psi, v, r, ok, cfg: CurrentFilter) -> tuple[np.ndarray, np.ndarray]:
+    """(z_v (T,) [m/s], ok_v (T,) bool): the drift readings, the block means of the over-ground sway v over
+    blocks of ``average_s`` whose every used sample has |r| below ``steady_rot_deg_min`` (a steady leg), at
+    the block's last sample; none without v and r or with ``drift_sigma_kn`` = 0."""
+    T = len(t)
+    if v is None or r is None or not cfg.drift_sigma_kn > 0:
+        return np.zeros(T), np.zeros(T, dtype=bool)
+    v, r = np.asarray(v, dtype=float), np.asarray(r, dtype=float)
+    steady = ok & np.isfinite(v) & np.isfinite(r)
+    limit = cfg.steady_rot_deg_min * math.pi / 180.0 / 60.0
+    if not cfg.average_s > 0:
+        good = steady & (np.abs(r) < limit)
+        return np.where(good, v, 0.0), good
+    block = np.floor((t - t[0]) / cfg.average_s).astype(np.int64)
+    idx = np.flatnonzero(steady)
+    zv, okv = np.zeros(T), np.zeros(T, dtype=bool)
+    if not len(idx):
+        return zv, okv
+    b = block[idx]
+    n = np.bincount(b)
+    turning = np.bincount(b, (np.abs(r[idx]) >= limit).astype(float), minlength=len(n))
+    mean_v = np.bincount(b, v[idx], minlength=len(n)) / np.maximum(n, 1)
+    last = np.r_[b[1:] != b[:-1], True]
+    keep = idx[last]
+    good = turning[b[last]] == 0
+    zv[keep[good]] = mean_v[b[last]][good]
+    okv[keep[good]] = True
+    return zv, okv
+
+
 def _block_means(t, u, psi, z, ok, average_s: float):
     """(u, cos psi, sin psi, z, ok), arrays (T,): the means of u, cos psi, sin psi and z over the ``ok``
     samples of each block of ``average_s`` seconds at the block's last ``ok`` sample, which alone stays ``ok``
@@ -180,12 +221,48 @@ def _block_means(t, u, psi, z, ok, average_s: float):
 
 
 @numba.njit(cache=True)
-def _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, gate):
-    """The forward pass: x = [g c_N, g c_E, k, b], P predicted to each sample and updated by its STW (Joseph
-    form); see the module doc. Returns the filtered xf (T, 4), Pf (T, 4, 4), the predicted xp, Pp (row 0: the
-    prior), a (T,) the Gauss-Markov factor from the previous sample, [updates, rejected, sum of NIS].
-    q = [sigma_c^2, q_k [1/s], q_b [m^2/s^3], tau [s]]. Returns X (T, 4), std (T, 4), the last P,
-    [updates, rejected, sum of NIS]."""
+def _scalar_update(x, P, H, nu, R, gate, stats, PH, K, A, B):
+    """One scalar measurement update of x (4,), P (4, 4) with row H (4,), innovation nu and variance R (Joseph
+    form), unless nu^2 > gate^2 S (counted in stats[1]); stats = [updates, rejected, sum of NIS]."""
+    s = R
+    for j in range(4):
+        acc = 0.0
+        for m in range(4):
+            acc += P[j, m] * H[m]
+        PH[j] = acc
+        s += H[j] * acc
+    if nu * nu > gate * gate * s:
+        stats[1] += 1.0
+        return
+    stats[0] += 1.0
+    stats[2] += nu * nu / s
+    for j in range(4):
+        K[j] = PH[j] / s
+        x[j] += K[j] * nu
+    for j in range(4):  # A = I - K H
+        for m in range(4):
+            A[j, m] = (1.0 if j == m else 0.0) - K[j] * H[m]
+    for j in range(4):  # B = A P
+        for m in range(4):
+            acc = 0.0
+            for n in range(4):
+                acc += A[j, n] * P[n, m]
+            B[j, m] = acc
+    for j in range(4):  # P = B A^T + K R K^T
+        for m in range(4):
+            acc = 0.0
+            for n in range(4):
+                acc += B[j, n] * A[m, n]
+            P[j, m] = acc + K[j] * R * K[m]
+
+
+@numba.njit(cache=True)
+def _filter(t, u, cpsi, spsi, z, ok, zv, okv, x0, P0, q, R, gate):
+    """The forward pass: x = [g c_N, g c_E, k, b], P predicted to each sample and updated by its STW and, on a
+    steady leg, its drift reading (Joseph form); see the module doc. R = [STW variance, drift variance] [m^2/s^2];
+    q = [sigma_c^2, q_k [1/s], q_b [m^2/s^3], tau [s]]. Returns the filtered xf (T, 4), Pf (T, 4, 4), the
+    predicted xp, Pp (row 0: the prior), a (T,) the Gauss-Markov factor from the previous sample, [updates,
+    rejected, sum of NIS] over both readings."""
     T = len(t)
     xf = np.empty((T, 4))
     Pf = np.empty((T, 4, 4))
@@ -221,36 +298,14 @@ def _filter(t, u, cpsi, spsi, z, ok, x0, P0, q, R, gate):
         if ok[i]:
             Hk[0], Hk[1], Hk[2], Hk[3] = -cpsi[i], -spsi[i], u[i], 1.0
             nu = z[i] - u[i] - (Hk[0] * x[0] + Hk[1] * x[1] + Hk[2] * x[2] + x[3])
-            s = R
-            for j in range(4):
-                acc = 0.0
-                for m in range(4):
-                    acc += P[j, m] * Hk[m]
-                PH[j] = acc
-                s += Hk[j] * acc
-            if nu * nu > gate * gate * s:
-                stats[1] += 1.0
-            else:
-                stats[0] += 1.0
-                stats[2] += nu * nu / s
-                for j in range(4):
-                    K[j] = PH[j] / s
-                    x[j] += K[j] * nu
-                for j in range(4):  # A = I - K H
-                    for m in range(4):
-                        A[j, m] = (1.0 if j == m else 0.0) - K[j] * Hk[m]
-                for j in range(4):  # B = A P
-                    for m in range(4):
-                        acc = 0.0
-                        for n in range(4):
-                            acc += A[j, n] * P[n, m]
-                        B[j, m] = acc
-                for j in range(4):  # P = B A^T + K R K^T
-                    for m in range(4):
-                        acc = 0.0
-                        for n in range(4):
-                            acc += B[j, n] * A[m, n]
-                        P[j, m] = acc + K[j] * R * K[m]
+            _scalar_update(x, P, Hk, nu, R[0], gate, stats, PH, K, A, B)
+        if okv[i]:
+            # v_ground = v_water + c_v with v_water ~ 0 on a steady leg: z_v = (g c)_v / g, g = 1 + k,
+            # linearized at x (an EKF step: k is a few percent, so the row is nearly the exact projection)
+            g = 1.0 + x[2]
+            cv = -spsi[i] * x[0] + cpsi[i] * x[1]
+            Hk[0], Hk[1], Hk[2], Hk[3] = -spsi[i] / g, cpsi[i] / g, -cv / (g * g), 0.0
+            _scalar_update(x, P, Hk, zv[i] - cv / g, R[1], gate, stats, PH, K, A, B)
         xf[i] = x
         Pf[i] = P
     return xf, Pf, xp, Pp, av, stats

@@ -86,6 +86,8 @@ def with_current(
         states[STW].to_numpy(float),
         cfg,
         use=~states["low_speed"].to_numpy(bool),
+        v=states["v"].to_numpy(float),
+        r=states["r"].to_numpy(float),
     )
     out = states.copy()
     for j, name in enumerate(STATES):
