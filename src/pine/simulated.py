@@ -30,6 +30,7 @@ from pine.ekf.model import resolve
 from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
 from pine.ekf.tune import auto_tune, select_ship_model
 from pine.metrics import force_metrics
+from pine.paths import resolve_path
 from pine.schema import EKF, FORCES, RTS
 from pine.simulator import simulate_dataset
 from pine.targets import physics_forces
@@ -64,11 +65,12 @@ def truth_of(table: pd.DataFrame) -> dict | None:
 
 
 def read_or_simulate(cfg: DictConfig, ship, path, maneuver_cfg) -> tuple[pd.DataFrame, dict, str]:
-    """(table, metadata, label): the contract dataset ``path``, or ``maneuver_cfg`` simulated with cfg.sensors and
+    """(table, metadata, label): the contract dataset ``path`` (absolute, or relative to the project root as every
+    data path: :func:`pine.paths.resolve_path`), or ``maneuver_cfg`` simulated with cfg.sensors and
     cfg.simulator when ``path`` is empty. A dataset made with other mass properties than ``ship``'s is read
     with a warning (the ship config wins)."""
     if path:
-        table, meta = read_dataset(Path(str(path)).expanduser())
+        table, meta = read_dataset(resolve_path(path))
         given = meta.get("mass_properties")
         if given and any(
             abs(float(given[k]) - v) > 1e-9 * max(abs(v), 1.0)

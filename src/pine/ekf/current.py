@@ -29,11 +29,11 @@ leeway it allows): an EKF step, linearized at x (g = 1 + k is within a few perce
 that enters the cross-heading current: raise ``drift_sigma_kn`` for a windy log, or 0 to read STW alone.
 
 Observability. One STW reading sees the current only along the heading. On a straight leg at one speed the
-filter learns c_u + b / (1 + k) - k u / (1 + k) as one number: the cross-heading component has H = 0, so its
-variance stays at the Gauss-Markov prior sigma^2 (its std is reported: ~sigma means "not seen"), and the
-along-heading current, k and b separate only through the prior. Heading changes (a turn, a zigzag, the legs of
-a route), or the drift reading, make both components observable, because the same earth-frame current projects differently on each
-heading; speed changes separate the scale k (multiplies u) from the offset b and the current. Where the data
+STW readings give c_u + b / (1 + k) - k u / (1 + k) as one number: without the drift reading the
+cross-heading component has H = 0, so its variance stays at the Gauss-Markov prior sigma^2 (its std is
+reported: ~sigma means "not seen"), and the along-heading current, k and b separate only through the prior. Heading changes (a turn, a zigzag, the legs of
+a route) make both components observable, because the same earth-frame current projects differently on each
+heading (the drift reading does for the cross component on every steady leg); speed changes separate the scale k (multiplies u) from the offset b and the current. Where the data
 do not resolve a state its std stays near its prior: pine.voyage.prepare writes that into the voyage notes.
 
 Offline (``smoother: rts``, the default) the forward pass is followed by a Rauch-Tung-Striebel smoother: the

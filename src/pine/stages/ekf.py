@@ -64,6 +64,14 @@ def _ekf_meta(cfg: DictConfig, res, ekf_cfg, tune_metrics) -> dict:
         "units": res.info["units"],
         "prime_scale": res.info["prime_scale"],
         "tuned_Q": dict(ekf_cfg["Q"]) if tune_metrics else None,
+        # the model-based filter: where its model came from, the forces it gives, the residual's q_scale
+        "ship_model": None
+        if res.hull is None
+        else {
+            "source": res.hull.source,
+            "forces": list(res.hull.forces_used),
+            "q_scale": float(ekf_cfg["ship_model"]["q_scale"]),
+        },
     }
 
 
