@@ -142,3 +142,32 @@ def test_the_drift_reading_resolves_the_cross_heading_current_on_a_straight_leg(
     # a turning block gives no drift reading: r above the steady limit everywhere = STW alone
     turning = run_current_filter(t, u, psi, stw, CurrentFilter(), v=v, r=np.full(len(t), 0.01))
     np.testing.assert_allclose(turning.x, alone.x)
+
+
+def test_filters_read_the_over_ground_velocities_of_a_water_relative_piece():
+    """water_relative makes PINE's u, v water-relative; a filter's kinematics (the window model's in-model EKF,
+    the lag study's classical estimators) must still read the measured over-ground ones, smoothed table or not."""
+    import pandas as pd
+
+    from pine.model.window import measured
+    from pine.voyage.current import water_relative
+
+    rng = np.random.default_rng(2)
+    n = 50
+    piece = pd.DataFrame(
+        {
+            "u": 5.0 + rng.normal(0, 0.1, n),
+            "v": rng.normal(0, 0.1, n),
+            "psi": np.linspace(0.0, 1.0, n),
+            "c_north": np.full(n, 0.3),
+            "c_east": np.full(n, -0.2),
+            "u_water": np.zeros(n),  # marks a piece with the current (overwritten)
+        }
+    )
+    plain = water_relative(piece)
+    assert not np.allclose(plain["u"], piece["u"])  # PINE's u is water-relative
+    smoothed = piece.assign(u_raw=piece["u"] + 0.05, v_raw=piece["v"] - 0.05)
+    both = water_relative(smoothed)
+    for c in ("u", "v"):
+        np.testing.assert_allclose(measured(plain, c), piece[c])
+        np.testing.assert_allclose(measured(both, c), smoothed[c + "_raw"])

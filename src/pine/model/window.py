@@ -53,7 +53,7 @@ from pine.ekf.online import OnlineEKF
 from pine.errors import ConfigError, InputError
 from pine.model.features import FeatureError
 from pine.model.network import ACTIVATIONS, SkipMLP, build_network
-from pine.schema import FORCES, RAW, STATE_COLUMNS, TIME, TIMED_STATE_COLUMNS, VELOCITIES
+from pine.schema import FORCES, GROUND, RAW, STATE_COLUMNS, TIME, TIMED_STATE_COLUMNS, VELOCITIES
 
 EKF_CHANNEL = "ekf"  # the in-model EKF's force chain: X, Y, N and their Gauss-Markov derivatives
 EKF_RATES = "ekf_rates"  # rates of its kinematics: u, v, r and the products v r, u r of eq. 1-2
@@ -67,9 +67,18 @@ log = logging.getLogger("pine.model")
 
 
 def measured(table: pd.DataFrame, column: str) -> np.ndarray:
-    """The measured values of ``column``: ``<column>_raw`` where a smoothed table keeps them, else the column."""
-    name = column + RAW if column in VELOCITIES and column + RAW in table.columns else column
-    return table[name].to_numpy(dtype=float)
+    """The measured over-ground values of ``column``, what a filter's kinematics need: ``<column>_raw`` where a
+    smoothed table keeps them, else the column; where the current made a voyage's u, v water-relative
+    (``<column>_ground`` kept, pine.voyage.current.water_relative) the over-ground ones: ``_ground``, or, beside
+    a smoothed table's water-relative ``_raw``, ``_raw`` plus the current (``_ground`` - the column)."""
+    if column not in VELOCITIES:
+        return table[column].to_numpy(dtype=float)
+    raw, ground = column + RAW in table.columns, column + GROUND in table.columns
+    if ground and raw:
+        return (table[column + RAW] + table[column + GROUND] - table[column]).to_numpy(dtype=float)
+    if ground:
+        return table[column + GROUND].to_numpy(dtype=float)
+    return table[column + RAW if raw else column].to_numpy(dtype=float)
 
 
 def lag_samples(seconds: float, dt: float, key: str) -> int:

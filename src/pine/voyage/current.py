@@ -32,13 +32,14 @@ from scipy.ndimage import gaussian_filter1d
 from pine.config.voyage import VoyageConfig
 from pine.ekf.current import STATES, run_current_filter
 from pine.errors import ConfigError, VoyageInputError
+from pine.schema import GROUND as GROUND_SUFFIX
 from pine.schema import KNOT, RAW, RTS, STD, STW, TRUE
 from pine.voyage.frames import earth_to_body
 
 MODES = ("auto", "on", "off")
 CURRENT = STATES[:2]  # c_north, c_east
 WATER = ("u_water", "v_water")
-GROUND = ("u_ground", "v_ground")
+GROUND = ("u" + GROUND_SUFFIX, "v" + GROUND_SUFFIX)
 FILTERED = (
     "_filtered"  # the forward filter's current (c_north_filtered, ...), when the estimate is RTS-smoothed
 )
