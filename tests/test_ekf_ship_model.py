@@ -206,3 +206,17 @@ def test_prediction_score_sees_the_forces(kass, run):
     assert np.isfinite(based) and based < scores[0], (based, scores)
     with pytest.raises(model.EKFConfigError, match="objective"):
         objective_of({"objective": "truth", "horizon_s": 1.0})
+
+
+def test_warm_up_ends_by_max_s_when_the_std_keeps_swinging():
+    """The model-based filter's force std follows the state: a std that never settles within ratio is valid
+    from ekf.warmup.max_s on, and one that settles is valid as before (the latch)."""
+    from pine.ekf.warmup import WarmUp
+
+    t = np.arange(0.0, 300.0, 0.5)
+    swinging = (1.0 + 0.5 * np.sin(t / 3.0))[:, None] ** 2 * np.ones((1, 3))
+    warm = WarmUp({"window_s": 10.0, "ratio": 1.1, "max_s": 120.0})
+    valid = warm.update(t, swinging)
+    assert warm.warmup_s == pytest.approx(120.0) and not valid[t < 120.0].any() and valid[t >= 120.0].all()
+    settled = WarmUp({"window_s": 10.0, "ratio": 1.1, "max_s": 120.0})
+    assert settled.update(t, np.ones((len(t), 3))).sum() == (t >= 10.0).sum()

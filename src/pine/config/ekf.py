@@ -118,6 +118,9 @@ class WarmUpRule:
 
     window_s: float = 10.0
     ratio: float = 1.1
+    # [s] valid at the latest this long after the start: the model-based filter's std follows the state through
+    # the model (ekf.ship_model) and on a fast model ship never stayed within ratio (KVLCC2 L7, 20/20 zigzag)
+    max_s: float = 120.0
 
 
 @dataclass

@@ -3,7 +3,9 @@
 An estimate is flagged (``valid`` false) until the filter's force covariance has settled: the rule of
 ``ekf.warmup`` (:class:`pine.config.ekf.WarmUpRule`) holds at sample k when, for each of X, Y, N, the largest
 force std over the last ``window_s`` seconds is within ``ratio`` times the smallest, and at least ``window_s``
-seconds have passed since the filter started. The std starts at the P0 of the start-up (larger or smaller than
+seconds have passed since the filter started; or, at the latest, ``max_s`` seconds after the start (the
+model-based filter's force std follows the state through the model's Jacobian and may never stop swinging
+within ``ratio``). The std starts at the P0 of the start-up (larger or smaller than
 its settled value) and swings on its way there; when it stops changing, the gain has settled and the start's
 error has been worked off at the settled rate. The flag latches: once valid, the run stays valid (a skipped
 update grows P; it is not a new start). A stream that restarts (:meth:`WarmUp.reset`) warms up again.
@@ -27,6 +29,7 @@ class WarmUp:
     def __init__(self, rule: Mapping):
         self.window_s = float(rule["window_s"])
         self.ratio = float(rule["ratio"])
+        self.max_s = float(rule["max_s"])
         self.reset()
 
     def reset(self) -> None:
@@ -60,7 +63,8 @@ class WarmUp:
                 self._hist.popleft()
             if t[k] - self.t_start >= self.window_s:
                 window = np.array([s for _, s in self._hist])
-                if np.all(window.max(axis=0) <= self.ratio * window.min(axis=0)):
+                late = t[k] - self.t_start >= self.max_s
+                if late or np.all(window.max(axis=0) <= self.ratio * window.min(axis=0)):
                     self.t_valid = float(t[k])
                     self._hist.clear()
                     return valid

@@ -20,7 +20,7 @@ from pine.config.model import LossConfig, ModelConfig, PhysicsConfig, TrainerCon
 from pine.data.dataset import sample_interval
 from pine.ekf.model import EKFSettings, resolve
 from pine.model import packed
-from pine.model.features import FeatureSpec, Normalization, force_scale, speed, stack_forces
+from pine.model.features import FeatureError, FeatureSpec, Normalization, force_scale, speed, stack_forces
 from pine.model.module import PineLightning, fit_lightning
 from pine.model.pine_model import PineModel, network_for
 from pine.model.uncertainty import KINDS as UNCERTAINTY
@@ -109,6 +109,11 @@ def table_targets(
     feats = features
     # a window model has no features where its lag is still to come, none to learn from in its filter's warm-up
     rows = np.isfinite(feats).all(axis=1)
+    if len(rows) and not rows.any():
+        raise FeatureError(
+            f"{name} table: no row to learn from ({len(rows)} rows, all in the in-model filter's warm-up or "
+            "before the window's reach): a longer run, or ekf.warmup.max_s"
+        )
     base = residual_index(spec)
     return TableTargets(
         features=feats[rows],
