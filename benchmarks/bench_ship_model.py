@@ -12,7 +12,8 @@ the 10/10 with those sensors; then the forward EKF on the 20/20:
 - with ``--tune``: the model-free filter with Q tuned on the 10/10 (``ekf.tune.mode=auto``, 40 trials) by the
   innovation NLL and by the 10 s prediction error (``ekf.tune.objective=prediction``).
 
-R^2 X / Y / N on the 20/20's rows past the filter's warm-up (``EKFResult.valid``), and the chosen q_scale.
+R^2 X / Y / N on the 20/20's rows past every filter's warm-up (``EKFResult.valid`` of each, the same rows for
+all), and the chosen q_scale.
 Usage: python benchmarks/bench_ship_model.py [--ships kass,kvlcc2] [--noise 1,3] [--tune]
 """
 
@@ -24,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
@@ -52,14 +54,18 @@ def run_of(ship, maneuver: str, k: float):
 
 def identified(name: str, k: float, work: Path) -> Path:
     sc = load_option("sensors", "realistic")
-    overrides = [f"ship={name}", "sensors=realistic", "figures=false", f"tracking.uri=sqlite:///{work / 'db'}"]
+    overrides = [
+        f"ship={name}",
+        "sensors=realistic",
+        "figures=false",
+        f"tracking.uri=sqlite:///{work / 'db'}",
+    ]
     overrides += [f"sensors.{key}={float(sc[key]) * k:g}" for key in SIGMAS]
     run_stage(stage_named("identify"), compose("identify", overrides), work / "identify")
     return work / "identify" / "ship" / "identified.yaml"
 
 
-def r2(test, res) -> str:
-    rows = res.valid
+def r2(test, res, rows) -> str:
     return " / ".join(f"{r2_score(test[f].to_numpy()[rows], res.forces[f][rows]):.3f}" for f in FORCES)
 
 
@@ -93,16 +99,19 @@ def main() -> None:
                     {**base, "ship_model": {"source": "file", "path": str(path), "forces": ["X", "Y", "N"]}},
                     {**base, "ship_model": {"source": "ship", "forces": ["X", "Y", "N"]}},
                 ]
+                results = []
                 for i, cfg in enumerate(variants):
                     s, metrics = select_ship_model(train, resolve(cfg, ship, sig_train))
                     if i in (1, 2):
                         chosen.append(f"{metrics['ekf/ship_model/q_scale']:g}")
-                    cells.append(r2(test, run_ekf(test, s.for_sensors(sig_test), progress=False)))
+                    results.append(run_ekf(test, s.for_sensors(sig_test), progress=False))
             if args.tune:
                 for objective in ("innovation", "prediction"):
                     tune = {**base["tune"], "mode": "auto", "objective": objective, "timeout_s": 600.0}
                     s, _ = auto_tune(train, resolve({**base, "tune": tune}, ship, sig_train))
-                    cells.append(r2(test, run_ekf(test, s.for_sensors(sig_test), progress=False)))
+                    results.append(run_ekf(test, s.for_sensors(sig_test), progress=False))
+            rows = np.logical_and.reduce([res.valid for res in results])  # past every filter's warm-up
+            cells = [r2(test, res, rows) for res in results]
             print(f"| {name} | {k:g}x | " + " | ".join(cells) + f" | {' / '.join(chosen)} |", flush=True)
             logging.getLogger("bench").debug("%s %s: %.0f s", name, k, time.perf_counter() - t0)
 

@@ -166,7 +166,7 @@ class ShipModel:
     # nll: q_scale (one of q_scales) chosen by the innovation likelihood on the stage's training data
     # (pine.ekf.tune.select_ship_model) | fixed: q_scale as given
     select: str = "nll"
-    q_scales: list[float] = field(default_factory=lambda: [1.0, 0.3, 0.1, 0.03])
+    q_scales: list[float] = field(default_factory=lambda: [1.0, 0.3, 0.1, 0.03, 0.01])
 
 
 @dataclass
