@@ -220,3 +220,21 @@ def test_warm_up_ends_by_max_s_when_the_std_keeps_swinging():
     assert warm.warmup_s == pytest.approx(120.0) and not valid[t < 120.0].any() and valid[t >= 120.0].all()
     settled = WarmUp({"window_s": 10.0, "ratio": 1.1, "max_s": 120.0})
     assert settled.update(t, np.ones((len(t), 3))).sum() == (t >= 10.0).sum()
+
+
+def test_model_based_filter_is_causal(kass, run):
+    """The forward estimates before t* do not change when the rudder, the revolutions or the states after t*
+    change: the model reads the controls of the step's start and of the sample itself, never later ones."""
+    table, _ = run
+    table = table.iloc[:600].reset_index(drop=True)
+    s = model.resolve(ekf_cfg(forces=["X", "Y", "N"], q_scale=0.3), kass).on_table(table)
+    base = run_ekf(table, s)
+    k = 300  # t* = t[300]
+    changed = table.copy()
+    changed.loc[k:, "delta"] += 0.2
+    changed.loc[k:, "n"] *= 1.1
+    changed.loc[k:, "v"] += 0.3
+    after = run_ekf(changed, s)
+    for f in FORCES:
+        np.testing.assert_array_equal(after.forces[f][:k], base.forces[f][:k])
+        assert not np.allclose(after.forces[f][k:], base.forces[f][k:])
