@@ -164,9 +164,11 @@ class ShipModel:
     # force extrapolates badly from zigzags (resistance and thrust need speed changes): add X for a trusted one
     forces: list[str] = field(default_factory=lambda: ["Y", "N"])
     # nll: q_scale (one of q_scales) chosen by the innovation likelihood on the stage's training data
-    # (pine.ekf.tune.select_ship_model) | fixed: q_scale as given
+    # (pine.ekf.tune.select_ship_model) | fixed: q_scale as given. The smallest is 0.1: on the run a model was
+    # identified on the likelihood prefers ever smaller residual noise, and below 0.1 an identified model that
+    # extrapolates badly ran away on the next manoeuvre (KVLCC2 L7, 3x noise: N R^2 0.88 at 0.1, -0.10 at 0.03)
     select: str = "nll"
-    q_scales: list[float] = field(default_factory=lambda: [1.0, 0.3, 0.1, 0.03, 0.01])
+    q_scales: list[float] = field(default_factory=lambda: [1.0, 0.3, 0.1])
 
 
 @dataclass
