@@ -211,7 +211,7 @@ def run_ekf(
             status, step = rts_chunked(out, dts, q, x_sm, Pd_sm, CHUNK_STEPS, report)
         _raise_on(status, step, t, "RTS smoother")
         if hull is not None:
-            x_sm, Pd_sm = _with_model_forces(hull, mass, x_sm, Pd_sm, controls)
+            x_sm, Pd_sm = hull.with_totals(mass, x_sm, Pd_sm, controls)
         smoothed = {f: x_sm[:, 6 + i].copy() for i, f in enumerate(FORCES)}
 
     metrics = innovation_metrics(out.innov, out.nis, out.nll, out.updated, rs, prefix="ekf")
@@ -221,7 +221,7 @@ def run_ekf(
     valid = warm.update(t, out.Pd[:, 6:9])
     metrics["ekf/warmup_s"] = warm.warmup_s
     metrics.update(r_metrics(rs, r_source))
-    xs, Pd = (out.xs, out.Pd) if hull is None else _with_model_forces(hull, mass, out.xs, out.Pd, controls)
+    xs, Pd = (out.xs, out.Pd) if hull is None else hull.with_totals(mass, out.xs, out.Pd, controls)
     return EKFResult(
         forces={f: xs[:, 6 + i].copy() for i, f in enumerate(FORCES)},
         smoothed_forces=smoothed,
@@ -253,16 +253,6 @@ def run_ekf(
         controls=None if hull is None else controls,
         mass=mass,
     )
-
-
-def _with_model_forces(hull, mass, x: np.ndarray, Pd: np.ndarray, controls: np.ndarray):
-    """Copies of the states x (T, n) and covariance diagonals Pd (T, n) of the model-based filter with the
-    total forces and their variance in the force columns (:meth:`pine.ekf.hull.HullModel.total`) where the
-    kernel keeps the model's residual."""
-    forces, std = hull.total(mass, x, Pd, controls)
-    x, Pd = x.copy(), Pd.copy()
-    x[:, 6:9], Pd[:, 6:9] = forces, std**2
-    return x, Pd
 
 
 def _settings_of(ekf: Any, cfg: Any, sensor_sigmas: Mapping | None) -> model.EKFSettings:

@@ -59,6 +59,14 @@ class HullModel:
         """The model as the compiled filter reads it."""
         return HullKernel(self.params, self.weights)
 
+    def with_totals(self, mass, x: np.ndarray, Pd: np.ndarray, controls: np.ndarray):
+        """Copies of the states x (T, n) and covariance diagonals Pd (T, n) with the total forces and their
+        variance (:meth:`total`) in the force columns, where the kernel keeps the model's residual."""
+        forces, std = self.total(mass, x, Pd, controls)
+        x, Pd = x.copy(), Pd.copy()
+        x[:, 6:9], Pd[:, 6:9] = forces, std**2
+        return x, Pd
+
     def to_dict(self) -> dict:
         """Plain data (a JSON round trip with :meth:`from_dict`): a model file keeps the filter's model whole."""
         return {"params": self.params._asdict(), "source": self.source, "forces_used": list(self.forces_used)}

@@ -72,10 +72,7 @@ class OnlineEKF:
         self.x, self.P = out.xs[-1].copy(), out.Ps[-1].copy()
         if hull is None:
             return out.xs, out.Pd, out.Pd
-        forces, std = hull.total(self.mass, out.xs, out.Pd, c)
-        xs, Pd = out.xs.copy(), out.Pd.copy()
-        xs[:, 6:9], Pd[:, 6:9] = forces, std**2
-        return xs, Pd, out.Pd
+        return (*hull.with_totals(self.mass, out.xs, out.Pd, c), out.Pd)
 
     def push_flagged(self, t: float, z, controls=None) -> tuple[np.ndarray, np.ndarray]:
         """(states (m, n), valid (m,) bool) of the samples completed by the measurement ``z`` = [u, v, r, x, y,
