@@ -265,10 +265,12 @@ def auto_tune(
     ``ekf`` config ``cfg`` and ``sensor_sigmas``, resolved here once (as :func:`pine.ekf.run_ekf` takes them).
     ``mode: off``: the settings as they are, no metrics. ``mode: auto``: an in-memory Optuna TPE study (seeded)
     over ``ekf.tune.params`` (default :func:`auto_params`) within +-``decades`` of the config, minimising the
-    innovation NLL of the EKF on ``table`` (the stage's training data; no ground truth), for ``n_trials``
+    objective of ``ekf.tune.objective`` (the innovation NLL, or the prediction error: :func:`objective_of`) of
+    the EKF on ``table`` (the stage's training data; no ground truth), for ``n_trials``
     trials or ``timeout_s`` seconds, whichever comes first; the result has the best Q and ``tune.mode: off``
     (its R, unless tuned, is still resolved on each run's own measurements).
-    Metrics: ``ekf/tune/{trials, base_nll, best_nll, wall_s, timed_out}``. First, with the ship's model in the
+    Metrics: ``ekf/tune/{trials, base_nll, best_nll, wall_s, timed_out}`` (``*_nll``: the objective's value,
+    whichever it is). First, with the ship's model in the
     filter, :func:`select_ship_model` (``ekf.ship_model.select``).
     """
     import optuna
