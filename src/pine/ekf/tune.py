@@ -1,8 +1,10 @@
-"""Automatic EKF noise tuning: Optuna over log-scaled diagonal Q (and optionally R).
+"""Automatic EKF noise tuning: Optuna over log-scaled diagonal Q (and optionally R), and the model-based
+filter's residual noise (:func:`select_ship_model`).
 
 The objective is the mean negative log-likelihood of the innovations,
-``0.5 (y^T S^-1 y + log det S + 6 log 2 pi)`` per update, on the training data only: it needs no ground
-truth, so it runs on voyage data as well. Parameter names address the ``ekf`` config: ``Q.u`` ...
+``0.5 (y^T S^-1 y + log det S + 6 log 2 pi)`` per update (or, with ``ekf.tune.objective=prediction``, the
+error of 10 s predictions from the filtered state: :func:`prediction_score`), on the training data only: it
+needs no ground truth, so it runs on voyage data as well. Parameter names address the ``ekf`` config: ``Q.u`` ...
 ``Q.psi``, ``Q.X.2`` (level 2 of X, i.e. X''), ``R.u`` ... ``R.psi`` (measurement sigma). Q values are in the
 config's ``ekf.units`` (prime by default), R sigmas in SI. The library's functions take the EKF's settings
 resolved once (:func:`pine.ekf.model.resolve`); :func:`optimize`, :func:`resolved_r_sigma` and :func:`auto_tune`
