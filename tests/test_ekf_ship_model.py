@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
+from test_ekf import simulated
 
 from conftest import group_option
 from pine.data import DatasetError
@@ -20,7 +21,6 @@ from pine.errors import ConfigError
 from pine.metrics import r2_score
 from pine.schema import FORCES, STATE_COLUMNS
 from pine.simulator.mmg import MMGModel
-from test_ekf import simulated
 
 
 def ekf_cfg(**ship_model) -> dict:
