@@ -392,9 +392,8 @@ def voyage_pieces(cfg: DictConfig) -> VoyagePieces:
     ship = load_ship(cfg)
     vcfg = typed(VoyageConfig, cfg.voyage)  # each default from the schema (min_train_samples 600, ...)
     states, truth, source, metrics, notes, info, (log_df, report) = _states(cfg, vcfg, ship)
-    vcfg = dataclasses.replace(
-        vcfg, dt=metrics["transform/dt_s"]
-    )  # voyage.dt=auto resolved: every step uses it
+    # voyage.dt=auto resolved: every later step uses the number
+    vcfg = dataclasses.replace(vcfg, dt=metrics["transform/dt_s"])
     train_piece, test_pieces = _pieces(states, vcfg, source, metrics, notes)
     # the checks that need no ship (speed, heading, duration: log_to_states, _pieces) passed: now the ship
     ship = ship if ship is not None else ship_for_log(cfg, log_df, report, vcfg, notes, info)
