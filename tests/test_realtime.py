@@ -123,9 +123,17 @@ def test_a_window_model_exports_with_its_window_and_lag(study, tmp_path):
     assert np.allclose(model.uncertainty.scale, study["models"][2.0].uncertainty.scale)
 
 
-def test_estimate_refuses_a_model_trained_on_smoothed_states(study, tmp_path, capsys):
+@pytest.mark.parametrize(
+    "states, words",
+    [
+        ("smoothed", ("zero-phase smoothed", "experiment=sim_realtime")),
+        ("water-relative", ("water-relative", "voyage.current=off")),
+    ],
+)
+def test_estimate_refuses_a_model_whose_inputs_a_stream_cannot_give(study, tmp_path, capsys, states, words):
     """Streaming equals training: a pointwise model trained on zero-phase smoothed u, v, r (sim_realistic, an
-    offline estimator) is refused by pine estimate with one line and exit 2; a window model reads measured states."""
+    offline estimator), or on a voyage's water-relative u, v (the current of an offline filter), is refused by
+    pine estimate with one line and exit 2; a window model reads measured over-ground states."""
     from conftest import CONF_DIR
     from pine.config import compose
     from pine.config.stages import stage_named
@@ -135,7 +143,10 @@ def test_estimate_refuses_a_model_trained_on_smoothed_states(study, tmp_path, ca
     model = study["models"][0.0]
     assert model.info["input_states"] == "measured" and "u_raw" in study["test"].columns
     assert input_states(None, study["test"]) == "smoothed"  # a pointwise spec on the smoothed table
-    model.info["input_states"] = "smoothed"
+    water = study["test"].drop(columns=["u_raw", "v_raw", "r_raw"]).assign(u_ground=0.0, v_ground=0.0)
+    assert input_states(None, water) == "water-relative"  # u, v made water-relative, u_ground kept
+    assert input_states(model.spec, water) == "measured"  # a window model's filter reads over ground
+    model.info["input_states"] = states
     model.save(tmp_path / "offline")
     model.info["input_states"] = "measured"
     (tmp_path / "in.nmea").write_text("")
@@ -155,7 +166,7 @@ def test_estimate_refuses_a_model_trained_on_smoothed_states(study, tmp_path, ca
         run_stage(stage_named("estimate"), cfg, tmp_path / "run")
     assert stop.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "zero-phase smoothed" in err[0] and "experiment=sim_realtime" in err[0], err
+    assert len(err) == 1 and all(w in err[0] for w in words), err
 
 
 def test_fixed_lag_smoother_is_filter_at_lag_0_rts_at_full_lag_and_causal(study):

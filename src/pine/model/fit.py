@@ -34,7 +34,7 @@ from pine.model.window import (
     window_spec,
     zero_correction,
 )
-from pine.schema import EKF_COLUMNS, FORCES, RAW, VELOCITIES
+from pine.schema import EKF_COLUMNS, FORCES, GROUND, RAW, VELOCITIES
 from pine.targets import physics_forces
 
 log = logging.getLogger("pine.model")
@@ -400,10 +400,16 @@ def trainer_config(trainer_cfg) -> TrainerConfig:
 def input_states(spec, table: pd.DataFrame) -> str:
     """What the velocities u, v, r a model reads were: ``smoothed`` for a pointwise model trained on a table
     whose u, v, r were replaced by zero-phase smoothed states (``pine.ekf.smoothing`` keeps the measured
-    values beside them in ``u_raw`` ...: each input then uses the future, an offline estimator), else
-    ``measured`` (a window model reads the measured values). ``pine estimate`` refuses a smoothed one."""
-    smoothed = any(c + RAW in table.columns for c in VELOCITIES)
-    return "smoothed" if smoothed and not is_window(spec) else "measured"
+    values beside them in ``u_raw`` ...: each input then uses the future, an offline estimator);
+    ``water-relative`` for a pointwise model trained on a voyage whose u, v the current made water-relative
+    (``u_ground`` kept beside them, pine.voyage.current); else ``measured`` (a window model reads the measured
+    over-ground values, pine.model.window.measured). ``pine estimate`` refuses the first two: a stream gives
+    neither the future nor the current."""
+    if is_window(spec):
+        return "measured"
+    if any(c + RAW in table.columns for c in VELOCITIES):
+        return "smoothed"
+    return "water-relative" if any(c + GROUND in table.columns for c in VELOCITIES) else "measured"
 
 
 def run_info(

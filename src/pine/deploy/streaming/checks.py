@@ -104,12 +104,20 @@ class ModelCheck:
 
 
 def require_causal(model) -> None:
-    """A ConfigError for a model whose inputs a stream cannot give it: one trained on zero-phase smoothed states
-    (``info["input_states"]``, :func:`pine.model.fit.input_states`), whose every input used the future and an
-    RTS pass over the whole run; a stream of raw fixes would feed it other inputs than it was trained on."""
-    if (getattr(model, "info", None) or {}).get("input_states") == "smoothed":
+    """A ConfigError for a model whose inputs a stream cannot give it (``info["input_states"]``,
+    :func:`pine.model.fit.input_states`): one trained on zero-phase smoothed states, whose every input used the
+    future and an RTS pass over the whole run, or on water-relative velocities, whose current came from an
+    offline filter over the whole voyage; a stream of raw fixes would feed it other inputs than it was trained on."""
+    states = (getattr(model, "info", None) or {}).get("input_states")
+    if states == "smoothed":
         raise ConfigError(
             "the model was trained on zero-phase smoothed u, v, r (an offline estimator: its inputs use the "
             "future), which a stream cannot give it; for streaming train a causal or fixed-lag window model: "
             "experiment=sim_realtime (model.lag_s=<s>), or voyage_realtime on a voyage"
+        )
+    if states == "water-relative":
+        raise ConfigError(
+            "the model was trained on water-relative u, v (the voyage's current estimated from STW, offline), "
+            "which a stream of fixes does not give it (no current filter runs in the stream); train it with "
+            "voyage.current=off, or a window model (experiment=voyage_realtime), whose filter reads over ground"
         )
