@@ -238,3 +238,33 @@ def test_model_based_filter_is_causal(kass, run):
     for f in FORCES:
         np.testing.assert_array_equal(after.forces[f][:k], base.forces[f][:k])
         assert not np.allclose(after.forces[f][k:], base.forces[f][k:])
+
+
+def test_lag_study_identifies_the_filter_model_on_its_training_run(
+    compose, tracking_overrides, kass, tmp_path
+):
+    """ekf.ship_model.source=train: pine lag-study identifies the MMG model on its training run (RTS labels) and
+    filters with it (the classical estimators and the window model's filter); elsewhere the source is refused
+    in one line."""
+    from pine.config.stages import stage_named
+    from pine.runtime import run_stage
+
+    short = [
+        *tracking_overrides,
+        "sensors=realistic",
+        "train_maneuver.duration=200",
+        "test_maneuver.duration=200",
+        "lags_s=[0]",
+        "figures=false",
+        "trainer.epochs=50",
+    ]
+    based = run_stage(
+        stage_named("lag_study"),
+        compose("lag_study", [*short, "ekf.ship_model.source=train"]),
+        tmp_path / "a",
+    )
+    free = run_stage(stage_named("lag_study"), compose("lag_study", short), tmp_path / "b")
+    assert based["ship_model/fit/runs"] == 1.0 and based["ekf/ship_model/q_scale"] in (1.0, 0.3, 0.1)
+    assert based["ekf/N/r2"] != free["ekf/N/r2"] and "ship_model/identify_s" not in free
+    with pytest.raises(ConfigError, match="only pine lag-study"):
+        model.resolve(ekf_cfg(source="train"), kass)

@@ -13,23 +13,31 @@ Used by ``pine lag-study`` and the simulation study of a window model (``experim
 
 from __future__ import annotations
 
+import copy
+import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 import pandas as pd
+from omegaconf import open_dict
 
+from pine.config import plain, typed
+from pine.config.identify import IdentifyConfig
 from pine.data.dataset import sample_interval
 from pine.ekf import run_ekf
 from pine.ekf.fixed_lag import fixed_lag_smooth
-from pine.ekf.hull import CONTROLS
+from pine.ekf.hull import CONTROLS, HullModel
+from pine.ekf.tune import select_ship_model
 from pine.errors import ConfigError
+from pine.identify import identify
 from pine.metrics import nrmse, r2_score
 from pine.model.uncertainty import VarianceHead, coverage
 from pine.model.window import lag_samples, measured
 from pine.schema import EKF_VALID, FORCES, STATE_COLUMNS, STD, TIMED_STATE_COLUMNS, lag_key
 from pine.simulated import prepare_simulation
+from pine.simulator.mmg import MMGModel
 from pine.voyage.prepare import prepare_voyage
 
 Estimate = dict  # force name -> (n,) array, and force name + "_std" -> (n,) array
@@ -220,6 +228,40 @@ def prepare(cfg) -> Prepared:
     prepared.ekf = ekf.for_sensors(prepared.sensor_sigmas)
     prepared.train_ekf = ekf.for_sensors(prepared.train_sigmas)
     return prepared
+
+
+def without_ship_model(cfg):
+    """A copy of ``cfg`` whose filter is the model-free one (``ekf.ship_model.source=none``): what the data
+    preparation labels with before :func:`with_identified_model` identifies the model."""
+    out = copy.deepcopy(cfg)
+    with open_dict(out):
+        out.ekf.ship_model.source = "none"
+    return out
+
+
+def with_identified_model(prepared: Prepared, ship_model: Mapping) -> tuple[Prepared, dict[str, float]]:
+    """``prepared`` (made with :func:`without_ship_model`) with the model-based filter for
+    ``ekf.ship_model.source=train``: the MMG coefficients identified on the training run with its RTS labels
+    (:func:`pine.identify.identify`, the defaults of ``pine identify``; training may use the future), the
+    residual's q_scale chosen on that run (:func:`pine.ekf.tune.select_ship_model`), for the classical
+    estimators and the window models' in-model filter. Metrics ``ship_model/{identify_s, fit/...}``."""
+    t0 = time.perf_counter()
+    train = prepared.train_piece
+    result = identify(train, prepared.data.ship, typed(IdentifyConfig, None), "training run")
+    model = HullModel(MMGModel(result.identified_ship()).params, "identified on the training run")
+    base = prepared.data.ekf_settings
+    values = {**base.values, "ship_model": {**plain(ship_model), "source": "train"}}
+    settings = replace(base, hull=model).with_values(values)
+    columns = [*TIMED_STATE_COLUMNS, *CONTROLS]
+    settings, metrics = select_ship_model(train[columns].reset_index(drop=True), settings, prepared.dt)
+    metrics["ship_model/identify_s"] = time.perf_counter() - t0
+    metrics.update({f"ship_model/{k}": v for k, v in result.metrics.items() if k.startswith("fit/")})
+    out = replace(
+        prepared,
+        ekf=settings.for_sensors(prepared.sensor_sigmas),
+        train_ekf=settings.for_sensors(prepared.train_sigmas),
+    )
+    return out, metrics
 
 
 def truth_of(piece: pd.DataFrame) -> Estimate:

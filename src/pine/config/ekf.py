@@ -153,11 +153,12 @@ class ShipModel:
 
     ``source``: ``none`` (the paper's model-free filter) | ``ship`` (the stage's ship config's MMG
     coefficients) | ``file`` (a ship config YAML at ``path``, e.g. the ``ship/identified.yaml`` that
-    ``pine identify`` writes). ``q_scale`` multiplies the q of the chains of the forces the model gives: the
+    ``pine identify`` writes) | ``train`` (``pine lag-study`` only: identified, as ``pine identify`` does, on the
+    stage's own training run with its RTS labels; training may use the future). ``q_scale`` multiplies the q of the chains of the forces the model gives: the
     residual of a good model changes less than the force itself. ``forces``: the forces the model gives (the
     others keep the model-free chain of the paper)."""
 
-    source: str = "none"  # none | ship | file
+    source: str = "none"  # none | ship | file | train
     path: str | None = None  # source=file: the ship YAML (relative paths from the project root)
     q_scale: float = 1.0
     # the forces the model gives: sway and yaw by default, where an identified model is strong; its surge

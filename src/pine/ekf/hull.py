@@ -37,7 +37,7 @@ from pine.schema import FORCES, PROPELLER, RUDDER
 from pine.ship import MMGCoefficients, Ship, ShipConfigError
 from pine.simulator.mmg import MMGModel, MMGParams, accelerations
 
-SOURCES = ("none", "ship", "file")
+SOURCES = ("none", "ship", "file", "train")
 CONTROLS = (RUDDER, PROPELLER)  # the columns the model reads: delta [rad], n [rps]
 
 
@@ -132,6 +132,11 @@ def load(node: Mapping, ship: Any, stored: Mapping | None = None) -> HullModel |
         return None
     if stored is not None:
         return HullModel.from_dict(stored)
+    if node["source"] == "train":
+        raise ConfigError(
+            "ekf.ship_model.source=train: only pine lag-study identifies the model on its own training run; "
+            "elsewhere run pine identify and give ekf.ship_model.source=file ekf.ship_model.path=<run>/ship/identified.yaml"
+        )
     if node["source"] == "ship":
         if not isinstance(ship, Ship):
             raise ConfigError(
