@@ -87,3 +87,14 @@ def test_run_names_say_what_differs(monkeypatch, argv, task, name):
     monkeypatch.setattr("sys.argv", argv)
     monkeypatch.setattr(tracking.runs, "_job_overrides", lambda: task)  # run_label looks it up there
     assert tracking.run_label("sim") == name
+
+
+def test_one_optuna_store_rule_for_every_stage(tmp_path):
+    """pine search and pine ekf-tune put their Optuna study beside the stage's SQLite tracking DB (one rule,
+    pine.tracking.optuna_storage_url); an explicit storage wins."""
+    from pine.tracking import optuna_storage_url
+
+    uri = f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}"
+    assert optuna_storage_url({"uri": uri}) == f"sqlite:///{tmp_path / 'runs' / 'optuna.db'}"
+    assert (tmp_path / "runs").is_dir()
+    assert optuna_storage_url({"uri": uri}, "postgresql://h/db") == "postgresql://h/db"

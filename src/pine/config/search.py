@@ -70,7 +70,8 @@ class SearchConfig:
     table_rows: list[Any] = field(
         default_factory=list
     )  # the paper's table rows {<params>, epochs, paper}; []: top cells
-    # None = sqlite:///<project>/mlruns/optuna.db; or postgresql://user:pw@host:5432/db
+    # None = sqlite optuna.db next to the MLflow SQLite DB (mlruns/optuna.db by default: pine.tracking.optuna_storage_url);
+    # or postgresql://user:pw@host:5432/db
     storage: str | None = None
     study_name: str | None = None  # None = name; same name + storage = same study (resume / share)
     seed: int | None = 0  # sampler seed (every trial trains with the base config's own seed)

@@ -20,7 +20,6 @@ import copy
 import math
 import time
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,9 +29,7 @@ from pine.ekf import model
 from pine.ekf.filter import EKFDivergedError, run_ekf
 from pine.ekf.kernel import NO_CONTROLS, NO_HULL, prediction_error
 from pine.ekf.model import EKFConfigError
-from pine.paths import project_root
 from pine.schema import FORCES, STATE_COLUMNS, TIME
-from pine.tracking import resolve_tracking
 
 
 def default_params(order: int, tune_R: bool = False) -> list[str]:
@@ -339,20 +336,6 @@ def select_ship_model(
         "ekf/ship_model/nll": float(nll),
     }
     return ekf.with_values(values), metrics
-
-
-def storage_url(tracking_cfg: Mapping | None, explicit: str | None = None) -> str:
-    """Optuna storage: ``explicit``; else ``optuna.db`` next to a SQLite tracking DB; else
-    ``<project_root>/mlruns/optuna.db``."""
-    if explicit:
-        return str(explicit)
-    uri, _ = resolve_tracking(tracking_cfg)
-    if uri.startswith("sqlite:///"):
-        folder = Path(uri[len("sqlite:///") :]).parent
-    else:
-        folder = project_root() / "mlruns"
-    folder.mkdir(parents=True, exist_ok=True)
-    return f"sqlite:///{folder / 'optuna.db'}"
 
 
 def to_yaml_config(cfg: Mapping, header: str) -> str:

@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import optuna
-from omegaconf import DictConfig
+from omegaconf import DictConfig, open_dict
 from optuna.trial import TrialState
 
 from pine.config.search import SearchConfig
@@ -27,6 +27,7 @@ from pine.search.report import summarize
 from pine.search.space import Param, n_cells, parse_space
 from pine.search.storage import resolve_storage_url
 from pine.search.study import grid_todo, open_study, queue_missing_cells, safe_url
+from pine.tracking import optuna_storage_url
 
 log = logging.getLogger("pine")
 
@@ -130,6 +131,8 @@ def run_search(
         logging.getLogger(name).setLevel(logging.WARNING)  # one "GPU available: False" per trial is noise
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    with open_dict(cfg):  # the store's default resolved once: beside the tracking DB (pine.tracking)
+        cfg.search.storage = optuna_storage_url(cfg.tracking, cfg.search.storage)
     scfg = cfg.search
     params = parse_space(scfg.space)
     report_epochs = sorted(int(e) for e in scfg.report_epochs)

@@ -23,7 +23,7 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
     ekf_cfg = model.settings(cfg.ekf)
     sigmas = meta.get("sensor_sigmas")
     study_name = cfg.tune.study_name or f"ekf-tune-{ship.name}-{label}"
-    storage = ekf_tune.storage_url(cfg.tracking, cfg.tune.storage)
+    storage = tracking.optuna_storage_url(cfg.tracking, cfg.tune.storage)
     with tracking.stage_run(cfg, "ekf-tune", run_name=study_name) as parent:
         study, best, before, best_cfg = _tune(cfg, table, ship, ekf_cfg, sigmas, study_name, storage)
         header = (

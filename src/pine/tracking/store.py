@@ -32,6 +32,20 @@ def resolve_tracking(cfg: Mapping | None) -> tuple[str, str]:
     return uri, artifact_root
 
 
+def optuna_storage_url(cfg: Mapping | None, explicit: str | None = None) -> str:
+    """The Optuna storage of a stage (``pine search``, ``pine ekf-tune``): ``explicit`` when given; else
+    ``optuna.db`` next to the stage's SQLite tracking DB (``tracking.uri``); else ``<project>/mlruns/optuna.db``.
+    One rule for every stage, so a study sits beside the runs it made."""
+    if explicit:
+        return str(explicit)
+    uri, _ = resolve_tracking(cfg)
+    folder = (
+        Path(uri[len("sqlite:///") :]).parent if uri.startswith("sqlite:///") else project_root() / "mlruns"
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    return f"sqlite:///{folder / 'optuna.db'}"
+
+
 def configure(cfg: Mapping | None, experiment: str, stage: str | None = None) -> str:
     """Point MLflow at the store and select (creating if needed) ``experiment``, described after ``stage``
     (default: the experiment's name without ``pine-``) when it has no description yet. Returns its id."""
