@@ -410,7 +410,7 @@ STAGES: tuple[Stage, ...] = (
         "identify",
         IdentifyStage,
         "pine.stages.identify:run",
-        "MMG coefficients from force labels (prior, bootstrap), validation maneuvers predicted",
+        "MMG coefficients from force labels of maneuvers or a voyage log (prior, bootstrap), held-out runs predicted",
     ),
 )
 
