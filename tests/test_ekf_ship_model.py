@@ -244,8 +244,8 @@ def test_lag_study_identifies_the_filter_model_on_its_training_run(
     compose, tracking_overrides, kass, tmp_path
 ):
     """ekf.ship_model.source=train: pine lag-study identifies the MMG model on its training run (RTS labels) and
-    filters with it (the classical estimators and the window model's filter); elsewhere the source is refused
-    in one line."""
+    filters with it (the classical estimators and the window model's filter), unless its fit there is below
+    ekf.ship_model.min_fit_r2; elsewhere the source is refused in one line."""
     from pine.config.stages import stage_named
     from pine.runtime import run_stage
 
@@ -258,13 +258,13 @@ def test_lag_study_identifies_the_filter_model_on_its_training_run(
         "figures=false",
         "trainer.epochs=50",
     ]
-    based = run_stage(
-        stage_named("lag_study"),
-        compose("lag_study", [*short, "ekf.ship_model.source=train"]),
-        tmp_path / "a",
-    )
-    free = run_stage(stage_named("lag_study"), compose("lag_study", short), tmp_path / "b")
+    stage = stage_named("lag_study")
+    based = run_stage(stage, compose("lag_study", [*short, "ekf.ship_model.source=train"]), tmp_path / "a")
+    # a model below ekf.ship_model.min_fit_r2 on its training run is not used: the filter stays model-free
+    strict = [*short, "ekf.ship_model.source=train", "ekf.ship_model.min_fit_r2=1.01"]
+    free = run_stage(stage, compose("lag_study", strict), tmp_path / "b")
+    assert based["ship_model/used"] == 1.0 and free["ship_model/used"] == 0.0
     assert based["ship_model/fit/runs"] == 1.0 and based["ekf/ship_model/q_scale"] in (1.0, 0.3, 0.1)
-    assert based["ekf/N/r2"] != free["ekf/N/r2"] and "ship_model/identify_s" not in free
+    assert based["ekf/N/r2"] != free["ekf/N/r2"] and "ekf/ship_model/q_scale" not in free
     with pytest.raises(ConfigError, match="only pine lag-study"):
         model.resolve(ekf_cfg(source="train"), kass)

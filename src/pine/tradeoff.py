@@ -14,6 +14,7 @@ Used by ``pine lag-study`` and the simulation study of a window model (``experim
 from __future__ import annotations
 
 import copy
+import logging
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -39,6 +40,8 @@ from pine.schema import EKF_VALID, FORCES, STATE_COLUMNS, STD, TIMED_STATE_COLUM
 from pine.simulated import prepare_simulation
 from pine.simulator.mmg import MMGModel
 from pine.voyage.prepare import prepare_voyage
+
+log = logging.getLogger("pine.tradeoff")
 
 Estimate = dict  # force name -> (n,) array, and force name + "_std" -> (n,) array
 
@@ -244,10 +247,24 @@ def with_identified_model(prepared: Prepared, ship_model: Mapping) -> tuple[Prep
     ``ekf.ship_model.source=train``: the MMG coefficients identified on the training run with its RTS labels
     (:func:`pine.identify.identify`, the defaults of ``pine identify``; training may use the future), the
     residual's q_scale chosen on that run (:func:`pine.ekf.tune.select_ship_model`), for the classical
-    estimators and the window models' in-model filter. Metrics ``ship_model/{identify_s, fit/...}``."""
+    estimators and the window models' in-model filter; unless the model fits one of its forces on the training
+    run below ``min_fit_r2`` (one warning line, the filter stays model-free). Metrics ``ship_model/{used,
+    identify_s, fit/...}``."""
     t0 = time.perf_counter()
     train = prepared.train_piece
     result = identify(train, prepared.data.ship, typed(IdentifyConfig, None), "training run")
+    fit = {k: v for k, v in result.metrics.items() if k.startswith("fit/")}
+    weak = [f for f in ship_model["forces"] if fit[f"fit/{f}/r2"] < float(ship_model["min_fit_r2"])]
+    if weak:  # a model that does not fit its own training run would lead the filter astray
+        log.warning(
+            "ekf.ship_model.source=train: the model identified on the training run fits %s with R^2 %s below "
+            "ekf.ship_model.min_fit_r2=%g: the filter stays model-free",
+            ", ".join(weak),
+            ", ".join(f"{fit[f'fit/{f}/r2']:.3f}" for f in weak),
+            float(ship_model["min_fit_r2"]),
+        )
+        metrics = {"ship_model/used": 0.0, "ship_model/identify_s": time.perf_counter() - t0}
+        return prepared, metrics | {f"ship_model/{k}": v for k, v in fit.items()}
     model = HullModel(MMGModel(result.identified_ship()).params, "identified on the training run")
     base = prepared.data.ekf_settings
     values = {**base.values, "ship_model": {**plain(ship_model), "source": "train"}}
@@ -255,7 +272,8 @@ def with_identified_model(prepared: Prepared, ship_model: Mapping) -> tuple[Prep
     columns = [*TIMED_STATE_COLUMNS, *CONTROLS]
     settings, metrics = select_ship_model(train[columns].reset_index(drop=True), settings, prepared.dt)
     metrics["ship_model/identify_s"] = time.perf_counter() - t0
-    metrics.update({f"ship_model/{k}": v for k, v in result.metrics.items() if k.startswith("fit/")})
+    metrics["ship_model/used"] = 1.0
+    metrics.update({f"ship_model/{k}": v for k, v in fit.items()})
     out = replace(
         prepared,
         ekf=settings.for_sensors(prepared.sensor_sigmas),

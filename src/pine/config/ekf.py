@@ -170,6 +170,11 @@ class ShipModel:
     # extrapolates badly ran away on the next manoeuvre (KVLCC2 L7, 3x noise: N R^2 0.88 at 0.1, -0.10 at 0.03)
     select: str = "nll"
     q_scales: list[float] = field(default_factory=lambda: [1.0, 0.3, 0.1])
+    # source=train: the identified model enters the filter only if its force fit on the training run reaches this
+    # R^2 for every force it gives; else the filter stays model-free (said in one line). The likelihood cannot
+    # tell: a voyage model with Y, N fit 0.93, 0.84 won it on the training stretch and took the test's forward N
+    # R^2 from -0.20 to -3.30 (pine lag-study data=synthetic_vdr experiment=voyage_realtime)
+    min_fit_r2: float = 0.95
 
 
 @dataclass
