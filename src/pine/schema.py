@@ -37,6 +37,8 @@ def suffixed(names: tuple[str, ...], suffix: str) -> tuple[str, ...]:
 EKF_COLUMNS = suffixed(FORCES, EKF)
 # bool beside the forward EKF's labels: false while the filter warms up (pine.ekf.warmup), rows a trainer drops
 EKF_VALID = "ekf_valid"
+# a deployed model's output column (served table, streamed line): false while a window model's in-model EKF warms up
+VALID = "valid"
 OPTIONAL_COLUMNS = (RUDDER, PROPELLER, *FORCES, *EKF_COLUMNS)
 
 # --- voyage log (pine.voyage.readers output, a deployed model's voyage input) ------------------------------

@@ -27,18 +27,16 @@ from omegaconf import open_dict
 from pine.config import plain, typed
 from pine.config.identify import IdentifyConfig
 from pine.data.dataset import sample_interval
-from pine.ekf import run_ekf
+from pine.ekf import hull, run_ekf
 from pine.ekf.fixed_lag import fixed_lag_smooth
-from pine.ekf.hull import CONTROLS, HullModel
 from pine.ekf.tune import select_ship_model
 from pine.errors import ConfigError
 from pine.identify import identify
 from pine.metrics import nrmse, r2_score
 from pine.model.uncertainty import VarianceHead, coverage
-from pine.model.window import lag_samples, measured
-from pine.schema import EKF_VALID, FORCES, STATE_COLUMNS, STD, TIMED_STATE_COLUMNS, lag_key
+from pine.model.window import filter_table, lag_samples
+from pine.schema import EKF_VALID, FORCES, STATE_COLUMNS, STD, lag_key
 from pine.simulated import prepare_simulation
-from pine.simulator.mmg import MMGModel
 from pine.voyage.prepare import prepare_voyage
 
 log = logging.getLogger("pine.tradeoff")
@@ -52,8 +50,7 @@ def classical_estimates(piece: pd.DataFrame, ekf, lags_s: Sequence[float], dt: f
     ``ekf``: the EKF settings for the piece's ship and sensors (:class:`pine.ekf.model.EKFSettings`, e.g.
     :attr:`Prepared.ekf`); ``lags_s`` [s], multiples of the sample time ``dt`` [s]."""
 
-    columns = TIMED_STATE_COLUMNS + (CONTROLS if ekf.hull is not None else ())  # a ship model reads delta, n
-    z = pd.DataFrame({c: measured(piece, c) for c in columns})
+    z = filter_table(piece, ekf)
     res = run_ekf(z, ekf.with_options(smoother="rts"), keep_filtered=True, source="test piece")
     lags = [lag_samples(float(lag), dt, "lags_s") for lag in lags_s]
     fl = fixed_lag_smooth(res, lags)
@@ -265,11 +262,11 @@ def with_identified_model(prepared: Prepared, ship_model: Mapping) -> tuple[Prep
         )
         metrics = {"ship_model/used": 0.0, "ship_model/identify_s": time.perf_counter() - t0}
         return prepared, metrics | {f"ship_model/{k}": v for k, v in fit.items()}
-    model = HullModel(MMGModel(result.identified_ship()).params, "identified on the training run")
+    model = hull.of_ship(result.identified_ship(), "identified on the training run", ship_model["forces"])
     base = prepared.data.ekf_settings
     values = {**base.values, "ship_model": {**plain(ship_model), "source": "train"}}
     settings = replace(base, hull=model).with_values(values)
-    columns = [*TIMED_STATE_COLUMNS, *CONTROLS]
+    columns = list(settings.filter_columns)
     settings, metrics = select_ship_model(train[columns].reset_index(drop=True), settings, prepared.dt)
     metrics["ship_model/identify_s"] = time.perf_counter() - t0
     metrics["ship_model/used"] = 1.0

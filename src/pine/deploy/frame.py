@@ -31,10 +31,6 @@ from pine.voyage import frames
 STREAM_CHANNELS = ("rudder", "rpm")  # the optional fix readings a model may read as its delta and n
 
 
-def _frames():
-    return frames
-
-
 def _posix_seconds(time: pd.Series) -> np.ndarray:
     """POSIX seconds from numbers (already seconds), datetimes or ISO strings."""
     if pd.api.types.is_numeric_dtype(time):
@@ -103,7 +99,6 @@ def states_from_log(log: pd.DataFrame, spec: FrameSpec, source: str = "<request>
     missing = [c for c in LOG_REQUIRED if c not in log.columns]
     if missing:
         raise ValueError(f"{source}: column {missing[0]!r} is missing (voyage schema: {list(LOG_COLUMNS)})")
-    frames = _frames()
     t = _posix_seconds(log["time"])
     lat, lon = (log[c].to_numpy(dtype=float) for c in ("lat", "lon"))
     for name, arr in (
@@ -169,7 +164,6 @@ def log_from_states(
     simulated run) -> voyage-log rows time, lat, lon, sog [kn], cog, hdg [deg], rot [deg/min], with t = 0 at
     ``start`` and x, y = 0 at ``origin_xy`` (northing, easting in ``crs``), to stream a simulation as NMEA; the
     rudder [deg] and rpm [rev/min] where the states carry delta and n (:data:`STREAM_CHANNELS`)."""
-    frames = _frames()
     u, v, r, x, y, psi = (states[c].to_numpy(dtype=float) for c in ("u", "v", "r", "x", "y", "psi"))
     lat, lon = frames.unproject(origin_xy[0] + x, origin_xy[1] + y, crs)
     log = pd.DataFrame(
@@ -216,7 +210,7 @@ class StreamFrame:
 
     def __init__(self, spec: FrameSpec):
         self.spec = spec
-        self._frames = _frames()
+        self._frames = frames
         self._crs = spec.crs
         self._origin: tuple[float, float] | None = None
         self._prev: tuple[float, float] | None = None  # (t, psi) of the previous fix

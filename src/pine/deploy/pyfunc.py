@@ -39,11 +39,10 @@ from pine.deploy.frame import FrameSpec, states_from_log
 from pine.deploy.validate import InvalidInput, check_request
 from pine.machine import setup_threads
 from pine.model import PineModel
-from pine.schema import FORCES, LOG_COLUMNS, STATE_COLUMNS, STD, TIME
+from pine.schema import FORCES, LOG_COLUMNS, STATE_COLUMNS, STD, TIME, VALID
 
 ARTIFACT = "pine_model"
 ROW = "row"  # output column: the 0-based position of the input row an estimate belongs to
-VALID = "valid"  # output column: false while a window model's in-model EKF warms up (pine.ekf.warmup)
 
 
 def load_deployed(directory: str | Path):
@@ -60,7 +59,7 @@ def model_forces(model, states: pd.DataFrame, checked) -> tuple:
     the features are computed per segment). ``states``: one row per kept row. Returns the forces (n, 3)
     [N, N, N m], their standard deviations (n, 3) or None (no uncertainty head), the mask (n,) of the rows
     a window model cannot estimate yet (their lag reaches past the segment's end; forces NaN there), and
-    ``valid`` (n,) bool: false where a window model's in-model filter still warms up (``PineModel.valid``)."""
+    ``valid`` (n,) bool: false where a window model's in-model filter still warms up (``PineModel.features_and_valid``)."""
     import torch
 
     estimable = checked.estimable()

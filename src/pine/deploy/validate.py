@@ -149,10 +149,6 @@ def _show(value, limit: int = 60) -> str:
     return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
-def _sentinels() -> dict:
-    return AIS_SENTINELS
-
-
 def _numbers(values: pd.Series) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(float64 values (n,), missing mask, not-a-number mask): null/NaN are missing, text is not a number."""
     a = values.to_numpy()
@@ -222,7 +218,7 @@ def _time_rules(p: _Problems, name: str, t: np.ndarray) -> None:
 
 def _voyage_rules(df: pd.DataFrame, p: _Problems, repaired: Counter) -> pd.DataFrame:
     """Row rules of the voyage schema; returns the numeric table (time in POSIX s, rot NaN where repaired)."""
-    codes = _sentinels()
+    codes = AIS_SENTINELS
     t, unreadable = posix_time(df["time"])
     p.mark(
         df["time"].isna().to_numpy(),

@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import IO
 
 from pine.errors import ConfigError
+from pine.schema import VALID  # the last field of each line
 
 FIELDS = ("time", "X", "Y", "N")
 STD_FIELDS = ("X_std", "Y_std", "N_std")
-VALID = "valid"  # last field: false while a window model's in-model EKF warms up (pine.ekf.warmup)
 
 
 def format_time(t: float, time_format: str) -> str | float:

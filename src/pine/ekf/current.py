@@ -66,7 +66,7 @@ class CurrentResult:
 
     ``x`` (T, 4): [c_N, c_E [m/s], k [-], b [m/s]], RTS-smoothed (``cfg.smoother=rts``, offline: each estimate
     uses the whole voyage) or the forward filter's after the sample's update (``none``); ``std`` (T, 4): their
-    standard deviations, same units; ``x_filtered``, ``std_filtered`` (T, 4): the forward filter's, always;
+    standard deviations, same units; ``x_filtered`` (T, 4): the forward filter's, always;
     ``P`` (4, 4): the last filtered covariance of the state [g c_N, g c_E, k, b]; ``updates``: samples whose
     STW updated the filter; ``rejected``: readings outside the innovation gate; ``nis``: mean normalized
     innovation squared of the updates (1 when the noise model fits)."""
@@ -74,7 +74,6 @@ class CurrentResult:
     x: np.ndarray
     std: np.ndarray
     x_filtered: np.ndarray
-    std_filtered: np.ndarray
     P: np.ndarray
     updates: int
     rejected: int
@@ -131,7 +130,7 @@ def run_current_filter(
     X, S = _physical(*_rts(xf, Pf, xp, Pp, a)) if cfg.smoother == "rts" else (Xf, Sf)
     n_up = int(stats[0])
     nis = float(stats[2] / n_up) if n_up else float("nan")
-    return CurrentResult(X, S, Xf, Sf, Pf[-1].copy(), n_up, int(stats[1]), nis)
+    return CurrentResult(X, S, Xf, Pf[-1].copy(), n_up, int(stats[1]), nis)
 
 
 def _physical(x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -16,7 +16,6 @@ from pine.ekf import model
 from pine.ekf.hull import controls_of
 from pine.ekf.kernel import (
     NO_CONTROLS,
-    NO_HULL,
     STATUS_NONFINITE_STATE,
     STATUS_NOT_PD,
     STATUS_OK,
@@ -186,7 +185,7 @@ def run_ekf(
                 rs,
                 mass,
                 order,
-                NO_HULL if hull is None else hull.kernel,
+                s.hull_kernel,
                 controls,
                 check_pd,
                 smooth or keep_filtered,

@@ -25,16 +25,17 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from pine.config.ship import ShipConfig
 from pine.data import DatasetError, numeric_column
-from pine.ekf.kernel import HullKernel
+from pine.ekf.kernel import HullKernel, model_steps
 from pine.errors import ConfigError
 from pine.paths import resolve_path
 from pine.physics import forces_from_motion
 from pine.schema import FORCES, PROPELLER, RUDDER
-from pine.ship import MMGCoefficients, Ship, ShipConfigError
+from pine.ship import Ship, ShipConfigError
 from pine.simulator.mmg import MMGModel, MMGParams, accelerations
 
 SOURCES = ("none", "ship", "file", "train")
@@ -83,16 +84,16 @@ class HullModel:
         return np.column_stack(forces_from_motion(*mass, u, v, r, du, dv, dr)) * np.asarray(self.weights)
 
     def sensitivity(self, mass, uvr: np.ndarray, controls: np.ndarray) -> np.ndarray:
-        """(T, 3, 3) d(X, Y, N)/d(u, v, r) by central differences (the kernel's steps)."""
-        h0 = 1e-6 * np.maximum(1.0, np.abs(uvr[:, 0]))
-        steps = np.column_stack([h0, h0, h0 / max(self.params.L, 1e-9)])
-        out = np.empty((len(uvr), 3, 3))
+        """(T, 3, 3) d(X, Y, N)/d(u, v, r) by central differences with the kernel's steps
+        (:func:`pine.ekf.kernel.model_steps`), the six shifted states in one evaluation of the model."""
+        T = len(uvr)
+        steps = np.column_stack(np.broadcast_arrays(*model_steps(uvr[:, 0], self.params.L)))
+        shifted = np.repeat(uvr[None], 6, axis=0)  # (6, T, 3): +h_j, then -h_j, for j = u, v, r
         for j in range(3):
-            dx = np.zeros_like(uvr)
-            dx[:, j] = steps[:, j]
-            diff = self.forces(mass, uvr + dx, controls) - self.forces(mass, uvr - dx, controls)
-            out[:, :, j] = diff / (2.0 * steps[:, j : j + 1])
-        return out
+            shifted[j, :, j] += steps[:, j]
+            shifted[3 + j, :, j] -= steps[:, j]
+        F = self.forces(mass, shifted.reshape(6 * T, 3), np.tile(controls, (6, 1))).reshape(6, T, 3)
+        return np.stack([(F[j] - F[3 + j]) / (2.0 * steps[:, j : j + 1]) for j in range(3)], axis=2)
 
     def total(
         self, mass, x: np.ndarray, Pd: np.ndarray, controls: np.ndarray
@@ -126,8 +127,8 @@ def check_source(node: Mapping) -> None:
 def load(node: Mapping, ship: Any, stored: Mapping | None = None) -> HullModel | None:
     """The model of ``ekf.ship_model`` (checked) for the stage's ``ship`` (a :class:`pine.ship.Ship`), or None
     for ``source=none``; ``stored``: the model as a model file keeps it (:meth:`HullModel.to_dict`), used
-    whatever the source (a served model needs neither the ship config nor the identified file)."""
-    check_source(node)
+    whatever the source (a served model needs neither the ship config nor the identified file). ``node`` is
+    checked already (:func:`check_source`, in :func:`pine.ekf.model.settings`)."""
     if node["source"] == "none":
         return None
     if stored is not None:
@@ -142,18 +143,20 @@ def load(node: Mapping, ship: Any, stored: Mapping | None = None) -> HullModel |
             raise ConfigError(
                 "ekf.ship_model.source=ship needs a ship config with MMG coefficients (ship=...)"
             )
-        return HullModel(_params(ship, f"ship {ship.name!r}"), f"ship {ship.name}", tuple(node["forces"]))
+        return of_ship(ship, f"ship {ship.name}", node["forces"])
     path = resolve_path(node["path"])
-    return HullModel(_params(ship_from_file(path), str(path)), f"file {path}", tuple(node["forces"]))
+    return of_ship(ship_from_file(path), f"file {path}", node["forces"])
 
 
-def _params(ship: Ship, where: str) -> MMGParams:
+def of_ship(ship: Ship, source: str, forces=FORCES) -> HullModel:
+    """The model of a :class:`pine.ship.Ship` with MMG coefficients (a config's, a file's, an identified one)
+    giving ``forces``; ``source`` says where it came from. A ship without a usable MMG set is one line."""
     if ship.mmg is None:
-        raise ConfigError(f"ekf.ship_model: {where} has no MMG coefficients (an 'mmg' block)")
+        raise ConfigError(f"ekf.ship_model: {source} has no MMG coefficients (an 'mmg' block)")
     try:
-        return MMGModel(ship).params
+        return HullModel(MMGModel(ship).params, source, tuple(forces))
     except ShipConfigError as exc:
-        raise ConfigError(f"ekf.ship_model: {where}: {exc}") from None
+        raise ConfigError(f"ekf.ship_model: {source}: {exc}") from None
 
 
 def ship_from_file(path) -> Ship:
@@ -168,17 +171,16 @@ def ship_from_file(path) -> Ship:
             raise ConfigError(
                 f"{path}: a ship file for ekf.ship_model.path must be complete; it takes defaults {defaults}"
             )
-        values = OmegaConf.to_container(OmegaConf.merge(OmegaConf.structured(ShipConfig), node), resolve=True)
+        merged = OmegaConf.merge(OmegaConf.structured(ShipConfig), node)
     except ConfigError:
         raise
     except Exception as exc:  # OmegaConf's errors name the key and the type
         raise ConfigError(f"{path}: not a ship config: {exc}".splitlines()[0]) from None
-    values.pop("_target_"), values.pop("_convert_")
-    values["mmg"] = MMGCoefficients.from_mapping(values["mmg"] or {}, str(path)) if values["mmg"] else None
-    try:
-        return Ship(**values)
-    except ShipConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    try:  # as every stage makes its ship (pine.voyage.prepare.load_ship): the schema's _target_, Ship
+        return instantiate(merged)
+    except Exception as exc:  # Hydra wraps the ShipConfigError of pine.ship.Ship: its message, one line
+        cause = exc.__cause__ if isinstance(exc.__cause__, ShipConfigError) else exc
+        raise ConfigError(f"{path}: {cause}".splitlines()[0]) from None
 
 
 def controls_of(table: pd.DataFrame, source: str) -> np.ndarray:

@@ -25,6 +25,7 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba.extending import register_jitable
 
 from pine.physics import forces_from_motion, motion_from_forces
 from pine.schema import STATE_COLUMNS
@@ -144,13 +145,21 @@ def _cs_column(m, I_zz, x_G, u, v, r, X, Y, N, h, col, A):
     A[2, col] = dr.imag / h
 
 
+@register_jitable
+def model_steps(u, L):
+    """The central-difference steps (h_u, h_v, h_r) [m/s, m/s, rad/s] of the ship model's derivatives at surge
+    u [m/s] for ship length L [m]: the filter's Jacobian and the std of its total forces (pine.ekf.hull) use
+    the same. Floats here, numpy arrays from pine.ekf.hull."""
+    h = 1e-6 * np.maximum(1.0, np.abs(u))
+    return h, h, h / max(L, 1e-9)
+
+
 @numba.njit(cache=True)
 def _add_hull_columns(x, m, I_zz, x_G, hull, c, A):
     """A[:3, :3] += d(du, dv, dr)/d(X, Y, N) d(X_m, Y_m, N_m)/d(u, v, r): the ship model's forces through
     eq. 1-3, by central differences (the MMG has branches and arctan2, which complex steps do not pass)."""
     p, w = hull.params, hull.weights
-    h0 = 1e-6 * max(1.0, abs(x[0]))
-    steps = (h0, h0, h0 / max(p.L, 1e-9))
+    steps = model_steps(x[0], p.L)
     xp = x.copy()
     xm = x.copy()
     for j in range(3):
@@ -341,9 +350,8 @@ def _is_pd(P, Lc):
     return _cholesky(P, Lc)
 
 
-@numba.njit(cache=True)
 def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, hull, controls, check_pd, store_full, out):
-    """Run the EKF over all steps in one call (:func:`ekf_steps` from step 0 to T).
+    """Run the EKF over all steps in one kernel call: :func:`ekf_chunked` with one chunk of all T steps.
 
     Args:
         z: measurements (T, 6) [u, v, r, x, y, psi]; a row with any NaN skips the update.
@@ -359,22 +367,9 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, hull, controls, 
     Returns:
         (status, step): status 0 ok, 1 non-finite state, 2 P not positive definite, 3 S not positive definite.
     """
-    return ekf_steps(
-        z,
-        dts,
-        x0.copy(),
-        P0.copy(),
-        q_density,
-        r_sigma,
-        mass,
-        order,
-        hull,
-        controls,
-        check_pd,
-        store_full,
-        out,
-        0,
-        z.shape[0],
+    chunk = max(z.shape[0], 1)
+    return ekf_chunked(
+        z, dts, x0, P0, q_density, r_sigma, mass, order, hull, controls, check_pd, store_full, out, chunk
     )
 
 

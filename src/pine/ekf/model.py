@@ -34,9 +34,10 @@ from pine.config import plain, typed
 from pine.config.ekf import EKFConfig
 from pine.ekf import hull
 from pine.ekf.hull import HullModel
+from pine.ekf.kernel import NO_HULL
 from pine.errors import UserError
 from pine.physics import forces_from_motion, physics_targets
-from pine.schema import FORCES, KNOT, STATE_COLUMNS
+from pine.schema import FORCES, KNOT, STATE_COLUMNS, TIMED_STATE_COLUMNS
 from pine.ship import ShipConfigError
 
 UNITS = ("prime", "si")
@@ -498,6 +499,17 @@ class EKFSettings:
     def n(self) -> int:
         """Number of states, 6 + 3 order."""
         return n_states(self.order)
+
+    @property
+    def filter_columns(self) -> tuple[str, ...]:
+        """The table columns a run of these settings reads: the timed states, and the controls delta, n of
+        the ship's model in the filter (when there is one)."""
+        return TIMED_STATE_COLUMNS + (hull.CONTROLS if self.hull is not None else ())
+
+    @property
+    def hull_kernel(self):
+        """The ship's model as the compiled filter reads it (:data:`pine.ekf.kernel.NO_HULL` without one)."""
+        return NO_HULL if self.hull is None else self.hull.kernel
 
     @property
     def engine(self) -> str:

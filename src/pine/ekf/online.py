@@ -16,7 +16,7 @@ import numpy as np
 
 from pine.ekf import model
 from pine.ekf.filter import _raise_on
-from pine.ekf.kernel import NO_CONTROLS, NO_HULL, ekf_filter, filter_arrays
+from pine.ekf.kernel import NO_CONTROLS, ekf_filter, filter_arrays
 from pine.ekf.warmup import WarmUp
 
 
@@ -62,7 +62,7 @@ class OnlineEKF:
             self.rs,
             self.mass,
             self.order,
-            NO_HULL if hull is None else hull.kernel,
+            self.settings.hull_kernel,
             c,
             bool(self.settings["check_pd"]),
             True,

@@ -25,11 +25,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pine.data.dataset import sample_interval
 from pine.ekf import model
 from pine.ekf.filter import EKFDivergedError, run_ekf
-from pine.ekf.kernel import NO_CONTROLS, NO_HULL, prediction_error
+from pine.ekf.kernel import NO_CONTROLS, prediction_error
 from pine.ekf.model import EKFConfigError
-from pine.schema import FORCES, STATE_COLUMNS, TIME
+from pine.schema import FORCES, STATE_COLUMNS
 
 
 def default_params(order: int, tune_R: bool = False) -> list[str]:
@@ -121,8 +122,7 @@ def prediction_score(
         res = run_ekf(table, ekf.with_options(smoother="none"), dt=dt, progress=False)
     except EKFDivergedError:
         return math.inf
-    t = table[TIME].to_numpy(float)
-    step = float(np.median(np.diff(t))) if dt is None else float(dt)
+    step = sample_interval(table, "tuning table") if dt is None else float(dt)
     dts = res.dts
     xs = res.x
     controls = NO_CONTROLS
@@ -139,7 +139,7 @@ def prediction_score(
         res.r_sigma,
         ekf.mass,
         ekf.order,
-        NO_HULL if ekf.hull is None else ekf.hull.kernel,
+        ekf.hull_kernel,
         controls,
         int(valid[0]),
         max(1, int(round(horizon_s / step))),

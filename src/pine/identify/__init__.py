@@ -414,8 +414,8 @@ def _unexcited(P: Problem, tol: float) -> list[str]:
 
 def _force_fit(P: Problem, sol: Solution) -> dict[str, float]:
     """R^2 of the identified model's forces against the labels, per equation (prime system)."""
-    y, A = P._system(P.R, sol.eta)
-    res = y - A @ sol.theta
+    _, r = P.jacobian(sol)  # the residual at sol, computed once with the Jacobian (Problem.jacobian)
+    res = r.reshape(len(FORCES), -1)
     labels = P.R.y * P.weights[:, None]
     out = {}
     for i, f in enumerate(FORCES):

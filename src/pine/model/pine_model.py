@@ -84,18 +84,13 @@ class PineModel:
     def features_and_valid(
         self, table: pd.DataFrame, source: str = "<table>"
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(:meth:`features`, :meth:`valid`) of ``table``, a window model's in-model EKF run once for both."""
+        """(:meth:`features`, valid (n,) bool) of ``table``, a window model's in-model EKF run once for both:
+        valid are the rows whose estimate reads no state of the filter's warm-up
+        (:meth:`pine.model.window.WindowSpec.warm_rows`); every row of a model without that filter."""
         if is_window(self.spec):
             feats, warm = self.spec.features_and_warm(table, source)
             return feats.astype(np.float32), warm
         return self.features(table, source), np.ones(len(table), bool)
-
-    def valid(self, table: pd.DataFrame, source: str = "<table>") -> np.ndarray:
-        """(n,) bool: the rows whose estimate reads no state of a window model's in-model EKF in its warm-up
-        (:meth:`pine.model.window.WindowSpec.warm_rows`); every row of a model without that filter."""
-        if is_window(self.spec):
-            return self.spec.warm_rows(table, source)
-        return np.ones(len(table), bool)
 
     def export_module(self) -> torch.nn.Module:
         """nn.Module: features (n, k) float32 -> SI forces (n, 3), normalization baked in (for ONNX)."""

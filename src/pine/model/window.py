@@ -53,7 +53,7 @@ from pine.ekf.online import OnlineEKF
 from pine.errors import ConfigError, InputError
 from pine.model.features import FeatureError
 from pine.model.network import ACTIVATIONS, SkipMLP, build_network
-from pine.schema import FORCES, GROUND, RAW, STATE_COLUMNS, TIME, TIMED_STATE_COLUMNS, VELOCITIES
+from pine.schema import FORCES, GROUND, RAW, STATE_COLUMNS, TIME, VELOCITIES
 
 EKF_CHANNEL = "ekf"  # the in-model EKF's force chain: X, Y, N and their Gauss-Markov derivatives
 EKF_RATES = "ekf_rates"  # rates of its kinematics: u, v, r and the products v r, u r of eq. 1-2
@@ -79,6 +79,13 @@ def measured(table: pd.DataFrame, column: str) -> np.ndarray:
     if ground:
         return table[column + GROUND].to_numpy(dtype=float)
     return table[column + RAW if raw else column].to_numpy(dtype=float)
+
+
+def filter_table(table: pd.DataFrame, ekf) -> pd.DataFrame:
+    """What a filter of the settings ``ekf`` (:class:`pine.ekf.model.EKFSettings`) reads from ``table``: its
+    columns (:attr:`~pine.ekf.model.EKFSettings.filter_columns`), the velocities as measured over ground
+    (:func:`measured`), whatever smoothing or current the table carries for PINE."""
+    return pd.DataFrame({c: measured(table, c) for c in ekf.filter_columns})
 
 
 def lag_samples(seconds: float, dt: float, key: str) -> int:
@@ -202,8 +209,8 @@ class WindowSpec:
 
     @property
     def filter_columns(self) -> tuple[str, ...]:
-        """What the in-model EKF reads: the timed states, and the controls of its ship model (if any)."""
-        return TIMED_STATE_COLUMNS + (CONTROLS if self.hull is not None else ())
+        """What the in-model EKF reads (:attr:`pine.ekf.model.EKFSettings.filter_columns`)."""
+        return self.filter_settings.filter_columns
 
     @property
     def base_index(self) -> list[int]:
@@ -253,8 +260,7 @@ class WindowSpec:
 
     def filter_run(self, table: pd.DataFrame, source: str = "<table>"):
         """The in-model EKF over ``table`` (a :class:`pine.ekf.EKFResult`: states, covariance, warm-up flags)."""
-        z = pd.DataFrame({c: measured(table, c) for c in self.filter_columns})
-        return run_ekf(z, self.filter_settings, source=source)
+        return run_ekf(filter_table(table, self.filter_settings), self.filter_settings, source=source)
 
     @property
     def reach_samples(self) -> int:

@@ -45,13 +45,12 @@ from pine.data import chronological_split, has_forces
 from pine.data.labels import with_labels
 from pine.ekf import run_ekf
 from pine.ekf.filter import EKFDivergedError
-from pine.ekf.hull import CONTROLS
 from pine.ekf.model import resolve
 from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
 from pine.ekf.tune import auto_tune, select_ship_model
 from pine.errors import VoyageInputError
 from pine.paths import resolve_path
-from pine.schema import FORCES, KNOT, RTS, TIMED_STATE_COLUMNS, TRUE
+from pine.schema import FORCES, KNOT, RTS, TRUE
 from pine.voyage import segments as seg
 from pine.voyage.current import CURRENT, score_current, water_relative, with_current
 from pine.voyage.frames import log_to_states
@@ -159,8 +158,7 @@ def label_piece(piece: pd.DataFrame, ekf, dt: float, source: str) -> pd.DataFram
     """One contiguous piece with the EKF pseudo-labels X_ekf, ... (and, with ekf.smoother=rts, X_rts, ... and
     the RTS-smoothed states u_rts, v_rts, r_rts: one of the two smoothers voyage.smooth can average)."""
 
-    columns = TIMED_STATE_COLUMNS + (CONTROLS if ekf.hull is not None else ())  # a ship model reads delta, n
-    res = run_ekf(piece[list(columns)].reset_index(drop=True), ekf, dt=dt, source=source)
+    res = run_ekf(piece[list(ekf.filter_columns)].reset_index(drop=True), ekf, dt=dt, source=source)
     return with_rts_states(res.label(piece.reset_index(drop=True)), res)
 
 
@@ -413,8 +411,7 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     t0 = time.perf_counter()
 
     base = resolve(cfg.ekf, ship)  # the config read once
-    columns = TIMED_STATE_COLUMNS + (CONTROLS if base.hull is not None else ())  # a ship model reads delta, n
-    states_train = train_piece[list(columns)].reset_index(drop=True)
+    states_train = train_piece[list(base.filter_columns)].reset_index(drop=True)
     base, tune_metrics = select_ship_model(states_train, base, dt)  # ekf.ship_model.select, then ekf.tune
     ekf, more = auto_tune(states_train, base, dt=dt)
     metrics.update(tune_metrics | more)

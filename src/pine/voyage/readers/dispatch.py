@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import fields
 from typing import Any
 
 import pandas as pd
 
 from pine.config import typed
-from pine.config.voyage import VoyageLog
+from pine.config.voyage import NmeaOptions, VoyageLog
 from pine.errors import ConfigError, VoyageInputError
 from pine.paths import resolve_path
 from pine.voyage.detect import detect_reader
@@ -19,15 +20,8 @@ from pine.voyage.readers.nmea import read_nmea
 from pine.voyage.readers.report import ReadReport
 from pine.voyage.readers.table import read_dma_ais, read_table
 
-NMEA_OPTIONS = (
-    "max_age_s",
-    "time_source",
-    "require_checksum",
-    "max_sog_kn",
-    "max_rot_deg_min",
-    "sources",
-    "declination",
-)
+# the parser's options (one home: pine.config.voyage.NmeaOptions) and the voyage log's own max_age_s, sources
+NMEA_OPTIONS = (*(f.name for f in fields(NmeaOptions)), "max_age_s", "sources")
 READERS = ("auto", "table", "dma_ais", "nmea", "ais_nmea", "n2k")
 
 
@@ -42,7 +36,7 @@ def read_log(data_cfg: VoyageLog | Mapping[str, Any]) -> tuple[pd.DataFrame, Rea
         detected = detect_reader(path, mmsi)
         reader = detected.reader
     nmea_options = {k: getattr(dc, k) for k in NMEA_OPTIONS}
-    try:
+    try:  # checked before reading, its key as the data config names it
         declination_mode(dc.declination)
     except ValueError as exc:
         raise ConfigError(f"data.{exc}") from None
@@ -55,9 +49,8 @@ def read_log(data_cfg: VoyageLog | Mapping[str, Any]) -> tuple[pd.DataFrame, Rea
     elif reader in ("nmea", "ais_nmea"):  # data.mmsi names an AIS target of the NMEA stream (or none there)
         out = read_ais_nmea(path, mmsi, time_source=dc.time_source, require_checksum=dc.require_checksum)
     elif reader == "n2k":
-        keys = ("max_age_s", "max_sog_kn", "max_rot_deg_min", "sources", "declination")
-        options = {k: nmea_options[k] for k in keys}
-        out = read_n2k(path, detected.n2k_format if detected else None, mmsi, **options)
+        # read_n2k drops the options an NMEA 2000 log has no use for (checksum, sentence time)
+        out = read_n2k(path, detected.n2k_format if detected else None, mmsi, **nmea_options)
     else:
         raise VoyageInputError(str(path), f"unknown data.reader {reader!r}: use one of {', '.join(READERS)}")
     if detected is not None:
