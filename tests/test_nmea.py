@@ -133,6 +133,18 @@ def test_clock_precedence_groups_and_time_source():
         NmeaAssembler(time_source="gps")
 
 
+def test_bad_parser_options_are_config_errors():
+    """A bad nmea.time_source or declination is a ConfigError (a one-line refusal, exit 2, in pine estimate as in
+    pine voyage), not a bare ValueError, which the CLI would show as a traceback."""
+    from pine.errors import ConfigError
+    from pine.runtime import INPUT_ERRORS
+
+    for options in ({"time_source": "gps"}, {"declination": "west"}, {"declination": 200.0}):
+        with pytest.raises(ConfigError) as err:
+            NmeaAssembler(**options)
+        assert isinstance(err.value, INPUT_ERRORS) and "\n" not in str(err.value)
+
+
 def test_corrupt_tag_block_is_counted_not_trusted():
     rmc = with_checksum("GPRMC,221320.00,A,3718.0,N,12624.0,E,12.0,45.0,130514,,,A")
     bad_tag = _tag(C)[:-3] + "00\\"

@@ -266,8 +266,7 @@ def with_identified_model(prepared: Prepared, ship_model: Mapping) -> tuple[Prep
     base = prepared.data.ekf_settings
     values = {**base.values, "ship_model": {**plain(ship_model), "source": "train"}}
     settings = replace(base, hull=model).with_values(values)
-    columns = list(settings.filter_columns)
-    settings, metrics = select_ship_model(train[columns].reset_index(drop=True), settings, prepared.dt)
+    settings, metrics = select_ship_model(filter_table(train, settings), settings, prepared.dt)
     metrics["ship_model/identify_s"] = time.perf_counter() - t0
     metrics["ship_model/used"] = 1.0
     metrics.update({f"ship_model/{k}": v for k, v in fit.items()})

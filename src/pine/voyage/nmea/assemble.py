@@ -8,6 +8,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from datetime import datetime, timezone
 
+from pine.errors import ConfigError
 from pine.voyage.declination import declination_deg
 from pine.voyage.nmea.decode import Limits, decode
 from pine.voyage.nmea.parse import _ENCAPSULATED, LogLine, parse_sentence, split_line
@@ -39,9 +40,9 @@ def declination_mode(value):
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"declination={value!r}: auto or a number of degrees (E positive)") from None
+        raise ConfigError(f"declination={value!r}: auto or a number of degrees (E positive)") from None
     if not math.isfinite(number) or abs(number) > 180.0:
-        raise ValueError(f"declination={value!r}: auto or a number of degrees within +-180 (E positive)")
+        raise ConfigError(f"declination={value!r}: auto or a number of degrees within +-180 (E positive)")
     return number
 
 
@@ -85,7 +86,7 @@ class NmeaAssembler:
         declination=None,
     ):
         if time_source not in TIME_SOURCES:
-            raise ValueError(f"nmea.time_source={time_source!r}: choose auto, logger or sentence")
+            raise ConfigError(f"nmea.time_source={time_source!r}: choose auto, logger or sentence")
         self.declination = declination_mode(declination)
         self._variation: float | None = None  # the latest RMC magnetic variation [deg]
         self._igrf: dict[tuple, float] = {}  # (lat, lon to 0.1 deg, UTC date) -> IGRF declination [deg]

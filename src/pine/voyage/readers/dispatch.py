@@ -38,7 +38,7 @@ def read_log(data_cfg: VoyageLog | Mapping[str, Any]) -> tuple[pd.DataFrame, Rea
     nmea_options = {k: getattr(dc, k) for k in NMEA_OPTIONS}
     try:  # checked before reading, its key as the data config names it
         declination_mode(dc.declination)
-    except ValueError as exc:
+    except ConfigError as exc:
         raise ConfigError(f"data.{exc}") from None
     if reader == "table":
         out = read_table(path, dc.columns, dc.units, dc.time_format, dc.time_zone, mmsi, dc.mmsi_column)
