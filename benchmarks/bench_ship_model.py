@@ -10,7 +10,8 @@ the 10/10 with those sensors; then the forward EKF on the 20/20:
 - ``model X,Y,N``: the same with the identified surge force too;
 - ``true model``: the ship's own MMG (``source=ship``), the ceiling;
 - with ``--tune``: the model-free filter with Q tuned on the 10/10 (``ekf.tune.mode=auto``, 40 trials) by the
-  innovation NLL and by the 10 s prediction error (``ekf.tune.objective=prediction``).
+  innovation NLL and by the 10 s prediction error (``ekf.tune.objective=prediction``), and by EM on the RTS
+  smoother (``ekf.tune.mode=em``), with the tuning's wall time.
 
 R^2 X / Y / N on the 20/20's rows past every filter's warm-up (``EKFResult.valid`` of each, the same rows for
 all), and the chosen q_scale.
@@ -79,10 +80,13 @@ def main() -> None:
     base = OmegaConf.to_container(load_option("ekf", "default"))
     base.pop("defaults", None)
     cols = ["model-free", "model Y,N", "model X,Y,N", "true model"] + (
-        ["tuned: innovation", "tuned: prediction 10 s"] if args.tune else []
+        ["tuned: innovation", "tuned: prediction 10 s", "tuned: EM"] if args.tune else []
     )
-    print("| ship | noise | " + " | ".join(cols) + " | q_scale Y,N / X,Y,N |")
-    print("|---|---|" + "---|" * (len(cols) + 1))
+    tail = " | q_scale Y,N / X,Y,N |" + (
+        " tuning wall s: innovation / prediction / EM |" if args.tune else ""
+    )
+    print("| ship | noise | " + " | ".join(cols) + tail)
+    print("|---|---|" + "---|" * (len(cols) + 1 + args.tune))
     for name in args.ships.split(","):
         ship = instantiate(load_option("ship", name))
         for k in (float(v) for v in args.noise.split(",")):
@@ -105,14 +109,17 @@ def main() -> None:
                     if i in (1, 2):
                         chosen.append(f"{metrics['ekf/ship_model/q_scale']:g}")
                     results.append(run_ekf(test, s.for_sensors(sig_test), progress=False))
+            walls = []
             if args.tune:
-                for objective in ("innovation", "prediction"):
-                    tune = {**base["tune"], "mode": "auto", "objective": objective, "timeout_s": 600.0}
-                    s, _ = auto_tune(train, resolve({**base, "tune": tune}, ship, sig_train))
+                for mode, objective in (("auto", "innovation"), ("auto", "prediction"), ("em", "innovation")):
+                    tune = {**base["tune"], "mode": mode, "objective": objective, "timeout_s": 600.0}
+                    s, metrics = auto_tune(train, resolve({**base, "tune": tune}, ship, sig_train))
+                    walls.append(f"{metrics['ekf/tune/wall_s']:.1f}")
                     results.append(run_ekf(test, s.for_sensors(sig_test), progress=False))
             rows = np.logical_and.reduce([res.valid for res in results])  # past every filter's warm-up
             cells = [r2(test, res, rows) for res in results]
-            print(f"| {name} | {k:g}x | " + " | ".join(cells) + f" | {' / '.join(chosen)} |", flush=True)
+            line = f"| {name} | {k:g}x | " + " | ".join(cells) + f" | {' / '.join(chosen)} |"
+            print(line + (f" {' / '.join(walls)} |" if args.tune else ""), flush=True)
             logging.getLogger("bench").debug("%s %s: %.0f s", name, k, time.perf_counter() - t0)
 
 

@@ -162,7 +162,7 @@ def test_auto_tune_in_pine_ekf_and_simulation(kass, compose):
     assert again == tuned and m2["ekf/tune/best_nll"] == m["ekf/tune/best_nll"]  # seeded: deterministic
     off, none = auto_tune(table, kass, {**cfg, "tune": {"mode": "off"}})
     assert none == {} and off["Q"] == model.settings(cfg)["Q"]
-    with pytest.raises(model.EKFConfigError, match="ekf.tune.mode must be 'off' or 'auto'"):
+    with pytest.raises(model.EKFConfigError, match="ekf.tune.mode must be one of off, auto, em"):
         auto_tune(table, kass, {**cfg, "tune": {"mode": "always"}})
 
     study = compose(

@@ -132,7 +132,9 @@ class AutoTune:
     filters every run with the best Q. Bounded by ``n_trials`` (deterministic with ``seed``) and by
     ``timeout_s`` (a cap: when it is hit, the result depends on the machine's speed)."""
 
-    mode: str = "off"  # off | auto
+    # off | auto: Optuna over Q by ``objective`` | em: expectation-maximisation of the diagonal Q on the RTS
+    # smoother (Shumway-Stoffer; pine.ekf.tune.em_tune), the entries of ``params``, up to ``em_iterations``
+    mode: str = "off"
     n_trials: int = 40
     timeout_s: float = 60.0
     decades: float = 1.0
@@ -143,6 +145,9 @@ class AutoTune:
     # from the filtered state (pine.ekf.tune.prediction_score)
     objective: str = "innovation"
     horizon_s: float = 10.0
+    em_iterations: int = 20
+    # mode=em stops when no tuned q changes by more than this factor's log in one iteration
+    em_tolerance: float = 0.01
 
 
 @dataclass

@@ -532,17 +532,22 @@ def _solve_spd(A, B, out):
     return True
 
 
+NO_EM = np.empty(0)  # the em argument of rts_steps without the EM statistics
+
+
 @numba.njit(cache=True)
-def rts_smoother(filtered, dts, q_density, xsm, Pdsm):
+def rts_smoother(filtered, dts, q_density, xsm, Pdsm, em):
     """Extended Rauch-Tung-Striebel smoother over a run filtered with ``store_full`` (:class:`FilterArrays`),
     in one call (:func:`rts_steps` from step T - 2 down to 0).
 
     The predictions x_{k+1|k} (``xps``) are the forward pass's nonlinear RK4 steps of x_{k|k};
-    P_{k+1|k} = F P F^T + Q is rebuilt from the stored Jacobians F (memory: two (T, n, n) arrays). Outputs xsm (T, n), Pdsm (T, n). Returns (status, step).
+    P_{k+1|k} = F P F^T + Q is rebuilt from the stored Jacobians F (memory: two (T, n, n) arrays). Outputs xsm
+    (T, n), Pdsm (T, n), and with ``em`` (n,) the E-step sums of EM for Q (:func:`rts_steps`; ``NO_EM``
+    without them). Returns (status, step).
     """
     T = filtered.xs.shape[0]
     x_s, P_s = rts_start(filtered, xsm, Pdsm)
-    status, step = rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, T - 1, 0)
+    status, step = rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, T - 1, 0, em)
     return status, T if status == STATUS_OK else step
 
 
@@ -553,7 +558,7 @@ def rts_chunked(filtered, dts, q_density, xsm, Pdsm, chunk, report=None):
     x_s, P_s = rts_start(filtered, xsm, Pdsm)
     for stop in range(T - 1, 0, -chunk):
         start = max(stop - chunk, 0)
-        status, step = rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, stop, start)
+        status, step = rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, stop, start, NO_EM)
         if status != STATUS_OK:
             return status, step
         if report is not None:
@@ -574,11 +579,17 @@ def rts_start(filtered, xsm, Pdsm):
 
 
 @numba.njit(cache=True)
-def rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, stop, start):
+def rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, stop, start, em):
     """Smoother steps k = ``stop`` - 1 down to ``start`` (arguments as :func:`rts_smoother`).
 
     ``x_s`` (n,), ``P_s`` (n, n): on entry the smoothed x, P of step ``stop``; on return those of step
     ``start`` (updated in place, the carry to the next call). Returns (status, step).
+
+    ``em`` (n,) or (0,): when given, it gains per step the E-step of EM for a diagonal Q (Shumway & Stoffer
+    1982, the transition linearized at x_k|k as the filter does): E[w_i^2 | all data] of the process noise
+    w = x_{k+1} - x_{k+1|k} - F (x_k - x_k|k), i.e. e_i^2 + (P_s,k+1 - L F^T - F L^T + F P_s,k F^T)_ii with the
+    smoothed means' residual e and the lag-one smoothed covariance L = Cov(x_{k+1}, x_k) = P_s,k+1 C^T.
+    Divided by the summed dt it is the M-step's q_i^2 (Q_k = diag(q^2) dt_k).
     """
     xs, Ps, Fs, xps = filtered.xs, filtered.Ps, filtered.Fs, filtered.xps
     n = xs.shape[1]
@@ -617,12 +628,41 @@ def rts_steps(filtered, dts, q_density, x_s, P_s, xsm, Pdsm, stop, start):
         for i in range(n):
             if not math.isfinite(x_new[i]):
                 return STATUS_NONFINITE_STATE, k
+        if em.shape[0] > 0:  # x_s, P_s still hold step k + 1
+            _add_em_step(F, Cg, x_s, x_pred, x_new, xs[k], P_s, Pn, em)
         x_s[:] = x_new
         P_s[:, :] = Pn
         xsm[k] = x_s
         for i in range(n):
             Pdsm[k, i] = P_s[i, i]
     return STATUS_OK, start
+
+
+@numba.njit(cache=True)
+def _add_em_step(F, C, x_next, x_pred, x_k, x_filt, P_next, P_k, em):
+    """em_i += E[w_i^2 | all data] for one step (:func:`rts_steps`): F (n, n) the transition Jacobian, C the
+    smoother gain of step k, x_next/P_next and x_k/P_k the smoothed moments of steps k + 1 and k, x_pred the
+    prediction x_{k+1|k} and x_filt x_k|k."""
+    n = x_k.shape[0]
+    for i in range(n):
+        e = x_next[i] - x_pred[i]
+        for j in range(n):
+            e -= F[i, j] * (x_k[j] - x_filt[j])
+        if i == 5:
+            e = wrap_angle(e)
+        cross = 0.0  # (F L^T)_ii = sum_j F_ij L_ij, L_ij = sum_l P_next_il C_jl
+        quad = 0.0  # (F P_k F^T)_ii
+        for j in range(n):
+            f = F[i, j]
+            if f != 0.0:
+                lij = 0.0
+                for l in range(n):
+                    lij += P_next[i, l] * C[j, l]
+                    g = F[i, l]
+                    if g != 0.0:
+                        quad += f * P_k[j, l] * g
+                cross += f * lij
+        em[i] += e * e + P_next[i, i] - 2.0 * cross + quad
 
 
 @numba.njit(cache=True)

@@ -424,6 +424,9 @@ def _line_start(
     return coef[0], forces(p), np.sqrt(np.maximum(np.diag(J @ C @ J.T), 0.0))
 
 
+TUNE_MODES = ("off", "auto", "em")  # pine.ekf.tune.auto_tune
+
+
 def _check_switches(c: Mapping) -> None:
     if c["engine"] not in ("fast", "filterpy"):
         raise EKFConfigError(f"ekf.engine must be 'fast' or 'filterpy', got {c['engine']!r}")
@@ -439,8 +442,10 @@ def settings(cfg: Any) -> dict:
     _check_switches(c)
     if c["units"] not in UNITS:
         raise EKFConfigError(f"ekf.units must be 'prime' or 'si', got {c['units']!r}")
-    if c["tune"]["mode"] not in ("off", "auto"):
-        raise EKFConfigError(f"ekf.tune.mode must be 'off' or 'auto', got {c['tune']['mode']!r}")
+    if c["tune"]["mode"] not in TUNE_MODES:
+        raise EKFConfigError(
+            f"ekf.tune.mode must be one of {', '.join(TUNE_MODES)}, got {c['tune']['mode']!r}"
+        )
     get_order(c)
     hull.check_source(c["ship_model"])
     if c["ship_model"]["source"] != "none" and c["engine"] != "fast":

@@ -28,7 +28,7 @@ import pandas as pd
 from pine.data.dataset import sample_interval
 from pine.ekf import model
 from pine.ekf.filter import EKFDivergedError, run_ekf
-from pine.ekf.kernel import NO_CONTROLS, prediction_error
+from pine.ekf.kernel import NO_CONTROLS, STATUS_OK, prediction_error, rts_smoother
 from pine.ekf.model import EKFConfigError
 from pine.schema import FORCES, STATE_COLUMNS
 
@@ -279,6 +279,9 @@ def auto_tune(
     tc = ekf["tune"]
     if tc["mode"] == "off":
         return ekf, metrics
+    if tc["mode"] == "em":
+        ekf, em_metrics = em_tune(table, ekf, dt)
+        return ekf, metrics | em_metrics
     params = list(tc["params"]) if tc["params"] else auto_params(ekf.order)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(
@@ -308,6 +311,117 @@ def auto_tune(
         "ekf/tune/timed_out": float(len(study.trials) < int(tc["n_trials"])),
     }
     return ekf.with_values(values), metrics
+
+
+def state_index(param: str, order: int) -> int:
+    """The state index of a Q parameter name (``Q.u`` ... ``Q.psi``, ``Q.X.2``); R names are refused."""
+    parts = param.split(".")
+    if parts[0] == "Q" and len(parts) == 2 and parts[1] in STATE_COLUMNS:
+        return STATE_COLUMNS.index(parts[1])
+    if parts[0] == "Q" and len(parts) == 3 and parts[1] in FORCES and parts[2].isdigit():
+        j = int(parts[2])
+        if j < order:
+            return 6 + 3 * j + FORCES.index(parts[1])
+    raise EKFConfigError(
+        f"ekf.tune.mode=em tunes Q.<u|v|r|x|y|psi> and Q.<X|Y|N>.<level below ekf.order>, got {param!r} "
+        "(R comes from R.source)"
+    )
+
+
+def em_tune(
+    table: pd.DataFrame, ekf: model.EKFSettings, dt: float | None = None
+) -> tuple[model.EKFSettings, dict[str, float]]:
+    """``ekf.tune.mode=em``: the diagonal Q by expectation-maximisation on the RTS smoother (Shumway & Stoffer
+    1982), on ``table`` (the stage's training data, no ground truth).
+
+    One EM step filters and smooths with the current Q; the E-step sums E[w_i^2 | all data] of the process
+    noise over the run (:func:`pine.ekf.kernel.rts_steps`), the M-step sets q_i^2 = that sum / the summed dt,
+    for every entry of ``ekf.tune.params`` (default :func:`auto_params`: the force chains). Plain EM barely
+    moves here: at 10 Hz a step's process noise is some 400 times below the measurement noise, so the data
+    change E[w^2] by 0.1-0.3 % of its prior per step (KVLCC2 20/20, realistic sensors). The steps are therefore
+    accelerated by SQUAREM (Varadhan & Roland 2008, scheme S3, on log q): three EM steps per cycle, the
+    extrapolated one kept only where its likelihood is no worse than plain EM's. It stops after
+    ``em_iterations`` cycles, when no q changes by more than a factor exp(``em_tolerance``) in a cycle, at
+    ``timeout_s``, or when a pass diverges (the last Q that ran is kept). The fixed point is the maximum of the
+    innovation likelihood, the objective of ``mode=auto``, found in a few seconds without a trial budget.
+    Metrics: ``ekf/tune/{iterations, base_nll, best_nll, wall_s, timed_out, diverged}`` (``*_nll``: the forward
+    filter's innovation NLL before and after; ``iterations``: EM steps)."""
+    tc = ekf["tune"]
+    params = list(tc["params"]) if tc["params"] else auto_params(ekf.order)
+    index = np.array([state_index(p, ekf.order) for p in params])
+    on_table = ekf.on_table(table)
+    r = on_table.r[0]
+    start = base_values(ekf.values, params, r)
+    theta = np.log([start[p] for p in params])
+
+    def settings_at(th: np.ndarray, base: model.EKFSettings) -> model.EKFSettings:
+        return tuned(base, {p: float(np.exp(th[i])) for i, p in enumerate(params)}, r)
+
+    steps = 0
+
+    def em_step(th: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """One EM step from log q ``th``: (the M-step's log q, the innovation NLL at ``th``), None if it
+        diverges."""
+        nonlocal steps
+        try:
+            res = run_ekf(table, settings_at(th, on_table), dt=dt, keep_filtered=True, progress=False)
+        except EKFDivergedError:
+            return None
+        T, n = res.filtered.xs.shape
+        em = np.zeros(n)
+        status, _ = rts_smoother(res.filtered, res.dts, res.q_density, np.empty((T, n)), np.empty((T, n)), em)
+        q_new = np.sqrt(em[index] / float(np.sum(res.dts[1:])))
+        if status != STATUS_OK or not np.all(np.isfinite(q_new) & (q_new > 0.0)):
+            return None
+        steps += 1
+        return th + np.log(q_new / res.q_density[index]), float(res.metrics["ekf/innovation/nll"])
+
+    t0 = time.perf_counter()
+    first = em_step(theta)
+    if first is None:
+        raise EKFDivergedError(
+            "ekf.tune.mode=em: the filter or smoother diverged with the starting Q on the training data; "
+            "check ekf.Q / ekf.R there"
+        )
+    base_nll = first[1]
+    diverged = timed_out = False
+    # invariant: theta ran, and first = (its EM step, its NLL)
+    for _ in range(int(tc["em_iterations"])):
+        theta1 = first[0]
+        second = em_step(theta1)
+        if second is None:
+            diverged = True
+            break
+        theta2, nll1 = second
+        change = theta1 - theta
+        curvature = theta2 - 2.0 * theta1 + theta
+        alpha = min(-float(np.linalg.norm(change)) / max(float(np.linalg.norm(curvature)), 1e-300), -1.0)
+        theta_next = theta - 2.0 * alpha * change + alpha**2 * curvature
+        leap = em_step(theta_next)
+        if leap is None or leap[1] > nll1:  # the extrapolation is kept only where it does not lose likelihood
+            theta_next, leap = theta2, em_step(theta2)
+            if leap is None:
+                theta, first, diverged = theta1, second, True
+                break
+        moved = float(np.max(np.abs(theta_next - theta)))
+        theta, first = theta_next, leap
+        if moved < float(tc["em_tolerance"]):
+            break
+        if time.perf_counter() - t0 > float(tc["timeout_s"]):
+            timed_out = True
+            break
+    out = apply_params(ekf.values, {p: float(np.exp(theta[i])) for i, p in enumerate(params)}, r, ekf.scale)
+    out["tune"] = {**out["tune"], "mode": "off"}
+    result = ekf.with_values(out)
+    metrics = {
+        "ekf/tune/iterations": float(steps),
+        "ekf/tune/base_nll": base_nll,
+        "ekf/tune/best_nll": first[1],
+        "ekf/tune/wall_s": time.perf_counter() - t0,
+        "ekf/tune/timed_out": float(timed_out),
+        "ekf/tune/diverged": float(diverged),
+    }
+    return result, metrics
 
 
 def select_ship_model(
