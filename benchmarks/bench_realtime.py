@@ -9,8 +9,10 @@ EKF, the window, the network, the variance head), i.e. the compute between a sam
 t - lag, not the lag itself; wall clock, and the thread's CPU time, which a loaded machine's waits for a core
 do not inflate. The accuracy of the same models: ``pine lag-study`` (README "Real-time PINE").
 
-Target: one estimate per sample at 10 Hz with p99 < 5 ms. Usage:
+Target: one estimate per sample at 10 Hz with p99 < 5 ms. ``--ship-model ship``: the window model's filter is the
+model-based one (``ekf.ship_model.source=ship``; an identified model costs the same). Usage:
 python benchmarks/bench_realtime.py [--lag 5] [--train-s 600] [--test-s 1200] [--backends torch,onnx]
+[--ship-model none|ship]
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 
-def train(lag: float, train_s: float, test_s: float):
+def train(lag: float, train_s: float, test_s: float, ship_model: str = "none"):
     from pine.config import compose
     from pine.model import train_model
     from pine.simulated import prepare_simulation
@@ -37,6 +39,7 @@ def train(lag: float, train_s: float, test_s: float):
             f"model.lag_s={lag}",
             f"train_maneuver.duration={train_s}",
             f"test_maneuver.duration={test_s}",
+            f"ekf.ship_model.source={ship_model}",
         ],
     )
     data = prepare_simulation(cfg)
@@ -49,6 +52,12 @@ def main() -> None:
     ap.add_argument("--train-s", type=float, default=600.0)
     ap.add_argument("--test-s", type=float, default=1200.0)
     ap.add_argument("--backends", default="torch,onnx")
+    ap.add_argument(
+        "--ship-model",
+        default="none",
+        choices=("none", "ship"),
+        help="the window model's in-model filter: model-free, or model-based on the ship's MMG (ekf.ship_model)",
+    )
     args = ap.parse_args()
     import torch
 
@@ -62,14 +71,15 @@ def main() -> None:
 
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} (1 min) at start")
     for lag in sorted({0.0, float(args.lag)}):
-        model, test = train(lag, args.train_s, args.test_s)
+        model, test = train(lag, args.train_s, args.test_s, args.ship_model)
         # the states and the channels the model reads beyond them (delta, n -> RSA, RPM sentences)
         log = log_from_states(pd.DataFrame({c: measured(test, c) for c in model.spec.columns}))
         fixes = list(NmeaAssembler().feed_many(log_to_nmea(log)))
         onnx_path = export_onnx(model, Path(tempfile.mkdtemp()) / "model.onnx")
         print(
             f"\nlag {lag:g} s: window {model.spec.window_s:g} s every {model.spec.step_s:g} s, "
-            f"inputs {model.spec.inputs}, {len(model.spec.names)} features, net {model.net_cfg}; "
+            f"inputs {model.spec.inputs}, {len(model.spec.names)} features, net {model.net_cfg}, "
+            f"ekf.ship_model.source={args.ship_model}; "
             f"{len(fixes)} fixes at {1 / model.spec.dt:g} Hz"
         )
         for backend in args.backends.split(","):

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 
-from conftest import group_option
+from conftest import group_option, tiny_study
 from pine.ekf import EKFConfigError, resolve
 from pine.ekf.kernel import NO_HULL, rk4_step
 from pine.ekf.tune import auto_tune, em_tune
@@ -76,3 +76,21 @@ def test_em_is_a_mode_of_auto_tune_and_refuses_r(own_model_run, kass):
     cfg["tune"]["params"] = ["Q.X.0", "R.u"]
     with pytest.raises(EKFConfigError, match="mode=em tunes Q.*'R.u'"):
         auto_tune(own_model_run[:2000], resolve(cfg, kass))
+
+
+def test_the_lag_study_filters_with_the_noise_its_labels_were_made_with(compose):
+    """ekf.tune (here mode=em) applies to every filter of the lag study, not only to the labels: its forward
+    EKF on the test run is the test run's X_ekf label column, with the tuned Q."""
+    from pine.ekf import model, run_ekf
+    from pine.model.window import filter_table
+    from pine.tradeoff import prepare
+
+    cfg = compose(
+        "lag_study", tiny_study(train_s=150, test_s=60) + ["ekf.tune.mode=em", "ekf.tune.em_iterations=1"]
+    )
+    prepared = prepare(cfg)
+    assert prepared.ekf["Q"] != model.settings(cfg.ekf)["Q"] and prepared.ekf["tune"]["mode"] == "off"
+    test = prepared.pieces[0]
+    forward = run_ekf(filter_table(test, prepared.ekf), prepared.ekf, progress=False)
+    for f in ("X", "Y", "N"):
+        np.testing.assert_array_equal(forward.forces[f], test[f"{f}_ekf"].to_numpy())

@@ -28,7 +28,7 @@ from pine.data.labels import with_labels
 from pine.ekf import run_ekf
 from pine.ekf.model import resolve
 from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
-from pine.ekf.tune import auto_tune, select_ship_model
+from pine.ekf.tune import auto_tune
 from pine.metrics import force_metrics
 from pine.paths import resolve_path
 from pine.schema import EKF, FORCES, RTS
@@ -44,8 +44,10 @@ class SimulationData:
 
     ship: pine.ship.Ship; train_full: the whole training run with EKF labels; train/val: its chronological
     split; test: the test run with EKF labels; metrics: EKF metrics and wall times; meta: dataset metadata;
-    ekf_settings: the ``ekf`` config resolved for the ship and the training run's sensors, with the ship model's
-    form chosen (:func:`pine.ekf.tune.select_ship_model`), before ``ekf.tune`` (:func:`pine.ekf.model.resolve`).
+    ekf_settings: the settings both runs were filtered with: the ``ekf`` config resolved for the ship and the
+    training run's sensors (:func:`pine.ekf.model.resolve`), the ship model's form chosen
+    (:func:`pine.ekf.tune.select_ship_model`) and ``ekf.tune`` applied; every later filter (the lag study's, a
+    window model's own) starts from them, so it is the filter that made the labels.
     """
 
     ship: Any
@@ -143,9 +145,7 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
         t0 = time.perf_counter()
         if which == "train":  # the config read once, for the ship and the training run's sensors
             # the ship model's form chosen on the training run (ekf.ship_model.select), then ekf.tune
-            base, tune_metrics = select_ship_model(table, resolve(cfg.ekf, ship, meta.get("sensor_sigmas")))
-            ekf, more = auto_tune(table, base)
-            tune_metrics |= more
+            ekf, tune_metrics = auto_tune(table, resolve(cfg.ekf, ship, meta.get("sensor_sigmas")))
             metrics.update(tune_metrics)
         labelled, res = label_with_ekf(ekf, table, meta)
         metrics[f"time/ekf_{which}_s"] = time.perf_counter() - t0
@@ -169,4 +169,4 @@ def prepare_simulation(cfg: DictConfig) -> SimulationData:
     # only the pseudo-labels PINE fits change with labels=rts; ekf/* metrics and Fig. 4 stay the forward filter
     fit_table = with_labels(tables["train"], cfg.labels)
     train, val = chronological_split(fit_table, cfg.data.train_fraction)
-    return SimulationData(ship, tables["train"], train, val, tables["test"], metrics, metas, ekf_res, base)
+    return SimulationData(ship, tables["train"], train, val, tables["test"], metrics, metas, ekf_res, ekf)

@@ -478,8 +478,11 @@ def train_model(
     SimulationData or VoyageData) with ``cfg.model``, ``cfg.loss``, ``cfg.trainer``, ``cfg.physics`` and
     ``cfg.seed``: the training of ``pine simulation``, ``pine voyage`` and every ``pine search`` trial. ``name``
     labels the training for a caller (the search's trial name); it does not change the result. ``ekf``: the
-    window model's EKF settings when the caller has resolved ``cfg.ekf`` (:func:`pine.ekf.model.resolve`, the
-    training run's sensors); None: ``cfg.ekf``, resolved when the model needs it."""
+    window model's EKF settings (:class:`pine.ekf.model.EKFSettings`, the training run's sensors); None: those
+    the data were labelled with (``data.ekf_settings``: ``ekf.tune`` and the ship model's form applied), else
+    ``cfg.ekf``, resolved when the model needs it."""
+    if ekf is None:
+        ekf = getattr(data, "ekf_settings", None)
     return fit_pine(
         data.train,
         data.val,

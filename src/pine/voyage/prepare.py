@@ -47,7 +47,7 @@ from pine.ekf import run_ekf
 from pine.ekf.filter import EKFDivergedError
 from pine.ekf.model import resolve
 from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
-from pine.ekf.tune import auto_tune, select_ship_model
+from pine.ekf.tune import auto_tune
 from pine.errors import VoyageInputError
 from pine.paths import resolve_path
 from pine.schema import FORCES, KNOT, RTS, TRUE
@@ -184,7 +184,9 @@ class VoyageData:
     metrics: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     info: dict = field(default_factory=dict)  # sources used per quantity; ship_from_log parameters
-    ekf_settings: Any = None  # the ekf config resolved for the ship, before ekf.tune (pine.ekf.model.resolve)
+    # the settings every piece was filtered with: the ekf config resolved for the ship (pine.ekf.model.resolve),
+    # the ship model's form chosen and ekf.tune applied; later filters (the lag study's, a window model's) use them
+    ekf_settings: Any = None
 
 
 def _states(cfg: DictConfig, vcfg: VoyageConfig, ship) -> tuple:
@@ -412,9 +414,8 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
 
     base = resolve(cfg.ekf, ship)  # the config read once
     states_train = train_piece[list(base.filter_columns)].reset_index(drop=True)
-    base, tune_metrics = select_ship_model(states_train, base, dt)  # ekf.ship_model.select, then ekf.tune
-    ekf, more = auto_tune(states_train, base, dt=dt)
-    metrics.update(tune_metrics | more)
+    ekf, tune_metrics = auto_tune(states_train, base, dt=dt)  # ekf.ship_model.select, then ekf.tune
+    metrics.update(tune_metrics)
     train_lab, test_lab = label_pieces(train_piece, test_pieces, ekf, dt, source, metrics, notes)
     metrics["time/ekf_s"] = time.perf_counter() - t0
     metrics["time/ingest_transform_ekf_s"] = time.perf_counter() - t_start
@@ -435,5 +436,5 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
         metrics=metrics,
         notes=notes,
         info=info,
-        ekf_settings=base,
+        ekf_settings=ekf,
     )
