@@ -7,7 +7,8 @@ revolutions the recipe reads, at 10 Hz), assembled into fixes and
 pushed one at a time into ``StreamingEstimator``. Timed per fix: ``push_fix`` (frame transform, the in-model online
 EKF, the window, the network, the variance head), i.e. the compute between a sample's arrival and its estimate for
 t - lag, not the lag itself; wall clock, and the thread's CPU time, which a loaded machine's waits for a core
-do not inflate. The accuracy of the same models: ``pine lag-study`` (README "Real-time PINE").
+do not inflate; and end to end as ``pine estimate`` runs the stream (each NMEA line in -> its estimate written and
+flushed to a file). The accuracy of the same models: ``pine lag-study`` (README "Real-time PINE").
 
 Target: one estimate per sample at 10 Hz with p99 < 5 ms. ``--ship-model ship``: the window model's filter is the
 model-based one (``ekf.ship_model.source=ship``; an identified model costs the same). Usage:
@@ -65,6 +66,7 @@ def main() -> None:
     from pine.deploy.frame import FrameSpec, log_from_states
     from pine.deploy.onnx_export import export_onnx
     from pine.deploy.streaming import StreamingEstimator
+    from pine.deploy.writers import EstimateWriter
     from pine.ekf.model import start_samples
     from pine.model.window import measured
     from pine.voyage.nmea import NmeaAssembler, log_to_nmea
@@ -74,7 +76,8 @@ def main() -> None:
         model, test = train(lag, args.train_s, args.test_s, args.ship_model)
         # the states and the channels the model reads beyond them (delta, n -> RSA, RPM sentences)
         log = log_from_states(pd.DataFrame({c: measured(test, c) for c in model.spec.columns}))
-        fixes = list(NmeaAssembler().feed_many(log_to_nmea(log)))
+        lines = log_to_nmea(log)
+        fixes = list(NmeaAssembler().feed_many(lines))
         onnx_path = export_onnx(model, Path(tempfile.mkdtemp()) / "model.onnx")
         print(
             f"\nlag {lag:g} s: window {model.spec.window_s:g} s every {model.spec.step_s:g} s, "
@@ -99,12 +102,28 @@ def main() -> None:
             warm = start + 1 + model.spec.k_lag  # the filter's start
             lat, lat_cpu = np.array(per_fix[warm:]) * 1e3, np.array(cpu[warm:]) * 1e3
             one_each = bool(np.all(np.array(counts[warm:]) == 1))
+            # end to end as pine estimate runs it: each NMEA line in -> its estimate written and flushed
+            with tempfile.TemporaryDirectory() as tmp, EstimateWriter("csv", Path(tmp) / "e.csv") as writer:
+                stream = StreamingEstimator(
+                    model,
+                    FrameSpec(origin="first"),
+                    dt=model.spec.dt,
+                    backend=backend,
+                    onnx_path=str(onnx_path),
+                    on_estimate=writer.write,
+                )
+                for _ in stream.estimates(lines, NmeaAssembler()):
+                    pass
+            e2e = stream.stats.summary()
             print(
                 f"   {backend:>5}: fix -> estimate median {np.median(lat):.3f} ms, p99 {np.percentile(lat, 99):.3f} ms, "
                 f"max {lat.max():.3f} ms over {len(lat)} samples; one estimate per sample: {one_each}; "
                 f"{est.stats.estimates} estimates of {len(fixes)} fixes  (target p99 < 5 ms)\n"
                 f"          the thread's CPU time per fix (without the waits of a loaded machine): median "
-                f"{np.median(lat_cpu):.3f} ms, p99 {np.percentile(lat_cpu, 99):.3f} ms, max {lat_cpu.max():.3f} ms"
+                f"{np.median(lat_cpu):.3f} ms, p99 {np.percentile(lat_cpu, 99):.3f} ms, max {lat_cpu.max():.3f} ms\n"
+                f"          end to end (line in -> estimate written and flushed, pine estimate's path): p50 "
+                f"{e2e['latency_ms_median']:.3f} ms, p99 {e2e['latency_ms_p99']:.3f} ms, max {e2e['latency_ms_max']:.3f} "
+                f"ms over {stream.stats.latency.n} estimates"
             )
     print(f"\nload average at end: {os.getloadavg()[0]:.2f}")
 
