@@ -5,10 +5,22 @@
 """
 
 from pine.model.features import INPUTS, OUTPUTS, FeatureError, FeatureSpec, Normalization
-from pine.model.fit import FitResult, fit_pine, train_model
 from pine.model.loss import data_loss, physics_loss, total_loss
 from pine.model.network import ForceExport, build_network
 from pine.model.pine_model import PineModel
+
+# The training (pine.model.fit) loads on first use: it imports Lightning, which brings torch._dynamo, torchmetrics
+# and scipy.signal (about 2 s of imports), and a process that only estimates with a saved model (pine estimate,
+# the served model, pine export) never trains.
+_TRAINING = ("FitResult", "fit_pine", "train_model")
+
+
+def __getattr__(name: str):
+    if name in _TRAINING:
+        from pine.model import fit
+
+        return getattr(fit, name)
+    raise AttributeError(f"module 'pine.model' has no attribute {name!r}")
 
 __all__ = [
     "fit_pine",
