@@ -15,6 +15,7 @@ Usage:
 python benchmarks/bench_robustness.py --quick                       # kass, noise 1x and 3x, 10 Hz, short runs
 python benchmarks/bench_robustness.py --ships kass,kvlcc2 --noise 1,3 --rates 10
 python benchmarks/bench_robustness.py                               # the whole matrix (slow on 2 cores)
+python benchmarks/bench_robustness.py --no-model --override ekf.tune.mode=em   # every cell with EM-tuned Q
 """
 
 from __future__ import annotations
@@ -119,8 +120,10 @@ def identified_ship(ship: str, noise: float, rate_hz: float, train_s: float, wor
     return work / "identify" / "ship" / "identified.yaml"
 
 
-def cell(ship: str, noise: float, rate_hz: float, train_s: float, test_s: float, with_model: bool) -> dict:
-    overrides = cell_overrides(ship, noise, rate_hz, train_s, test_s)
+def cell(
+    ship: str, noise: float, rate_hz: float, train_s: float, test_s: float, with_model: bool, extra=()
+) -> dict:
+    overrides = cell_overrides(ship, noise, rate_hz, train_s, test_s) + list(extra)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         metrics = lag_study(overrides, Path(tmp))
@@ -161,6 +164,12 @@ def main() -> None:
     ap.add_argument("--test-s", type=float, default=None, help="20/20 duration [s] (default: the config's)")
     ap.add_argument("--out", default=None, help="write the tables to this markdown file")
     ap.add_argument("--no-model", action="store_true", help="leave out the model-based filter")
+    ap.add_argument(
+        "--override",
+        action="append",
+        default=[],
+        help="a config override for every cell's stages, e.g. ekf.tune.mode=em (repeatable)",
+    )
     args = ap.parse_args()
     logging.disable(logging.INFO)
     ships, noise, rates = args.ships.split(","), [float(v) for v in args.noise.split(",")], args.rates
@@ -180,7 +189,7 @@ def main() -> None:
         for k in noise:
             for rate in rates:
                 try:
-                    m = cell(ship, k, rate, train_s, test_s, not args.no_model)
+                    m = cell(ship, k, rate, train_s, test_s, not args.no_model, args.override)
                 except (
                     Exception,
                     SystemExit,
@@ -190,7 +199,7 @@ def main() -> None:
                 results.append(((ship, k, rate), m))
                 print(f"cell {ship} {k:g}x {rate:g} Hz: {m['wall_s']:.0f} s", flush=True)
     text = (
-        f"train 10/10 {train_s:g} s, test 20/20 {test_s:g} s\n\n"
+        f"train 10/10 {train_s:g} s, test 20/20 {test_s:g} s; overrides {args.override or 'none'}\n\n"
         f"R^2 X / Y / N\n\n{table(results, 'r2')}\n\n"
         f"coverage of the nominal 95 % band X / Y / N\n\n{table(results, 'cov95')}\n"
     )
