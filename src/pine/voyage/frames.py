@@ -101,6 +101,13 @@ def earth_to_body(north, east, psi) -> tuple[np.ndarray, np.ndarray]:
     return north * cp + east * sp, -north * sp + east * cp
 
 
+def body_to_earth(along, starboard, psi) -> tuple[np.ndarray, np.ndarray]:
+    """A body-axes vector (along the bow, to starboard) in the earth frame at heading psi [rad]: (north, east),
+    the inverse of :func:`earth_to_body`."""
+    cp, sp = np.cos(psi), np.sin(psi)
+    return along * cp - starboard * sp, along * sp + starboard * cp
+
+
 def body_velocities(sog_m_s, cog_rad, hdg_rad) -> tuple[np.ndarray, np.ndarray]:
     """Surge and sway over ground, paper eq. (4)-(5).
 

@@ -41,7 +41,7 @@ from pine.schema import DEG_PER_MIN, KNOT, LOG_COLUMNS, STW
 from pine.ship import Ship
 from pine.simulator import MMGModel
 from pine.simulator.mmg import state_derivative
-from pine.voyage.frames import earth_to_body, grid_convergence, project, unproject
+from pine.voyage.frames import body_to_earth, earth_to_body, grid_convergence, project, unproject
 
 log = logging.getLogger("pine.voyage")
 
@@ -250,11 +250,11 @@ def _ground_truth(
     u_w, v_w, r, x, y, psi = S.T
     du_w, dv_w, dr = model.accelerations(u_w, v_w, r, D, NN)
     cN, cE, dcN, dcE = C.T
-    cp, sp = np.cos(psi), np.sin(psi)
     cu, cv = earth_to_body(cN, cE, psi)  # current in body axes
+    dcu, dcv = earth_to_body(dcN, dcE, psi)  # its own change, in body axes
     u_g, v_g = u_w + cu, v_w + cv
-    du_g = du_w + r * cv + dcN * cp + dcE * sp  # d/dt of body-axis current: rotation + its own change
-    dv_g = dv_w - r * cu - dcN * sp + dcE * cp
+    du_g = du_w + r * cv + dcu  # d/dt of the body-axis current: the axes' rotation + its own change
+    dv_g = dv_w - r * cu + dcv
     X, Y, N = forces_from_motion(ship.m, ship.I_zz, ship.x_G, u_g, v_g, r, du_g, dv_g, dr)
     return dict(
         u_g=u_g, v_g=v_g, u_w=u_w, v_w=v_w, r=r, x=x, y=y, psi=psi, X=X, Y=Y, N=N, delta=D, n=NN, cN=cN, cE=cE
@@ -281,15 +281,15 @@ def _sensor_log(
     cog, hdg [deg true, grid angle minus the meridian convergence], rot [deg/min], rounded to ``sens.resolution``."""
     T = len(times)
     u_g, v_g, psi = kin["u_g"], kin["v_g"], kin["psi"]
-    cp, sp = np.cos(psi), np.sin(psi)
     lat, lon = unproject(
         kin["x"] + sens.position_m * rng.standard_normal(T),
         kin["y"] + sens.position_m * rng.standard_normal(T),
         crs,
     )
     gamma = grid_convergence(lat, lon, crs)
-    VN = u_g * cp - v_g * sp + sens.velocity_kn * KNOT * rng.standard_normal(T)
-    VE = u_g * sp + v_g * cp + sens.velocity_kn * KNOT * rng.standard_normal(T)
+    VN, VE = body_to_earth(u_g, v_g, psi)
+    VN = VN + sens.velocity_kn * KNOT * rng.standard_normal(T)
+    VE = VE + sens.velocity_kn * KNOT * rng.standard_normal(T)
     sog = np.hypot(VN, VE) / KNOT
     cog = np.degrees(np.arctan2(VE, VN) - gamma) % 360.0
     hdg = np.degrees(psi - gamma + math.radians(sens.heading_deg) * rng.standard_normal(T)) % 360.0
