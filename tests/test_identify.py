@@ -186,3 +186,25 @@ def test_the_stage_writes_coefficients_a_ship_config_and_predictions(tmp_path, m
     )
     sim, _, _ = read_or_simulate(cfg, ship, None, {**cfg.maneuver, "duration": 60.0})
     assert np.isfinite(sim[["u", "v", "r"]].to_numpy()).all()
+
+
+def test_validation_data_paths_are_read_from_the_project_root(tmp_path, monkeypatch):
+    """A relative validation_data path is relative to the project root, like every data path, whatever the
+    working directory."""
+    import os
+
+    from conftest import compose_config
+    from pine.paths import project_root
+    from pine.stages.identify import _validation_runs
+
+    cfg = compose_config("identify", ["maneuver.duration=20", "simulator.dt=0.5"])
+    cfg.validation = {}  # the measured run alone
+    ship = instantiate(cfg.ship)
+    run, _, _ = read_or_simulate(cfg, ship, None, cfg.maneuver)
+    path = write_dataset(run, tmp_path / "trial.parquet")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    cfg.validation_data = [os.path.relpath(path, project_root())]
+    runs = _validation_runs(cfg, ship, set(), None)
+    assert list(runs) == ["trial"] and len(runs["trial"][0]) == len(run)

@@ -22,6 +22,7 @@ def __getattr__(name: str):
         return getattr(fit, name)
     raise AttributeError(f"module 'pine.model' has no attribute {name!r}")
 
+
 __all__ = [
     "fit_pine",
     "train_model",

@@ -36,6 +36,7 @@ from pine.identify.labels import with_pine_labels
 from pine.identify.neural import check_config, fit_neural
 from pine.identify.predict import compare, initial_state, predict_history, predict_with
 from pine.metrics import force_metrics
+from pine.paths import resolve_path
 from pine.schema import EKF, FORCES, KNOT, PROPELLER, RTS, RUDDER, STATE_COLUMNS, TIME, TRUE, VELOCITIES
 from pine.ship import MMGCoefficients
 from pine.simulated import data_path, read_or_simulate, truth_of
@@ -419,7 +420,7 @@ def _validation_runs(cfg, ship, training: set[str], products) -> dict[str, tuple
             psi = plain(mcfg).get("psi_deg")
             runs[str(name)] = (table, None if psi is None else float(psi))
     for path in cfg.validation_data or []:
-        path = Path(str(path)).expanduser()
+        path = resolve_path(path)  # relative to the project root, like every data path
         runs[path.stem] = (read_dataset(path)[0], None)
     return runs
 
