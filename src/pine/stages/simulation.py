@@ -155,8 +155,7 @@ def study(
         truth = truth_of(data.test)
         fits: dict[str, FitResult] = {}
         for method in methods:
-            fits[method] = _fit(cfg, data, method, fits, out, parent_id, ekf_run, truth)
-            preds[method] = fits[method].model.predict(data.test, "test run")
+            fits[method], preds[method] = _fit(cfg, data, method, fits, preds, out, parent_id, ekf_run, truth)
             metrics.update(_fit_metrics(method, fits[method], truth, preds[method]))
         pred_path = write_dataset(
             _predictions_table(data, truth, preds),
@@ -230,10 +229,11 @@ def _classical_predictions(data: SimulationData) -> dict:
 
 
 def _fit(
-    cfg: DictConfig, data, method: str, fits: dict, out: Path, parent_id, ekf_run: str, truth
-) -> FitResult:
+    cfg: DictConfig, data, method: str, fits: dict, preds: dict, out: Path, parent_id, ekf_run: str, truth
+) -> tuple[FitResult, dict]:
     """``method`` trained in its nested training run (its params, model and test metrics there), saved into
-    ``out/models/<method>``; PINE(L_p+L_d) with lambda_d=0 is PINE(L_p), reused."""
+    ``out/models/<method>``, and its estimate on the test run (predicted once); PINE(L_p+L_d) with lambda_d=0
+    is PINE(L_p), reused with its estimate (``fits``, ``preds``: the methods trained before)."""
     import mlflow
 
     run_cfg = with_lambda_d(cfg, 0.0) if method == "pine_lp" else cfg
@@ -241,7 +241,7 @@ def _fit(
         log.info("loss.lambda_d=0: PINE(L_p+L_d) is PINE(L_p); reusing that model")
         if not (out / "models" / method).exists():
             fits["pine_lp"].model.save(out / "models" / method)
-        return fits["pine_lp"]
+        return fits["pine_lp"], preds["pine_lp"]
     with _start(method, parent_id, TAGS | {"pine.role": "training", "pine.method": method}):
         mlflow.log_params(
             {
@@ -255,11 +255,10 @@ def _fit(
         model_dir = fit.model.save(out / "models" / method)
         if cfg.log_models:
             log_model(fit.model, data, model_dir, method)
+        pred = fit.model.predict(data.test, "test run")
         if truth is not None:
-            tracking.log_metrics(
-                force_metrics(truth, fit.model.predict(data.test, "test run"), f"{method}/test")
-            )
-    return fit
+            tracking.log_metrics(force_metrics(truth, pred, f"{method}/test"))
+    return fit, pred
 
 
 def _fit_metrics(method: str, fit: FitResult, truth, pred) -> dict:
