@@ -76,9 +76,9 @@ def test_two_workers_share_one_postgres_study(tmp_path, postgres_url, mlflow_tem
                 p.kill()
     assert [p.returncode for p in procs] == [0, 0], "\n".join(e[-2000:] for e in errs)
 
-    from pine.search.storage import resolve_storage_url
+    from pine.tracking import pinned_storage_url
 
-    study = optuna.load_study(study_name=study_name, storage=resolve_storage_url(postgres_url))
+    study = optuna.load_study(study_name=study_name, storage=pinned_storage_url(postgres_url))
     by_cell = complete_by_cell(study)
     assert len(by_cell) == 6 and all(len(v) == 1 for v in by_cell.values()), by_cell  # no cell trained twice
     done = [json.loads((tmp_path / f"worker{i}" / "metrics.json").read_text()) for i in (1, 2)]

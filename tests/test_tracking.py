@@ -3,6 +3,8 @@ and experiment descriptions. Real runs in a real SQLite store (no training: the 
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from conftest import fresh_mlflow
@@ -91,10 +93,13 @@ def test_run_names_say_what_differs(monkeypatch, argv, task, name):
 
 def test_one_optuna_store_rule_for_every_stage(tmp_path):
     """pine search and pine ekf-tune put their Optuna study beside the stage's SQLite tracking DB (one rule,
-    pine.tracking.optuna_storage_url); an explicit storage wins."""
+    pine.tracking.optuna_storage_url); an explicit storage wins, a PostgreSQL one pinned to the installed driver."""
     from pine.tracking import optuna_storage_url
 
     uri = f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}"
     assert optuna_storage_url({"uri": uri}) == f"sqlite:///{tmp_path / 'runs' / 'optuna.db'}"
     assert (tmp_path / "runs").is_dir()
-    assert optuna_storage_url({"uri": uri}, "postgresql://h/db") == "postgresql://h/db"
+    # an explicit PostgreSQL URL is pinned to the installed driver for every stage (pine ekf-tune too)
+    assert re.fullmatch(
+        r"postgresql\+psycopg2?://h/db", optuna_storage_url({"uri": uri}, "postgresql://h/db")
+    )

@@ -11,7 +11,7 @@ from pine.search.objective import Objective, compose_trial
 from pine.search.report import summarize
 from pine.search.results import best_config_yaml, results_frame, unique_trials
 from pine.search.space import Param, grid_space, overrides_for, parse_space
-from pine.search.storage import default_storage_url, make_storage, postgres_reachable
+from pine.search.storage import make_storage, postgres_reachable
 from pine.search.study import open_study
 
 __all__ = [
@@ -19,7 +19,6 @@ __all__ = [
     "Param",
     "best_config_yaml",
     "compose_trial",
-    "default_storage_url",
     "grid_space",
     "make_storage",
     "open_study",

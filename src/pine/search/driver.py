@@ -25,9 +25,8 @@ from pine.search.objective import Objective, compose_trial, load_callable, paren
 from pine.search.packs import pack_size, run_pack
 from pine.search.report import summarize
 from pine.search.space import Param, n_cells, parse_space
-from pine.search.storage import resolve_storage_url
 from pine.search.study import grid_todo, open_study, queue_missing_cells, safe_url
-from pine.tracking import optuna_storage_url
+from pine.tracking import optuna_storage_url, pinned_storage_url
 
 log = logging.getLogger("pine")
 
@@ -137,7 +136,7 @@ def run_search(
     params = parse_space(scfg.space)
     report_epochs = sorted(int(e) for e in scfg.report_epochs)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    storage_url = resolve_storage_url(scfg.storage)
+    storage_url = pinned_storage_url(scfg.storage)
     study = open_study(scfg, params, report_epochs)
     log.info(
         "study %r in %s (%s sampler, %s)",

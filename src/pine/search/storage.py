@@ -9,42 +9,18 @@ re-runs exactly the interrupted cell.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import optuna
 
-from pine.paths import project_root
-
-
-def default_storage_url() -> str:
-    """``sqlite:///<project>/mlruns/optuna.db`` (next to MLflow's store)."""
-    return f"sqlite:///{project_root() / 'mlruns' / 'optuna.db'}"
-
-
-def resolve_storage_url(url: str | None) -> str:
-    """The storage URL to open: the default SQLite file when ``url`` is empty; ``postgresql://`` is pinned to the
-    installed driver (SQLAlchemy >= 2.1 defaults to psycopg 3, the project ships psycopg2-binary)."""
-    url = str(url or default_storage_url())
-    if url.startswith(("postgresql://", "postgres://")):
-        url = "postgresql+" + _pg_driver() + "://" + url.split("://", 1)[1]
-    if url.startswith("sqlite:///"):
-        Path(url[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
-    return url
-
-
-def _pg_driver() -> str:
-    import importlib.util
-
-    return "psycopg" if importlib.util.find_spec("psycopg") is not None else "psycopg2"
+from pine.tracking import pinned_storage_url
 
 
 def make_storage(
-    url: str | None, heartbeat_interval: int = 10, grace_period: int = 30, max_retry: int = 3
+    url: str, heartbeat_interval: int = 10, grace_period: int = 30, max_retry: int = 3
 ) -> optuna.storages.RDBStorage:
     """An RDBStorage with heartbeat-based recovery of trials whose worker died."""
     import warnings
 
-    url = resolve_storage_url(url)
+    url = pinned_storage_url(str(url))
     engine_kwargs = {}
     if url.startswith("sqlite"):
         # Several worker processes may write the same SQLite file: wait for the lock instead of failing.
@@ -70,7 +46,7 @@ def postgres_reachable(url: str, timeout: float = 3.0) -> tuple[bool, str]:
         import sqlalchemy
 
         engine = sqlalchemy.create_engine(
-            resolve_storage_url(url), connect_args={"connect_timeout": int(max(1, timeout))}
+            pinned_storage_url(url), connect_args={"connect_timeout": int(max(1, timeout))}
         )
         with engine.connect() as conn:
             conn.execute(sqlalchemy.text("select 1"))

@@ -26,7 +26,8 @@ from optuna.trial import TrialState
 from pine.errors import ConfigError
 from pine.search import results as R
 from pine.search.space import Param, grid_space
-from pine.search.storage import make_storage, resolve_storage_url
+from pine.search.storage import make_storage
+from pine.tracking import pinned_storage_url
 
 log = logging.getLogger("pine")
 
@@ -111,7 +112,7 @@ def open_study(scfg: DictConfig, params: Sequence[Param], report_epochs: Sequenc
     (other space, base config or objective) into an existing study of the same name."""
     name = str(scfg.study_name or scfg.name)
     fp = fingerprint(scfg)
-    with sqlite_lock(resolve_storage_url(scfg.storage)):  # table creation races between fresh workers
+    with sqlite_lock(pinned_storage_url(scfg.storage)):  # table creation races between fresh workers
         for attempt in range(3):
             try:
                 storage = make_storage(
@@ -145,7 +146,7 @@ def open_study(scfg: DictConfig, params: Sequence[Param], report_epochs: Sequenc
             study.set_user_attr("search", json.dumps(OmegaConf.to_container(scfg, resolve=True), default=str))
     if old is not None and old != fp:
         raise ValueError(
-            f"study {name!r} in {safe_url(resolve_storage_url(scfg.storage))} was created by a different search "
+            f"study {name!r} in {safe_url(pinned_storage_url(scfg.storage))} was created by a different search "
             f"(fingerprint {old} != {fp}: space, base config, overrides, epochs or objective differ); "
             f"choose another search.study_name=... or delete the study"
         )

@@ -35,15 +35,30 @@ def resolve_tracking(cfg: Mapping | None) -> tuple[str, str]:
 def optuna_storage_url(cfg: Mapping | None, explicit: str | None = None) -> str:
     """The Optuna storage of a stage (``pine search``, ``pine ekf-tune``): ``explicit`` when given; else
     ``optuna.db`` next to the stage's SQLite tracking DB (``tracking.uri``); else ``<project>/mlruns/optuna.db``.
-    One rule for every stage, so a study sits beside the runs it made."""
+    One rule for every stage, so a study sits beside the runs it made; opened as :func:`pinned_storage_url`."""
     if explicit:
-        return str(explicit)
+        return pinned_storage_url(str(explicit))
     uri, _ = resolve_tracking(cfg)
     folder = (
         Path(uri[len("sqlite:///") :]).parent if uri.startswith("sqlite:///") else project_root() / "mlruns"
     )
-    folder.mkdir(parents=True, exist_ok=True)
-    return f"sqlite:///{folder / 'optuna.db'}"
+    return pinned_storage_url(f"sqlite:///{folder / 'optuna.db'}")
+
+
+def pinned_storage_url(url: str) -> str:
+    """An Optuna storage URL as it is opened: ``postgresql://`` pinned to the installed driver (SQLAlchemy >= 2.1
+    defaults to psycopg 3, the project ships psycopg2-binary); a SQLite file's folder created."""
+    if url.startswith(("postgresql://", "postgres://")):
+        url = "postgresql+" + _pg_driver() + "://" + url.split("://", 1)[1]
+    if url.startswith("sqlite:///"):
+        Path(url[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
+    return url
+
+
+def _pg_driver() -> str:
+    import importlib.util
+
+    return "psycopg" if importlib.util.find_spec("psycopg") is not None else "psycopg2"
 
 
 def configure(cfg: Mapping | None, experiment: str, stage: str | None = None) -> str:
