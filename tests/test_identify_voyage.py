@@ -64,3 +64,43 @@ def test_identify_from_a_voyage_predicts_its_test_range(compose, tracking_overri
     assert np.isfinite(table["heading_rmse_deg"]).all() and (table["predicted_fraction"] == 1.0).all()
     assert metrics["holdout/heading_rmse_deg/mean"] == pytest.approx(table["heading_rmse_deg"].mean())
     assert (out / "ship" / "identified.yaml").is_file()
+
+
+def test_a_1hz_nmea_log_with_rsa_gets_the_realtime_recipe_without_naming_inputs(
+    compose, tracking_overrides, vdr_log, tmp_path, caplog
+):
+    """issue 21: `pine voyage experiment=voyage_realtime data.path=LOG` on a 1 Hz NMEA 0183 log whose RSA and
+    RPM sentences carry the rudder and revolutions: the window model takes the rudder rate and revolutions as
+    inputs by itself, says which it chose, and keeps them in its model file."""
+    import logging
+
+    from pine.model import PineModel
+    from pine.stages.report import reported
+    from pine.stages.voyage import run_voyage
+    from pine.voyage.nmea.write import log_to_nmea
+
+    log_df = pd.read_parquet(vdr_log[0])
+    nmea = tmp_path / "vdr.nmea"
+    nmea.write_text("\n".join(log_to_nmea(log_df)) + "\n")
+    assert "RSA," in nmea.read_text() and "RPM," in nmea.read_text()
+    cfg = compose(
+        "voyage",
+        [
+            *tracking_overrides,
+            "experiment=voyage_realtime",
+            f"data.path={nmea}",
+            f"voyage.train.start={TRAIN[0]}",
+            f"voyage.train.end={TRAIN[1]}",
+            f"voyage.test.start={TEST[0]}",
+            f"voyage.test.end={TEST[1]}",
+            "trainer.epochs=20",
+            "trainer.val_every=10",
+            "model.calibration_folds=0",
+            "figures=false",
+        ],
+    )
+    with caplog.at_level(logging.INFO, logger="pine.model"):
+        reported(run_voyage)(cfg, tmp_path / "voyage")
+    assert "real-time recipe: window inputs ['ekf', 'delta_rate', 'n']" in caplog.text
+    model = PineModel.load(tmp_path / "voyage" / "pine_model")
+    assert model.spec.inputs == ["ekf", "delta_rate", "n"]
