@@ -1,5 +1,6 @@
-"""Automatic EKF noise tuning: Optuna over log-scaled diagonal Q (and optionally R), and the model-based
-filter's residual noise (:func:`select_ship_model`).
+"""Automatic EKF noise tuning: Optuna over log-scaled diagonal Q (and optionally R), expectation-maximisation of
+the diagonal Q on the RTS smoother (``ekf.tune.mode=em``: :func:`em_tune`), and the model-based filter's residual
+noise (:func:`select_ship_model`).
 
 The objective is the mean negative log-likelihood of the innovations,
 ``0.5 (y^T S^-1 y + log det S + 6 log 2 pi)`` per update (or, with ``ekf.tune.objective=prediction``, the
@@ -338,11 +339,11 @@ def em_tune(
     noise over the run (:func:`pine.ekf.kernel.rts_steps`), the M-step sets q_i^2 = that sum / the summed dt,
     for every entry of ``ekf.tune.params`` (default :func:`auto_params`: the force chains). Plain EM barely
     moves here: at 10 Hz a step's process noise is some 400 times below the measurement noise, so the data
-    change E[w^2] by 0.1-0.3 % of its prior per step (KVLCC2 20/20, realistic sensors). The steps are therefore
+    change E[w^2] by 0.1-0.3 % of its prior per EM step (KVLCC2 10/10, realistic sensors). The steps are therefore
     accelerated by SQUAREM (Varadhan & Roland 2008, scheme S3, on log q): three EM steps per cycle, the
     extrapolated one kept only where its likelihood is no worse than plain EM's. It stops after
     ``em_iterations`` cycles, when no q changes by more than a factor exp(``em_tolerance``) in a cycle, at
-    ``timeout_s``, or when a pass diverges (the last Q that ran is kept). The fixed point is the maximum of the
+    ``timeout_s``, or when a pass diverges (the last Q that ran is kept). Its fixed point is a maximum of the
     innovation likelihood, the objective of ``mode=auto``, found in a few seconds without a trial budget.
     Metrics: ``ekf/tune/{iterations, base_nll, best_nll, wall_s, timed_out, diverged}`` (``*_nll``: the forward
     filter's innovation NLL before and after; ``iterations``: EM steps)."""
@@ -354,8 +355,8 @@ def em_tune(
     start = base_values(ekf.values, params, r)
     theta = np.log([start[p] for p in params])
 
-    def settings_at(th: np.ndarray, base: model.EKFSettings) -> model.EKFSettings:
-        return tuned(base, {p: float(np.exp(th[i])) for i, p in enumerate(params)}, r)
+    def settings_at(th: np.ndarray) -> model.EKFSettings:
+        return tuned(on_table, {p: float(np.exp(th[i])) for i, p in enumerate(params)}, r)
 
     steps = 0
 
@@ -364,7 +365,7 @@ def em_tune(
         diverges."""
         nonlocal steps
         try:
-            res = run_ekf(table, settings_at(th, on_table), dt=dt, keep_filtered=True, progress=False)
+            res = run_ekf(table, settings_at(th), dt=dt, keep_filtered=True, progress=False)
         except EKFDivergedError:
             return None
         T, n = res.filtered.xs.shape
