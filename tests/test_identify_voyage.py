@@ -104,3 +104,51 @@ def test_a_1hz_nmea_log_with_rsa_gets_the_realtime_recipe_without_naming_inputs(
     assert "real-time recipe: window inputs ['ekf', 'delta_rate', 'n']" in caplog.text
     model = PineModel.load(tmp_path / "voyage" / "pine_model")
     assert model.spec.inputs == ["ekf", "delta_rate", "n"]
+
+
+def test_in_a_current_the_model_is_identified_through_the_water(compose, tracking_overrides, kass, tmp_path):
+    """A log with STW, rudder and revolutions in a tidal current: the identification regresses the forces on the
+    water-relative u, v (the MMG's), the labels staying the over-ground total forces. On the 66 h voyage this
+    took the fit from X, Y, N R^2 -63, 0.40, 0.04 (over-ground velocities) to 0.83, 0.92, 0.81 (docs)."""
+    from pine.stages.identify import _training_runs, label_runs, run, through_the_water
+    from pine.stages.report import StageResult, reported
+    from pine.voyage.current import GROUND
+    from pine.voyage.scenario import synthetic_voyage, write_synthetic
+
+    syn = OmegaConf.to_container(group_option("synthetic", "korea_current"))
+    syn.pop("defaults", None)
+    syn.update(duration_h=1.0, speed_kn=12.0, gaps=[], recorder={"enabled": True})
+    log_df, truth, info = synthetic_voyage(kass, syn)
+    paths = tmp_path / "voyage_log.parquet", tmp_path / "voyage_truth.parquet"
+    write_synthetic(log_df, truth, info, *paths)
+    cfg = compose(
+        "identify",
+        [
+            *tracking_overrides,
+            "data=synthetic_current",
+            f"data.path={paths[0]}",
+            f"data.truth={paths[1]}",
+            "data.generate_if_missing=false",
+            "voyage.train.start=2025-05-17T12:02:00Z",
+            "voyage.train.end=2025-05-17T12:40:00Z",
+            "voyage.test.start=2025-05-17T12:42:00Z",
+            "voyage.test.end=2025-05-17T12:58:00Z",
+            "identify.bootstrap=0",
+            "identify.hold=[Y_rrr,N_rrr,C2_plus,gamma_R_plus,X_vvvv,Y_vvv]",
+            "validation={}",
+            "figures=false",
+        ],
+    )
+    icfg = OmegaConf.to_object(cfg.identify)
+    runs, holdout = _training_runs(cfg, None, icfg)
+    labelled = label_runs(cfg, icfg, kass, runs, ["rts"], {}, tmp_path, StageResult("identify", {}))
+    water, water_holdout = through_the_water(labelled, holdout)
+    before, after = labelled[0].table, water[0].table
+    current_u = before["u"] - after["u"]  # the current along the bow, taken out of every u the fit reads
+    assert current_u.abs().mean() > 0.05  # m/s: a real current
+    np.testing.assert_allclose(before["u_rts"] - after["u_rts"], current_u, atol=1e-12)
+    np.testing.assert_allclose(after[GROUND[0]], before["u"], atol=0)
+    assert after["X_rts"].equals(before["X_rts"])  # the labels stay the over-ground total forces
+    assert GROUND[1] in water_holdout[0]
+    metrics = reported(run)(cfg, tmp_path / "identify")
+    assert metrics["identify/through_water"] == 1.0

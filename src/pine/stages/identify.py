@@ -42,6 +42,7 @@ from pine.ship import MMGCoefficients
 from pine.simulated import data_path, read_or_simulate, truth_of
 from pine.simulator.mmg import MMGModel
 from pine.stages.report import StageResult
+from pine.voyage.current import WATER, water_relative
 from pine.voyage.prepare import voyage_pieces
 
 log = logging.getLogger("pine")
@@ -79,6 +80,8 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
     ) as run_:
         metrics: dict[str, float] = {}
         runs = label_runs(cfg, icfg, ship, runs, sources, metrics, out, result)
+        runs, holdout = through_the_water(runs, holdout)
+        metrics["identify/through_water"] = float(any(WATER[0] in r.table for r in runs))
         validation = _validation_runs(cfg, ship, {r.name for r in runs}, result)
         out.mkdir(parents=True, exist_ok=True)
         rows = []
@@ -115,6 +118,18 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
         run_id=run_.info.run_id,
         notes=[*result.notes, f"wrote {out / 'coefficients.csv'}; {shown}"],
     )
+
+
+def through_the_water(
+    runs: list[TrainingRun], holdout: list[pd.DataFrame]
+) -> tuple[list[TrainingRun], list[pd.DataFrame]]:
+    """The labelled runs and held-out pieces with u, v (and u_rts, v_rts) through the water where a voyage log's
+    current was estimated (:func:`pine.voyage.current.water_relative`; unchanged elsewhere): the MMG's forces
+    are those of the water-relative velocities, while the EKF's labels, from the over-ground motion, stay the
+    total forces (in a steady current du - v r is the same over ground and through the water)."""
+    return [dataclasses.replace(r, table=water_relative(r.table)) for r in runs], [
+        water_relative(p) for p in holdout
+    ]
 
 
 def label_runs(
