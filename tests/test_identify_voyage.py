@@ -87,6 +87,8 @@ def test_a_1hz_nmea_log_with_rsa_gets_the_realtime_recipe_without_naming_inputs(
         "voyage",
         [
             *tracking_overrides,
+            "data=auto",  # what `pine voyage data.path=LOG` composes (pine.cli names data=auto for a path)
+            "ship=kass",
             "experiment=voyage_realtime",
             f"data.path={nmea}",
             f"voyage.train.start={TRAIN[0]}",
