@@ -9,10 +9,13 @@ export OMP_NUM_THREADS := 1
 
 .PHONY: install run test test-fast lint format bench bench-quick ui clean
 
+# installing also compiles the numba kernels into their cache (pine.jit): the first run of a fresh checkout, and each
+# test worker, would otherwise compile the same code (~20 s) before doing anything
 $(STAMP): pyproject.toml
 	@test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pine.jit
 	@touch $(STAMP)
 
 # the Ray launcher (hydra/launcher=ray) is an optional extra, heavy (~250 MB); the tests need it
