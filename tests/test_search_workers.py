@@ -86,13 +86,15 @@ def test_killed_search_resumes_and_equals_an_uninterrupted_run(compose, tmp_path
     )
     killed_trial = None
     deadline = time.monotonic() + 120
+    study = None
     try:
         while time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.1)
-            try:
-                study = optuna.load_study(study_name="tiny", storage=storage)
-            except Exception:  # not created yet
-                continue
+            time.sleep(0.02)
+            if study is None:  # opened once: a poll is then one query, so a short trial is not missed
+                try:
+                    study = optuna.load_study(study_name="tiny", storage=storage)
+                except Exception:  # not created yet
+                    continue
             trials = study.get_trials(deepcopy=False)
             # a trial part-way through its training (it reported epoch 300 of 1200)
             running = [t for t in trials if t.state == TrialState.RUNNING and t.intermediate_values]
