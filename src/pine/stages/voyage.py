@@ -30,7 +30,7 @@ from pine.stages.report import StageResult
 from pine.targets import physics_forces
 from pine.voyage.current import COLUMNS as CURRENT_COLUMNS
 from pine.voyage.current import CURRENT
-from pine.voyage.prepare import load_ship, prepare_voyage
+from pine.voyage.prepare import prepare_voyage
 
 log = logging.getLogger("pine.voyage")
 
@@ -49,11 +49,12 @@ def run_voyage(cfg: DictConfig, out: Path) -> StageResult:
     log fails the run), the test stretch estimated and the model written into ``out``; returns the result."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    ship = load_ship(cfg)  # None without a ship config: prepare_voyage derives it from the log
+    # the ship is made once, by prepare_voyage (from the log when there is no ship config)
+    ship_name = cfg.ship.name if cfg.get("ship") is not None else "ship-from-log"
     with tracking.stage_run(
         cfg,
         "voyage",
-        run_name=f"{cfg.data.name}-{ship.name if ship is not None else 'ship-from-log'}",
+        run_name=f"{cfg.data.name}-{ship_name}",
         tags={"pine.data": str(cfg.data.name)},
     ) as run:
         t_start = time.perf_counter()

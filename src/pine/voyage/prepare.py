@@ -69,12 +69,9 @@ def load_ship(cfg):
     return instantiate(cfg.ship)  # pine.ship.Ship logs the estimate and its assumption
 
 
-def ship_for_log(cfg, log_df: pd.DataFrame, report, vcfg: VoyageConfig, notes: list, info: dict):
-    """The stage's ship, or (no ship config) the one :func:`pine.voyage.vessel.ship_from_log` derives from the
+def ship_for_log(log_df: pd.DataFrame, report, vcfg: VoyageConfig, notes: list, info: dict):
+    """The ship of a stage without a ship config: the one :func:`pine.voyage.vessel.ship_from_log` derives from the
     log's AIS static data and speeds; its notes go to ``notes`` and its values to ``info['ship_from_log']``."""
-    ship = load_ship(cfg)
-    if ship is not None:
-        return ship
     ship, ship_notes, params = ship_from_log(
         report.vessel,
         log_df["sog"].to_numpy(float),
@@ -89,8 +86,8 @@ def ship_for_log(cfg, log_df: pd.DataFrame, report, vcfg: VoyageConfig, notes: l
     return ship
 
 
-def _generate(cfg: DictConfig, scenario, ship, path, truth_path) -> float:
-    """Sail ``scenario`` (``cfg.data.synthetic``) into ``path`` (and ``truth_path``); the wall time [s]."""
+def _generate(scenario, ship, path, truth_path) -> float:
+    """Sail ``scenario`` (``data.synthetic``) with ``ship`` into ``path`` (and ``truth_path``); the wall time [s]."""
     if scenario is None:
         raise VoyageInputError(
             str(path), "no such file, and data.generate_if_missing has no scenario data.synthetic to sail"
@@ -101,7 +98,7 @@ def _generate(cfg: DictConfig, scenario, ship, path, truth_path) -> float:
         scenario.name,
     )
     t0 = time.perf_counter()
-    log_df, truth, info = synthetic_voyage(ship if ship is not None else load_ship(cfg), scenario)
+    log_df, truth, info = synthetic_voyage(ship, scenario)
     write_synthetic(log_df, truth, info, path, truth_path or path.with_name("voyage_truth.parquet"))
     return time.perf_counter() - t0
 
@@ -114,7 +111,7 @@ def ingest(cfg: DictConfig, ship=None) -> tuple[pd.DataFrame, Any, pd.DataFrame 
     truth_path = resolve_path(data.truth) if data.truth else None
     metrics: dict[str, float] = {}
     if not path.exists() and data.generate_if_missing:
-        metrics["simulate_voyage/wall_s"] = _generate(cfg, data.synthetic, ship, path, truth_path)
+        metrics["simulate_voyage/wall_s"] = _generate(data.synthetic, ship, path, truth_path)
     if not path.exists():
         hint = " (run `pine simulate-voyage` first)" if "synthetic" in data.name else ""
         raise VoyageInputError(str(path), f"no such file{hint}")
@@ -396,7 +393,7 @@ def voyage_pieces(cfg: DictConfig) -> VoyagePieces:
     vcfg = dataclasses.replace(vcfg, dt=metrics["transform/dt_s"])
     train_piece, test_pieces = _pieces(states, vcfg, source, metrics, notes)
     # the checks that need no ship (speed, heading, duration: log_to_states, _pieces) passed: now the ship
-    ship = ship if ship is not None else ship_for_log(cfg, log_df, report, vcfg, notes, info)
+    ship = ship if ship is not None else ship_for_log(log_df, report, vcfg, notes, info)
     return VoyagePieces(ship, states, truth, train_piece, test_pieces, vcfg, source, metrics, notes, info)
 
 
