@@ -103,7 +103,11 @@ def main() -> None:
             lat, lat_cpu = np.array(per_fix[warm:]) * 1e3, np.array(cpu[warm:]) * 1e3
             one_each = bool(np.all(np.array(counts[warm:]) == 1))
             # end to end as pine estimate runs it: each NMEA line in -> its estimate written and flushed
-            with tempfile.TemporaryDirectory() as tmp, EstimateWriter("csv", Path(tmp) / "e.csv") as writer:
+            with_std = model.uncertainty is not None  # as pine estimate writes the band beside each estimate
+            with (
+                tempfile.TemporaryDirectory() as tmp,
+                EstimateWriter("csv", Path(tmp) / "e.csv", with_std=with_std) as writer,
+            ):
                 stream = StreamingEstimator(
                     model,
                     FrameSpec(origin="first"),

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import logging
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -90,11 +89,10 @@ def main() -> None:
     for name in args.ships.split(","):
         ship = instantiate(load_option("ship", name))
         for k in (float(v) for v in args.noise.split(",")):
-            t0 = time.perf_counter()
             train, meta_train = run_of(ship, "zigzag_10_10", k)
             test, meta_test = run_of(ship, "zigzag_20_20", k)
             sig_train, sig_test = meta_train.get("sensor_sigmas"), meta_test.get("sensor_sigmas")
-            cells, chosen = [], []
+            chosen = []
             with tempfile.TemporaryDirectory() as tmp:
                 path = identified(name, k, Path(tmp))
                 variants = [
@@ -120,7 +118,6 @@ def main() -> None:
             cells = [r2(test, res, rows) for res in results]
             line = f"| {name} | {k:g}x | " + " | ".join(cells) + f" | {' / '.join(chosen)} |"
             print(line + (f" {' / '.join(walls)} |" if args.tune else ""), flush=True)
-            logging.getLogger("bench").debug("%s %s: %.0f s", name, k, time.perf_counter() - t0)
 
 
 if __name__ == "__main__":

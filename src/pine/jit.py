@@ -41,7 +41,6 @@ def warm() -> float:
         ship, maneuver, instantiate(load_option("sensors", "realistic")), {"dt": 0.1}
     )
     base = OmegaConf.to_container(load_option("ekf", "default"))
-    base.pop("defaults", None)
     sigmas = meta.get("sensor_sigmas")
     for ship_model in ({"source": "none"}, {"source": "ship", "select": "fixed"}):
         settings = resolve({**base, "smoother": "rts", "ship_model": ship_model}, ship, sigmas)

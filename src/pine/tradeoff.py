@@ -17,7 +17,7 @@ import copy
 import logging
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -28,13 +28,14 @@ from pine.config import plain, typed
 from pine.config.identify import IdentifyConfig
 from pine.data.dataset import sample_interval
 from pine.ekf import hull, run_ekf
+from pine.ekf.filter import filter_table
 from pine.ekf.fixed_lag import fixed_lag_smooth
 from pine.ekf.tune import select_ship_model
 from pine.errors import ConfigError
 from pine.identify import identify
 from pine.metrics import nrmse, r2_score
 from pine.model.uncertainty import VarianceHead, coverage
-from pine.model.window import filter_table, lag_samples
+from pine.model.window import lag_samples
 from pine.schema import EKF_VALID, FORCES, STATE_COLUMNS, STD, lag_key
 from pine.simulated import prepare_simulation
 from pine.voyage.prepare import prepare_voyage
@@ -191,12 +192,22 @@ class Prepared:
     train_sigmas: Mapping | None = None  # its sensor sigmas (None: R from the config or the data)
     ekf: Any = None  # EKFSettings for the test pieces
     train_ekf: Any = None  # EKFSettings for the training run
+    metrics: dict = field(default_factory=dict)  # ship_model/* of ekf.ship_model.source=train
 
 
 def prepare(cfg) -> Prepared:
     """The data of ``cfg`` as its owning stage prepares it: a voyage data config (it names a log ``reader``) by
     :func:`pine.voyage.prepare.prepare_voyage` (test = its contiguous test pieces), else the simulation study's
-    :func:`pine.simulated.prepare_simulation` (test = the test run). The test stretches must carry a truth."""
+    :func:`pine.simulated.prepare_simulation` (test = the test run). The test stretches must carry a truth.
+    ``ekf.ship_model.source=train``: the data labelled by the model-free filter, then the model-based filter
+    identified on the training run (:func:`_with_identified_model`; its metrics in ``Prepared.metrics``)."""
+    if cfg.ekf.ship_model.source == "train":
+        prepared, metrics = _with_identified_model(_prepare(_without_ship_model(cfg)), cfg.ekf.ship_model)
+        return replace(prepared, metrics=metrics)
+    return _prepare(cfg)
+
+
+def _prepare(cfg) -> Prepared:
     if "reader" in cfg.data:
         data = prepare_voyage(cfg)
         prepared = Prepared(
@@ -230,17 +241,17 @@ def prepare(cfg) -> Prepared:
     return prepared
 
 
-def without_ship_model(cfg):
+def _without_ship_model(cfg):
     """A copy of ``cfg`` whose filter is the model-free one (``ekf.ship_model.source=none``): what the data
-    preparation labels with before :func:`with_identified_model` identifies the model."""
+    preparation labels with before :func:`_with_identified_model` identifies the model."""
     out = copy.deepcopy(cfg)
     with open_dict(out):
         out.ekf.ship_model.source = "none"
     return out
 
 
-def with_identified_model(prepared: Prepared, ship_model: Mapping) -> tuple[Prepared, dict[str, float]]:
-    """``prepared`` (made with :func:`without_ship_model`) with the model-based filter for
+def _with_identified_model(prepared: Prepared, ship_model: Mapping) -> tuple[Prepared, dict[str, float]]:
+    """``prepared`` (made with :func:`_without_ship_model`) with the model-based filter for
     ``ekf.ship_model.source=train``: the MMG coefficients identified on the training run with its RTS labels
     (:func:`pine.identify.identify`, the defaults of ``pine identify``; training may use the future), the
     residual's q_scale chosen on that run (:func:`pine.ekf.tune.select_ship_model`), for the classical

@@ -210,7 +210,6 @@ class StreamFrame:
 
     def __init__(self, spec: FrameSpec):
         self.spec = spec
-        self._frames = frames
         self._crs = spec.crs
         self._origin: tuple[float, float] | None = None
         self._prev: tuple[float, float] | None = None  # (t, psi) of the previous fix
@@ -230,7 +229,7 @@ class StreamFrame:
         self._states.clear()
 
     def push(self, fix) -> dict | None:
-        x, y, crs = self._frames.project(np.array([fix.lat]), np.array([fix.lon]), crs=self._crs)
+        x, y, crs = frames.project(np.array([fix.lat]), np.array([fix.lon]), crs=self._crs)
         self._crs = crs
         x, y = float(np.asarray(x)[0]), float(np.asarray(y)[0])
         if self.spec.origin == "first":
@@ -239,12 +238,10 @@ class StreamFrame:
             x, y = x - self._origin[0], y - self._origin[1]
         hdg = math.radians(fix.hdg)
         if self.spec.heading == "grid":
-            hdg_psi = hdg + float(
-                self._frames.grid_convergence(np.array([fix.lat]), np.array([fix.lon]), crs)[0]
-            )
+            hdg_psi = hdg + float(frames.grid_convergence(np.array([fix.lat]), np.array([fix.lon]), crs)[0])
         else:
             hdg_psi = hdg
-        u, v = self._frames.body_velocities(
+        u, v = frames.body_velocities(
             np.array([fix.sog * KNOT]), np.array([math.radians(fix.cog)]), np.array([hdg])
         )
         if self._psi is None:
@@ -274,7 +271,7 @@ class StreamFrame:
             coef = np.polynomial.polynomial.polyfit(t_w - t_w[c], psi_w - psi_w[c], self.spec.rate_order)
             return {**self._states[c], "r": float(coef[1])}
         if self.spec.rot == "field" and fix.rot is not None and math.isfinite(fix.rot):
-            r = float(self._frames.rot_to_r(fix.rot))
+            r = float(frames.rot_to_r(fix.rot))
         elif len(self._recent) >= 2:
             r = self._heading_rate()
         else:

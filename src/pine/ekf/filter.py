@@ -27,7 +27,19 @@ from pine.ekf.kernel import (
 )
 from pine.ekf.warmup import WarmUp
 from pine.progress import Progress
-from pine.schema import EKF, EKF_VALID, FORCES, RTS, STATE_COLUMNS, STD, TIME, TIMED_STATE_COLUMNS
+from pine.schema import (
+    EKF,
+    EKF_VALID,
+    FORCES,
+    GROUND,
+    RAW,
+    RTS,
+    STATE_COLUMNS,
+    STD,
+    TIME,
+    TIMED_STATE_COLUMNS,
+    VELOCITIES,
+)
 
 CHUNK_STEPS = 25_000  # steps per kernel call of the fast engine (x, P carried between calls: bit-identical)
 PROGRESS_STEPS = 100_000  # a pass over more steps draws a progress line (at a terminal only)
@@ -176,23 +188,8 @@ def run_ekf(
     show = progress if T > PROGRESS_STEPS else False
     if s.engine == "fast":
         with _progress(f"EKF ({T} samples)", T, show) as report:
-            status, step = ekf_chunked(
-                z,
-                dts,
-                x0,
-                P0,
-                q,
-                rs,
-                mass,
-                order,
-                s.hull_kernel,
-                controls,
-                check_pd,
-                smooth or keep_filtered,
-                out,
-                CHUNK_STEPS,
-                report,
-            )
+            kernel_model = (q, rs, mass, order, s.hull_kernel, controls, check_pd, smooth or keep_filtered)
+            status, step = ekf_chunked(z, dts, x0, P0, kernel_model, out, CHUNK_STEPS, report)
     else:
         from pine.ekf.reference import filterpy_filter  # imports filterpy
 
@@ -331,3 +328,25 @@ def innovation_metrics(
         out[f"{prefix}/innovation/{ch}/rms"] = rms
         out[f"{prefix}/innovation/{ch}/rms_over_sigma"] = rms / float(rs[i])
     return out
+
+
+def measured(table: pd.DataFrame, column: str) -> np.ndarray:
+    """The measured over-ground values of ``column``, what a filter's kinematics need: ``<column>_raw`` where a
+    smoothed table keeps them, else the column; where the current made a voyage's u, v water-relative
+    (``<column>_ground`` kept, pine.voyage.current.water_relative) the over-ground ones: ``_ground``, or, beside
+    a smoothed table's water-relative ``_raw``, ``_raw`` plus the current (``_ground`` - the column)."""
+    if column not in VELOCITIES:
+        return table[column].to_numpy(dtype=float)
+    raw, ground = column + RAW in table.columns, column + GROUND in table.columns
+    if ground and raw:
+        return (table[column + RAW] + table[column + GROUND] - table[column]).to_numpy(dtype=float)
+    if ground:
+        return table[column + GROUND].to_numpy(dtype=float)
+    return table[column + RAW if raw else column].to_numpy(dtype=float)
+
+
+def filter_table(table: pd.DataFrame, ekf) -> pd.DataFrame:
+    """What a filter of the settings ``ekf`` (:class:`pine.ekf.model.EKFSettings`) reads from ``table``: its
+    columns (:attr:`~pine.ekf.model.EKFSettings.filter_columns`), the velocities as measured over ground
+    (:func:`measured`), whatever smoothing or current the table carries for PINE."""
+    return pd.DataFrame({c: measured(table, c) for c in ekf.filter_columns})

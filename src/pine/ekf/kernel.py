@@ -367,52 +367,20 @@ def ekf_filter(z, dts, x0, P0, q_density, r_sigma, mass, order, hull, controls, 
     Returns:
         (status, step): status 0 ok, 1 non-finite state, 2 P not positive definite, 3 S not positive definite.
     """
-    chunk = max(z.shape[0], 1)
-    return ekf_chunked(
-        z, dts, x0, P0, q_density, r_sigma, mass, order, hull, controls, check_pd, store_full, out, chunk
-    )
+    model = (q_density, r_sigma, mass, order, hull, controls, check_pd, store_full)
+    return ekf_chunked(z, dts, x0, P0, model, out, max(z.shape[0], 1))
 
 
-def ekf_chunked(
-    z,
-    dts,
-    x0,
-    P0,
-    q_density,
-    r_sigma,
-    mass,
-    order,
-    hull,
-    controls,
-    check_pd,
-    store_full,
-    out,
-    chunk,
-    report=None,
-):
+def ekf_chunked(z, dts, x0, P0, model, out, chunk, report=None):
     """:func:`ekf_filter` as :func:`ekf_steps` calls of ``chunk`` steps each, x and P carried from call to call
-    (bit-identical to one call: the same arithmetic in the same order). ``report(done)`` after each call."""
+    (bit-identical to one call: the same arithmetic in the same order). ``model``: the arguments of
+    :func:`ekf_filter` between P0 and out, (q_density, r_sigma, mass, order, hull, controls, check_pd,
+    store_full), as a tuple. ``report(done)`` after each call."""
     x, P = x0.copy(), P0.copy()
     T = z.shape[0]
     for start in range(0, T, chunk):
         stop = min(start + chunk, T)
-        status, step = ekf_steps(
-            z,
-            dts,
-            x,
-            P,
-            q_density,
-            r_sigma,
-            mass,
-            order,
-            hull,
-            controls,
-            check_pd,
-            store_full,
-            out,
-            start,
-            stop,
-        )
+        status, step = ekf_steps(z, dts, x, P, *model, out, start, stop)
         if status != STATUS_OK:
             return status, step
         if report is not None:

@@ -425,6 +425,15 @@ def _line_start(
 
 
 TUNE_MODES = ("off", "auto", "em")  # pine.ekf.tune.auto_tune
+TUNE_OBJECTIVES = ("innovation", "prediction")  # pine.ekf.tune.objective_of
+
+
+def check_tune_objective(tc: Mapping) -> None:
+    """``ekf.tune.objective`` is one of :data:`TUNE_OBJECTIVES` (an EKFConfigError naming it otherwise)."""
+    if tc["objective"] not in TUNE_OBJECTIVES:
+        raise EKFConfigError(
+            f"ekf.tune.objective must be one of {', '.join(TUNE_OBJECTIVES)}, got {tc['objective']!r}"
+        )
 
 
 def _check_switches(c: Mapping) -> None:

@@ -46,13 +46,12 @@ class OnlineEKF:
 
     def _run(
         self, t: np.ndarray, z: np.ndarray, x0: np.ndarray, P0: np.ndarray, c: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(states (m, n), P diagonals (m, n), residual P diagonals (m, n)) of the m rows of ``z`` at ``t``
-        with the controls ``c`` (m, 2) (the model-based filter; else (0, 2)): the states carry the total
-        forces, as :func:`pine.ekf.run_ekf`'s."""
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(the kernel's states (m, n), their P diagonals (m, n)) of the m rows of ``z`` at ``t`` with the
+        controls ``c`` (m, 2) (the model-based filter; else (0, 2)); with the ship's model the force columns
+        hold its residual (:meth:`_with_totals`)."""
         dts = np.concatenate([[0.0], np.diff(t)])
         out = filter_arrays(len(t), self.n, store_full=True)
-        hull = self.settings.hull
         status, step = ekf_filter(
             z,
             dts,
@@ -70,9 +69,18 @@ class OnlineEKF:
         )
         _raise_on(status, step, t, "EKF (stream)")
         self.x, self.P = out.xs[-1].copy(), out.Ps[-1].copy()
+        return out.xs, out.Pd
+
+    def _with_totals(self, xs: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """The states ``xs`` (m, n) as :func:`pine.ekf.run_ekf` gives them: with the ship's model, the total
+        forces in the force columns (the model's at the controls ``c`` (m, 2) plus the residual,
+        :meth:`pine.ekf.hull.HullModel.total`); the stream returns no covariance, so none is computed."""
+        hull = self.settings.hull
         if hull is None:
-            return out.xs, out.Pd, out.Pd
-        return (*hull.with_totals(self.mass, out.xs, out.Pd, c), out.Pd)
+            return xs
+        xs = xs.copy()
+        xs[:, 6:9] = hull.forces(self.mass, xs[:, :3], c) + xs[:, 6:9]
+        return xs
 
     def push_flagged(self, t: float, z, controls=None) -> tuple[np.ndarray, np.ndarray]:
         """(states (m, n), valid (m,) bool) of the samples completed by the measurement ``z`` = [u, v, r, x, y,
@@ -97,14 +105,14 @@ class OnlineEKF:
             cc = NO_CONTROLS if self.settings.hull is None else np.vstack(self._c)
             x0, p0 = self.settings.start(zz, tt, self.rs, cc)
             self.t_last = float(tt[-1])
-            xs, Pd, Pe = self._run(tt, zz, x0, np.diag(p0**2), cc)
+            xs, Pe = self._run(tt, zz, x0, np.diag(p0**2), cc)
         else:
             tt = np.array([self.t_last, float(t)])
             zz = np.vstack([np.full(len(z), np.nan), z])  # row 0: no update, it only carries x, P
             cc = NO_CONTROLS if self.settings.hull is None else np.vstack([self.c_last, c])
             self.t_last = float(t)
-            xs, Pd, Pe = (a[1:] for a in self._run(tt, zz, self.x, self.P, cc))
-            tt = tt[1:]
+            xs, Pe = (a[1:] for a in self._run(tt, zz, self.x, self.P, cc))
+            tt, cc = tt[1:], cc[1:]
         if self.settings.hull is not None:
             self.c_last = c
-        return xs, self.warmup.update(tt, Pe[:, 6:9])
+        return self._with_totals(xs, cc), self.warmup.update(tt, Pe[:, 6:9])

@@ -149,15 +149,9 @@ def prediction_score(
     return float(value) if count and math.isfinite(value) else math.inf
 
 
-OBJECTIVES = ("innovation", "prediction")
-
-
 def objective_of(tc: Mapping):
     """The tuning objective of ``ekf.tune`` (``objective``, ``horizon_s``) as f(table, settings, dt)."""
-    if tc["objective"] not in OBJECTIVES:
-        raise EKFConfigError(
-            f"ekf.tune.objective must be one of {', '.join(OBJECTIVES)}, got {tc['objective']!r}"
-        )
+    model.check_tune_objective(tc)
     if tc["objective"] == "innovation":
         return innovation_nll
     horizon = float(tc["horizon_s"])
@@ -365,7 +359,14 @@ def em_tune(
         diverges."""
         nonlocal steps
         try:
-            res = run_ekf(table, settings_at(th), dt=dt, keep_filtered=True, progress=False)
+            # the forward pass only: the smoother below is the E-step's (a stage's ekf.smoother=rts not twice)
+            res = run_ekf(
+                table,
+                settings_at(th).with_options(smoother="none"),
+                dt=dt,
+                keep_filtered=True,
+                progress=False,
+            )
         except EKFDivergedError:
             return None
         T, n = res.filtered.xs.shape

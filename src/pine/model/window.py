@@ -47,13 +47,14 @@ import pandas as pd
 from torch import nn
 
 from pine.ekf import run_ekf
+from pine.ekf.filter import filter_table, measured
 from pine.ekf.hull import CONTROLS
 from pine.ekf.model import PrimeScale, resolve, state_names
 from pine.ekf.online import OnlineEKF
 from pine.errors import ConfigError, InputError
 from pine.model.features import FeatureError
 from pine.model.network import ACTIVATIONS, SkipMLP, build_network
-from pine.schema import FORCES, GROUND, RAW, STATE_COLUMNS, TIME, VELOCITIES
+from pine.schema import FORCES, STATE_COLUMNS, TIME
 
 EKF_CHANNEL = "ekf"  # the in-model EKF's force chain: X, Y, N and their Gauss-Markov derivatives
 EKF_RATES = "ekf_rates"  # rates of its kinematics: u, v, r and the products v r, u r of eq. 1-2
@@ -64,28 +65,6 @@ KINEMATICS = ("u", "v", "r", "vr", "ur")
 NETS = ("mlp", "conv", "gru")
 KIND = "window"
 log = logging.getLogger("pine.model")
-
-
-def measured(table: pd.DataFrame, column: str) -> np.ndarray:
-    """The measured over-ground values of ``column``, what a filter's kinematics need: ``<column>_raw`` where a
-    smoothed table keeps them, else the column; where the current made a voyage's u, v water-relative
-    (``<column>_ground`` kept, pine.voyage.current.water_relative) the over-ground ones: ``_ground``, or, beside
-    a smoothed table's water-relative ``_raw``, ``_raw`` plus the current (``_ground`` - the column)."""
-    if column not in VELOCITIES:
-        return table[column].to_numpy(dtype=float)
-    raw, ground = column + RAW in table.columns, column + GROUND in table.columns
-    if ground and raw:
-        return (table[column + RAW] + table[column + GROUND] - table[column]).to_numpy(dtype=float)
-    if ground:
-        return table[column + GROUND].to_numpy(dtype=float)
-    return table[column + RAW if raw else column].to_numpy(dtype=float)
-
-
-def filter_table(table: pd.DataFrame, ekf) -> pd.DataFrame:
-    """What a filter of the settings ``ekf`` (:class:`pine.ekf.model.EKFSettings`) reads from ``table``: its
-    columns (:attr:`~pine.ekf.model.EKFSettings.filter_columns`), the velocities as measured over ground
-    (:func:`measured`), whatever smoothing or current the table carries for PINE."""
-    return pd.DataFrame({c: measured(table, c) for c in ekf.filter_columns})
 
 
 def lag_samples(seconds: float, dt: float, key: str) -> int:

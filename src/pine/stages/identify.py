@@ -158,7 +158,7 @@ def _training_runs(
             raise ConfigError(
                 "a voyage log (data=...) and identify.maneuvers: give the training runs one way"
             )
-        vp = voyage_pieces(cfg)
+        vp = voyage_pieces(cfg, ship)
         for note in vp.notes:
             log.info("identify: %s", note)
         name = f"{cfg.data.name}-train"
@@ -468,8 +468,9 @@ def _holdout(cfg, predict, pieces: list[pd.DataFrame], products=None) -> dict[st
     """The held-out stretches of a voyage cut into windows of ``predict.holdout_window_s`` (the last shorter
     than 90 % of it left out), each predicted open loop by ``predict(window, s0)`` from its measured initial
     state with the recorded rudder and revolutions: the check that works where no force truth exists.
-    Heading RMSE [deg] and speed-over-ground RMSE [kn] per window against the measurement, beside the RMSE of
-    the heading held from the window's start (the baseline a model must beat: ``holdout.csv``); metrics
+    Heading RMSE [deg] and speed RMSE [kn] per window against the measurement (over ground, or through the
+    water where the log's current was estimated: :func:`through_the_water`), beside the RMSE of the heading
+    held from the window's start (the baseline a model must beat: ``holdout.csv``); metrics
     ``holdout/{windows, diverged, heading_rmse_deg/{mean, median, p95, max}, speed_rmse_kn/{mean, max},
     heading_within_2deg, heading_held_rmse_deg/mean}``."""
     width = float(cfg.predict.holdout_window_s)

@@ -49,12 +49,8 @@ def run(cfg: DictConfig, out: Path) -> StageResult:
     lags = [float(v) for v in cfg.lags_s]
     if not lags or any(v < 0 for v in lags):
         raise ConfigError(f"lags_s={lags}: give one or more lags >= 0 [s]")
-    identifies = cfg.ekf.ship_model.source == "train"  # the model-based filter's model from the training run
-    prepared = tradeoff.prepare(tradeoff.without_ship_model(cfg) if identifies else cfg)
-    metrics: dict[str, float] = {}
-    if identifies:
-        prepared, model_metrics = tradeoff.with_identified_model(prepared, cfg.ekf.ship_model)
-        metrics.update(model_metrics)
+    prepared = tradeoff.prepare(cfg)  # with ekf.ship_model.source=train, the filter's model identified there
+    metrics: dict[str, float] = dict(prepared.metrics)
     pieces = prepared.pieces
     truth = tradeoff.concat([tradeoff.truth_of(p) for p in pieces])
     metrics["time/prepare_s"] = time.perf_counter() - t_start

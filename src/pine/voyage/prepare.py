@@ -44,7 +44,7 @@ from pine.config.voyage import VoyageConfig, VoyageLog
 from pine.data import chronological_split, has_forces
 from pine.data.labels import with_labels
 from pine.ekf import run_ekf
-from pine.ekf.filter import EKFDivergedError
+from pine.ekf.filter import EKFDivergedError, filter_table
 from pine.ekf.model import resolve
 from pine.ekf.smoothing import smooth_config, smooth_states, with_rts_states
 from pine.ekf.tune import auto_tune
@@ -155,7 +155,7 @@ def label_piece(piece: pd.DataFrame, ekf, dt: float, source: str) -> pd.DataFram
     """One contiguous piece with the EKF pseudo-labels X_ekf, ... (and, with ekf.smoother=rts, X_rts, ... and
     the RTS-smoothed states u_rts, v_rts, r_rts: one of the two smoothers voyage.smooth can average)."""
 
-    res = run_ekf(piece[list(ekf.filter_columns)].reset_index(drop=True), ekf, dt=dt, source=source)
+    res = run_ekf(filter_table(piece, ekf), ekf, dt=dt, source=source)
     return with_rts_states(res.label(piece.reset_index(drop=True)), res)
 
 
@@ -383,10 +383,11 @@ class VoyagePieces:
         return float(self.vcfg.dt)
 
 
-def voyage_pieces(cfg: DictConfig) -> VoyagePieces:
+def voyage_pieces(cfg: DictConfig, ship=None) -> VoyagePieces:
     """Ingest, transform and split the voyage of ``cfg`` (steps 1-3), then the ship (the stage's, or the one the
-    log gives): what every stage that reads a voyage log starts from (``pine voyage``, ``pine identify``)."""
-    ship = load_ship(cfg)
+    log gives): what every stage that reads a voyage log starts from (``pine voyage``, ``pine identify``).
+    ``ship``: the stage's ship when the stage has made it already (else made here from ``cfg.ship``)."""
+    ship = ship if ship is not None else load_ship(cfg)
     vcfg = typed(VoyageConfig, cfg.voyage)  # each default from the schema (min_train_samples 600, ...)
     states, truth, source, metrics, notes, info, (log_df, report) = _states(cfg, vcfg, ship)
     # voyage.dt=auto resolved: every later step uses the number
@@ -410,7 +411,7 @@ def prepare_voyage(cfg: DictConfig) -> VoyageData:
     t0 = time.perf_counter()
 
     base = resolve(cfg.ekf, ship)  # the config read once
-    states_train = train_piece[list(base.filter_columns)].reset_index(drop=True)
+    states_train = filter_table(train_piece, base)
     ekf, tune_metrics = auto_tune(states_train, base, dt=dt)  # ekf.ship_model.select, then ekf.tune
     metrics.update(tune_metrics)
     train_lab, test_lab = label_pieces(train_piece, test_pieces, ekf, dt, source, metrics, notes)

@@ -27,14 +27,23 @@ def synthetic_voyage(
     """Sail the synthetic ``scenario`` (the ``synthetic`` node, or a mapping of conf/synthetic/*.yaml: the keys it
     lacks take the schema's defaults, pine.config.voyage.SyntheticConfig) with ``ship``: (log, truth, info)."""
     sc = typed(SyntheticConfig, scenario)
-    same = ("dt", "speed_kn", "leg_speed_factors", "autopilot", "current", "sensors", "gaps", "rps_rate")
+    same = (
+        "dt",
+        "speed_kn",
+        "leg_speed_factors",
+        "autopilot",
+        "current",
+        "sensors",
+        "gaps",
+        "rps_rate",
+        "recorder",
+    )
     return simulate_voyage(
         ship,
         waypoints=sc.waypoints or KOREA_ROUTE,  # None: the schema's word for the Korea route
         duration_s=sc.duration_h * 3600.0,
         start_time=sc.start,
         speed_log=sc.log,
-        recorder=sc.recorder,
         **{k: getattr(sc, k) for k in same},  # the keywords named as the scenario's keys
     )
 
