@@ -94,3 +94,12 @@ def test_the_lag_study_filters_with_the_noise_its_labels_were_made_with(compose)
     forward = run_ekf(filter_table(test, prepared.ekf), prepared.ekf, progress=False)
     for f in ("X", "Y", "N"):
         np.testing.assert_array_equal(forward.forces[f], test[f"{f}_ekf"].to_numpy())
+
+
+def test_a_tuning_objective_typo_is_refused_whatever_the_mode():
+    """ekf.tune.objective is checked with the rest of the ekf config, not only where mode=auto reads it."""
+    from pine.ekf import model
+
+    for mode in ("off", "em", "auto"):
+        with pytest.raises(EKFConfigError, match="ekf.tune.objective must be one of innovation, prediction"):
+            model.settings({"tune": {"mode": mode, "objective": "predicton"}})

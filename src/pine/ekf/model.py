@@ -455,6 +455,7 @@ def settings(cfg: Any) -> dict:
         raise EKFConfigError(
             f"ekf.tune.mode must be one of {', '.join(TUNE_MODES)}, got {c['tune']['mode']!r}"
         )
+    check_tune_objective(c["tune"])  # whatever the mode: a typo is refused, not kept for a later mode=auto
     get_order(c)
     hull.check_source(c["ship_model"])
     if c["ship_model"]["source"] != "none" and c["engine"] != "fast":
